@@ -1,0 +1,1 @@
+"""PyTorch data layer over rotorfault corpora and imported rig recordings."""

@@ -1,0 +1,1 @@
+"""Physics, sampling and storage of synthetic vibration records."""

@@ -1,0 +1,1 @@
+"""Dynamic model: shaft elements, bearing contact, faults, assembly and solver (SI units)."""

@@ -1,0 +1,219 @@
+"""Nonlinear ball-bearing contact: cage kinematics, ring tilt, defects, Hertz law.
+
+Per ball j at cage angle theta_j (eq. 16) the approach is
+``delta_j = dx cos(theta_j) + dy sin(theta_j) - c'_j(theta_j) - drop_j``  (eqs. 17, 39)
+with (dx, dy) the journal-minus-housing displacement, c'_j the tilt-modified clearance
+(eqs. 8-15) and drop_j the defect drop (``faults.py``); the force on the journal is
+``-sum c_b delta_j^n H(delta_j) cos(alpha_j) (cos theta_j, sin theta_j)`` (eq. 18).
+Balls that carry no defect see only the smooth ring, so the varying compliance
+(f_vc = BPFO) and the load zone emerge from the kinematics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..rig import BearingGeometry
+from .faults import KIND_CODE, LocalDefect, flat_defect_drop, ring_defect_drop, roughness_profile, wrap_angle
+
+TILT_TABLE_SIZE = 4096  # samples of c'(theta), cos(alpha(theta)) over one turn
+
+
+@dataclass(frozen=True)
+class RingTilt:
+    """Static inner/outer ring tilt about x and y (rad), fixed in space (paper's assumption)."""
+
+    inner_x: float = 0.0
+    inner_y: float = 0.0
+    outer_x: float = 0.0
+    outer_y: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("inner_x", "inner_y", "outer_x", "outer_y"):
+            if abs(getattr(self, name)) > math.radians(2.0):
+                raise ValueError(f"tilt.{name} must be within +-2 deg, got {math.degrees(getattr(self, name)):.3f} deg")
+
+    @property
+    def any(self) -> bool:
+        return any((self.inner_x, self.inner_y, self.outer_x, self.outer_y))
+
+
+def tilt_contact_geometry(geom: BearingGeometry, tilt: RingTilt, theta: np.ndarray):
+    """Per-ball contact angle alpha (rad) and clearance c' (m) at angles ``theta``.
+
+    Eqs. 8-11 (inner ring) and 12-15 (outer ring); when both rings tilt, the two
+    clearance changes and contact angles are superposed (first order). Zero tilt
+    gives alpha = 0 and c' = c0 exactly.
+    """
+    theta = np.asarray(theta, dtype=float)
+    c0, a0 = geom.radial_clearance, geom.curvature_centre_offset
+    s, c = np.sin(theta), np.cos(theta)
+    alpha = np.zeros_like(theta)
+    clearance = np.full_like(theta, c0)
+    for lever, px, py, sign in (
+        (geom.inner_tilt_lever, tilt.inner_x, tilt.inner_y, -1.0),  # eq. 8-11
+        (geom.outer_tilt_lever, tilt.outer_x, tilt.outer_y, +1.0),  # eq. 12-15
+    ):
+        if px == 0.0 and py == 0.0:
+            continue
+        A = s * math.sin(px) - c * math.sin(py)
+        B = np.sqrt(s**2 * (1 - math.cos(px)) ** 2 + c**2 * (1 - math.cos(py)) ** 2)
+        base2 = (a0 - c0) ** 2 * c**2 + ((a0 - c0) * s + sign * lever * B) ** 2
+        a_j = np.arctan(lever * A / np.sqrt(base2))
+        c_j = (a0 - np.sqrt(lever**2 * A**2 + base2)) / np.cos(a_j)
+        alpha += a_j
+        clearance += c_j - c0
+    return alpha, clearance
+
+
+@dataclass(frozen=True)
+class BearingArrays:
+    """Flat numeric description of all bearings and defects for the compiled kernel."""
+
+    bearing: np.ndarray  # (nb, 8) float, see BEARING_* columns
+    tilt_clearance: np.ndarray  # (nb, TILT_TABLE_SIZE) m
+    tilt_cos: np.ndarray  # (nb, TILT_TABLE_SIZE)
+    defect: np.ndarray  # (nd, 14) float, see DEFECT_* columns
+    rough: np.ndarray  # concatenated roughness profiles (m)
+    max_balls: int
+
+
+# bearing columns
+B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL = range(8)
+# defect columns
+(D_KIND, D_BEARING, D_ANGLE, D_HALF, D_RING, D_EDGE, D_DEPTH, D_RATE, D_BALL,
+ D_REQ_OUT, D_REQ_IN, D_RSTART, D_RCOUNT, D_RBALL) = range(14)
+
+
+def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
+    """Pack bearings (geometry, tilt) and defects at shaft speed ``omega`` (rad/s)."""
+    nb = len(geoms)
+    bearing = np.zeros((nb, 8))
+    tc = np.zeros((nb, TILT_TABLE_SIZE))
+    tcos = np.ones((nb, TILT_TABLE_SIZE))
+    grid = np.arange(TILT_TABLE_SIZE) * (2 * math.pi / TILT_TABLE_SIZE)
+    for b, (g, t) in enumerate(zip(geoms, tilts)):
+        bearing[b] = [g.n_balls, g.hertz_constant, g.hertz_exponent, g.cage_ratio(),
+                      g.radial_clearance, 0.0, float(t.any), g.ball_radius]
+        alpha, clr = tilt_contact_geometry(g, t, grid)
+        tc[b], tcos[b] = clr, np.cos(alpha)
+    rows, rough = [], [np.zeros(0)]
+    start = 0
+    for d in defects:
+        if not 0 <= d.bearing < nb:
+            raise ValueError(f"defect on bearing {d.bearing + 1}, but the rig has {nb} bearings")
+        g = geoms[d.bearing]
+        rb = g.ball_radius
+        prof = roughness_profile(d, rng) if d.roughness_rms > 0 else np.zeros(0)
+        if d.kind == "outer":
+            ring, rate = g.outer_raceway_radius, 0.0
+            half = math.asin(min(d.length / (2 * ring), 1.0))  # eq. 26
+        elif d.kind == "inner":
+            ring, rate = g.inner_raceway_radius, omega  # rotates with the shaft, eq. 31
+            half = math.asin(min(d.length / (2 * ring), 1.0))  # eq. 36
+        else:
+            ring = rb
+            rate = g.characteristic_orders()["bsf"] * omega  # ball spin, rad/s
+            half = 0.5 * d.length  # arc half-length on the ball (m)
+            if d.length >= 2 * rb:
+                raise ValueError(f"ball defect length {d.length} m exceeds the ball diameter")
+            if d.ball_index >= g.n_balls:
+                raise ValueError(f"ball defect on ball {d.ball_index}, bearing has {g.n_balls}")
+        req_out = 1.0 / (1.0 / rb - 1.0 / g.outer_raceway_radius)
+        req_in = 1.0 / (1.0 / rb + 1.0 / g.inner_raceway_radius)
+        rows.append([KIND_CODE[d.kind], d.bearing, d.angle, half, ring, d.edge_radius, d.depth,
+                     rate, d.ball_index, req_out, req_in, start, len(prof), rb])
+        rough.append(prof)
+        start += len(prof)
+    defect = np.array(rows, dtype=float).reshape(len(rows), 14)
+    return BearingArrays(bearing, tc, tcos, defect, np.concatenate(rough),
+                         int(max(g.n_balls for g in geoms)))
+
+
+@njit(cache=True)
+def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
+                cos_t, sin_t, gap, cos_a):
+    """Fill per-ball direction, gap (clearance + drops, m) and cos(alpha) at time t (s)."""
+    nb = bearing.shape[0]
+    ntab = tilt_clearance.shape[1]
+    two_pi = 2.0 * math.pi
+    for b in range(nb):
+        n = int(bearing[b, 0])
+        cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        for j in range(n):
+            th = cage + two_pi * j / n
+            cos_t[b, j] = math.cos(th)
+            sin_t[b, j] = math.sin(th)
+            if bearing[b, 6] != 0.0:
+                x = (th % two_pi) * (ntab / two_pi)
+                i0 = int(x)
+                w = x - i0
+                i0 = i0 % ntab
+                i1 = (i0 + 1) % ntab
+                gap[b, j] = (1 - w) * tilt_clearance[b, i0] + w * tilt_clearance[b, i1]
+                cos_a[b, j] = (1 - w) * tilt_cos[b, i0] + w * tilt_cos[b, i1]
+            else:
+                gap[b, j] = bearing[b, 4]
+                cos_a[b, j] = 1.0
+    for k in range(defect.shape[0]):
+        b = int(defect[k, 1])
+        n = int(bearing[b, 0])
+        kind = int(defect[k, 0])
+        cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        rs, rc = int(defect[k, 11]), int(defect[k, 12])
+        if kind == 2:  # ball defect: spot on one ball, spinning at the BSF relative to the cage
+            j = int(defect[k, 8])
+            spot = defect[k, 2] + defect[k, 7] * t
+            rball = defect[k, 13]
+            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot), defect[k, 3], defect[k, 9],
+                                          defect[k, 5], defect[k, 6], rough, rs, rc)
+            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot - math.pi), defect[k, 3],
+                                          defect[k, 10], defect[k, 5], defect[k, 6], rough, rs, rc)
+            continue
+        centre = defect[k, 2] + defect[k, 7] * t  # fixed (outer) or rotating (inner, eq. 31)
+        for j in range(n):
+            psi = wrap_angle(cage + two_pi * j / n - centre)
+            gap[b, j] += ring_defect_drop(psi, defect[k, 3], defect[k, 4], defect[k, 13],
+                                          defect[k, 5], defect[k, 6], kind == 0, rough, rs, rc)
+
+
+@njit(cache=True)
+def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
+    """Contact force on each journal f (N), its exact Jacobian df/dr, and max ball load.
+
+    ``r`` holds (dx, dy) per bearing (m); ``jac`` is block-diagonal 2x2 per bearing.
+    """
+    nb = bearing.shape[0]
+    for b in range(nb):
+        n = int(bearing[b, 0])
+        cb, ex = bearing[b, 1], bearing[b, 2]
+        dx, dy = r[2 * b], r[2 * b + 1]
+        fx = fy = jxx = jxy = jyy = 0.0
+        qm = 0.0
+        for j in range(n):
+            c, s = cos_t[b, j], sin_t[b, j]
+            d = dx * c + dy * s - gap[b, j]
+            if d > 0.0:
+                if ex == 1.5:
+                    sq = math.sqrt(d)
+                    q = cb * d * sq
+                    dq = 1.5 * cb * sq
+                else:
+                    q = cb * d**ex
+                    dq = ex * q / d
+                if q > qm:
+                    qm = q
+                ca = cos_a[b, j]
+                fx -= q * ca * c
+                fy -= q * ca * s
+                jxx -= dq * ca * c * c
+                jxy -= dq * ca * c * s
+                jyy -= dq * ca * s * s
+        f[2 * b], f[2 * b + 1] = fx, fy
+        i = 2 * b
+        jac[i, i], jac[i, i + 1], jac[i + 1, i], jac[i + 1, i + 1] = jxx, jxy, jxy, jyy
+        qmax[b] = qm

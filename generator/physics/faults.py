@@ -1,0 +1,170 @@
+"""Localized raceway and ball defects with rounded edges, and their roughness.
+
+The defect adds a *drop*: how far the ball centre falls (m) below its healthy path,
+which the contact law subtracts from the ball's approach. One formula covers both of
+the paper's cases (ball reaches / does not reach the defect bottom): the ball rides on
+the two rounded edges (radius ``edge_radius``, centred beyond the ends of the defect)
+and is capped by the bottom at ``depth`` plus roughness,
+``drop = min(entry edge, exit edge, bottom)`` (MODEL_NOTES; eqs. 23-38 of the paper,
+with the sign error of the outer-race ``l_phi`` corrected to ``B - A``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+from numba import njit
+
+DEFECT_KINDS = ("outer", "inner", "ball")
+KIND_CODE = {k: i for i, k in enumerate(DEFECT_KINDS)}
+
+
+@dataclass(frozen=True)
+class LocalDefect:
+    """A localized defect (spall, slot, pit) on one bearing (SI units).
+
+    ``angle`` is the defect centre's angular position: fixed in space for the outer
+    race, the initial position on the rotating inner ring (eq. 31), the initial spot
+    phase on the ball. Roughness (eqs. 40-43) is an RMS height and a correlation
+    length of the Gaussian-filtered random bottom.
+    """
+
+    kind: str
+    bearing: int  # 0-based bearing index
+    length: float  # m, along the rolling direction
+    depth: float  # m
+    edge_radius: float = 0.0  # m
+    angle: float = -math.pi / 2  # rad; default: bottom of the load zone (outer race)
+    roughness_rms: float = 0.0  # m
+    roughness_correlation: float = 0.0  # m; 0 picks length / 20
+    ball_index: int = 0  # which ball carries a ball defect
+
+    def __post_init__(self) -> None:
+        if self.kind not in DEFECT_KINDS:
+            raise ValueError(f"defect kind must be one of {DEFECT_KINDS}, got {self.kind!r}")
+        if not self.length > 0:
+            raise ValueError(f"defect length must be > 0 m, got {self.length}")
+        if not self.depth > 0:
+            raise ValueError(f"defect depth must be > 0 m, got {self.depth}")
+        if self.edge_radius < 0 or self.roughness_rms < 0 or self.roughness_correlation < 0:
+            raise ValueError("defect edge radius and roughness must be >= 0")
+
+
+def ring_edge_drop_outer(phi: float, ring_radius: float, ball_radius: float, edge_radius: float) -> float:
+    """Drop (m) of a ball on an outer-race edge, ``phi`` rad inside the defect end.
+
+    Triangle O-O'-O_b (eq. 24): |OO'| = r_o + r, |O'O_b| = r + r_b, so the ball centre
+    is at l = B - A with B = (r_o + r) cos phi, A = sqrt((r + r_b)^2 - ((r_o + r) sin phi)^2)
+    (the printed A + B is a sign error) and the drop is l - (r_o - r_b).
+    """
+    return _edge_outer(phi, ring_radius, ball_radius, edge_radius)
+
+
+def ring_edge_drop_inner(phi: float, ring_radius: float, ball_radius: float, edge_radius: float) -> float:
+    """Drop (m) of a ball on an inner-race edge: (r_i + r_b) - (C + D), eqs. 32-34."""
+    return _edge_inner(phi, ring_radius, ball_radius, edge_radius)
+
+
+def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: int = 256) -> np.ndarray:
+    """Bottom-height profile (m) across the defect length, eqs. 40-43.
+
+    A random matrix R is convolved with a Gaussian filter G (sigma = correlation
+    length in grid cells), D' = R * G; one slice along the rolling direction is
+    scaled to the requested RMS. Positive values raise the bottom (shallower).
+    """
+    if defect.roughness_rms == 0.0:
+        return np.zeros(n_points)
+    corr = defect.roughness_correlation or defect.length / 20.0
+    cell = defect.length / (n_points - 1)
+    sigma = max(corr / cell, 0.5)
+    half = int(math.ceil(3 * sigma))
+    grid = np.arange(-half, half + 1)
+    gx, gy = np.meshgrid(grid, grid)
+    g = np.exp(-(gx**2 + gy**2) / (2 * sigma**2)) / (2 * math.pi * sigma**2)  # eq. 42
+    raw = rng.standard_normal((2 * half + 8, n_points + 2 * half))  # eq. 41
+    surface = scipy.signal.fftconvolve(raw, g, mode="valid")  # eq. 43
+    line = surface[surface.shape[0] // 2, :n_points]
+    line = line - line.mean()
+    return line * (defect.roughness_rms / max(line.std(), 1e-300))
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    """Wrap to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _edge_outer(phi, ro, rb, re):
+    a = (ro + re) * math.sin(phi)
+    s = (re + rb) ** 2 - a * a
+    if s < 0.0:
+        return math.inf  # the ball cannot reach this edge
+    return (ro + re) * math.cos(phi) - math.sqrt(s) - (ro - rb)
+
+
+@njit(cache=True)
+def _edge_inner(phi, ri, rb, re):
+    a = (ri - re) * math.sin(phi)
+    s = (re + rb) ** 2 - a * a
+    if s < 0.0:
+        return math.inf
+    return (ri + rb) - (ri - re) * math.cos(phi) - math.sqrt(s)
+
+
+@njit(cache=True)
+def _edge_flat(d, r_eq, re):
+    """Drop of a sphere of radius r_eq, d m past a rounded edge of a pit in a plane."""
+    rr = r_eq + re
+    if d >= rr:
+        return math.inf
+    return rr - math.sqrt(rr * rr - d * d)
+
+
+@njit(cache=True)
+def _bottom(u, depth, rough, start, count):
+    """Depth (m) of the bottom at normalised position u in [0, 1], roughness included."""
+    if count == 0:
+        return depth
+    x = u * (count - 1)
+    i = min(int(x), count - 2)
+    w = x - i
+    h = (1.0 - w) * rough[start + i] + w * rough[start + i + 1]
+    return max(depth - h, 0.0)
+
+
+@njit(cache=True)
+def ring_defect_drop(psi, half_angle, ring_radius, ball_radius, edge_radius, depth,
+                     is_outer, rough, start, count):
+    """Drop (m) of a ball at angle ``psi`` (rad) from a raceway defect's centre."""
+    if psi <= -half_angle or psi >= half_angle:
+        return 0.0
+    phi1 = psi + half_angle
+    phi2 = half_angle - psi
+    if is_outer:
+        e = min(_edge_outer(phi1, ring_radius, ball_radius, edge_radius),
+                _edge_outer(phi2, ring_radius, ball_radius, edge_radius))
+    else:
+        e = min(_edge_inner(phi1, ring_radius, ball_radius, edge_radius),
+                _edge_inner(phi2, ring_radius, ball_radius, edge_radius))
+    bottom = _bottom(phi1 / (2.0 * half_angle), depth, rough, start, count)
+    return max(0.0, min(e, bottom))
+
+
+@njit(cache=True)
+def flat_defect_drop(x, half_length, r_eq, edge_radius, depth, rough, start, count):
+    """Drop (m) at arc position ``x`` (m) from the centre of a pit, flat-equivalent contact.
+
+    Used for a ball defect meeting a race: to second order the gap between two curved
+    bodies depends only on their relative curvature 1/r_eq = 1/r_ball +- 1/r_race.
+    """
+    if x <= -half_length or x >= half_length:
+        return 0.0
+    d1 = x + half_length
+    d2 = half_length - x
+    e = min(_edge_flat(d1, r_eq, edge_radius), _edge_flat(d2, r_eq, edge_radius))
+    bottom = _bottom(d1 / (2.0 * half_length), depth, rough, start, count)
+    return max(0.0, min(e, bottom))

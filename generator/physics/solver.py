@@ -1,0 +1,276 @@
+"""Newmark-beta integration with Newton-Raphson condensed onto the bearing DOFs.
+
+At constant speed the linear part M, C + Omega G, K is constant, so the effective
+stiffness K_eff = K + M/(beta dt^2) + gamma/(beta dt) C_t is inverted once. With
+q_{n+1} = q_lin + W f(r) (W = K_eff^-1 P) the step reduces to the few relative
+bearing displacements r = P^T q: solve g(r) = r - r_lin - S f(r) = 0, S = P^T W, by
+Newton with the exact Hertz Jacobian. The loop is compiled with numba.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .assembly import LinearSystem
+from .bearing import BearingArrays, ball_states, contact_forces
+
+GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
+N_HARMONICS = 4
+
+
+class SimulationDiverged(RuntimeError):
+    """The integration produced a non-finite or runaway state, or Newton failed."""
+
+
+@dataclass(frozen=True)
+class Loads:
+    """F(t) = constant + sum_k cos(k w t) cosine[k-1] + sin(k w t) sine[k-1], full DOFs (N)."""
+
+    constant: np.ndarray
+    cosine: np.ndarray  # (N_HARMONICS, n)
+    sine: np.ndarray
+
+    def at(self, t: float, omega: float) -> np.ndarray:
+        k = np.arange(1, N_HARMONICS + 1)
+        return self.constant + np.cos(k * omega * t) @ self.cosine + np.sin(k * omega * t) @ self.sine
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Recorded states at the internal rate: t (s), acc/disp at chosen DOFs, max ball load."""
+
+    t: np.ndarray
+    acceleration: np.ndarray  # (n_steps, len(acc_dofs)) m/s^2
+    displacement: np.ndarray  # (n_steps, len(disp_dofs)) m
+    ball_load_max: np.ndarray  # (n_steps, n_bearings) N
+    newton_iterations_max: int
+
+
+def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArrays,
+                       omega: float, max_iter: int = 2000) -> np.ndarray:
+    """q with K q = F_const + P f(P^T q) at t = 0 (balls at their initial angles).
+
+    The free-floating shaft makes K singular, so a reference stiffness k_ref between
+    journal and housing is moved from the contact law into K (exact, not an
+    approximation); Newton steps on r are length-limited, and a small regulariser
+    keeps the Jacobian invertible when one ball carries the load (MODEL_NOTES).
+    """
+    P = system.coupling
+    m = P.shape[1]
+    k_ref = 1e7
+    Kreg = system.K + k_ref * P @ P.T
+    Kinv_F = np.linalg.solve(Kreg, system.dof_vector(loads.constant))
+    Kinv_P = np.linalg.solve(Kreg, P)
+    r0, S = P.T @ Kinv_F, P.T @ Kinv_P
+    states = _allocate_states(bearings)
+    ball_states(0.0, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
+                bearings.defect, bearings.rough, *states)
+    f, jac, qmax = np.zeros(m), np.zeros((m, m)), np.zeros(len(bearings.bearing))
+    r = r0.copy()
+    step_limit = 2e-6
+    for _ in range(max_iter):
+        contact_forces(r, bearings.bearing, *states, f, jac, qmax)
+        g = r - r0 - S @ (f + k_ref * r)
+        if np.max(np.abs(g)) < 1e-13:
+            break
+        J = np.eye(m) - S @ (jac - 1e-3 * k_ref * np.eye(m) + k_ref * np.eye(m))
+        dr = np.linalg.solve(J, -g)
+        big = np.max(np.abs(dr))
+        if big > step_limit:
+            dr *= step_limit / big
+        r = r + dr
+    else:
+        raise SimulationDiverged(f"static equilibrium did not converge (residual {np.max(np.abs(g)):.3e} m)")
+    return Kinv_F + Kinv_P @ (f + k_ref * r)
+
+
+def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega: float,
+              dt: float, n_steps: int, acc_dofs: np.ndarray, disp_dofs: np.ndarray,
+              q0: np.ndarray | None = None, newton_tol: float = 1e-12,
+              max_newton: int = 30, runaway: float = 0.01) -> Trajectory:
+    """Integrate ``n_steps`` of ``dt`` s from static equilibrium (or ``q0``), at rest."""
+    M, K = system.M, system.K
+    Ct = system.C + omega * system.G
+    P = system.coupling
+    a0, a1 = 1.0 / (BETA * dt**2), GAMMA / (BETA * dt)
+    a2, a3 = 1.0 / (BETA * dt), 1.0 / (2 * BETA) - 1.0
+    a4, a5 = GAMMA / BETA - 1.0, dt / 2.0 * (GAMMA / BETA - 2.0)
+    Keff_inv = np.linalg.inv(K + a0 * M + a1 * Ct)
+    Bu = Keff_inv @ (a0 * M + a1 * Ct)
+    Bv = Keff_inv @ (a2 * M + a4 * Ct)
+    Ba = Keff_inv @ (a3 * M + a5 * Ct)
+    g0 = Keff_inv @ system.dof_vector(loads.constant)
+    gc = np.array([Keff_inv @ system.dof_vector(c) for c in loads.cosine])
+    gs = np.array([Keff_inv @ system.dof_vector(s) for s in loads.sine])
+    W = Keff_inv @ P
+    S = P.T @ W
+    q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
+    v = np.zeros_like(q)
+    # initial acceleration from the equations of motion at t = 0
+    states = _allocate_states(bearings)
+    ball_states(0.0, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
+                bearings.defect, bearings.rough, *states)
+    m = P.shape[1]
+    f, jac, qmax = np.zeros(m), np.zeros((m, m)), np.zeros(len(bearings.bearing))
+    contact_forces(P.T @ q, bearings.bearing, *states, f, jac, qmax)
+    a = np.linalg.solve(M, system.dof_vector(loads.at(0.0, omega)) + P @ f - K @ q - Ct @ v)
+
+    acc = np.empty((n_steps, len(acc_dofs)))
+    disp = np.empty((n_steps, len(disp_dofs)))
+    qm = np.empty((n_steps, len(bearings.bearing)))
+    status = np.zeros(3)
+    _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, np.ascontiguousarray(P.T),
+                  bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos, bearings.defect,
+                  bearings.rough, bearings.max_balls, np.asarray(acc_dofs, np.int64),
+                  np.asarray(disp_dofs, np.int64), acc, disp, qm, a0, a2, a3, dt * (1 - GAMMA),
+                  dt * GAMMA, newton_tol, max_newton, runaway, status)
+    if status[0] != 0:
+        step = int(status[1])
+        why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
+        raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
+    return Trajectory(dt * np.arange(1, n_steps + 1), acc, disp, qm, int(status[2]))
+
+
+def _allocate_states(bearings: BearingArrays):
+    nb, nmax = len(bearings.bearing), bearings.max_balls
+    return (np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.ones((nb, nmax)))
+
+
+@njit(cache=True)
+def _solve_small(A, b):
+    """Gaussian elimination with partial pivoting for the few bearing DOFs (in place)."""
+    n = b.shape[0]
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > abs(A[p, k]):
+                p = i
+        if p != k:
+            for j in range(n):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            b[k], b[p] = b[p], b[k]
+        for i in range(k + 1, n):
+            fct = A[i, k] / A[k, k]
+            for j in range(k, n):
+                A[i, j] -= fct * A[k, j]
+            b[i] -= fct * b[k]
+    for k in range(n - 1, -1, -1):
+        s = b[k]
+        for j in range(k + 1, n):
+            s -= A[k, j] * b[j]
+        b[k] = s / A[k, k]
+    return b
+
+
+@njit(cache=True)
+def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
+                  bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
+                  acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
+                  a0, a2, a3, dtg1, dtg, tol, max_newton, runaway, status):
+    n = q.shape[0]
+    m = Pt.shape[0]
+    nb = bearing.shape[0]
+    nh = gc.shape[0]
+    cos_t = np.zeros((nb, max_balls))
+    sin_t = np.zeros((nb, max_balls))
+    gap = np.zeros((nb, max_balls))
+    cos_a = np.ones((nb, max_balls))
+    f = np.zeros(m)
+    jac = np.zeros((m, m))
+    qmax = np.zeros(nb)
+    qlin = np.zeros(n)
+    rlin = np.zeros(m)
+    r = np.zeros(m)
+    A = np.zeros((m, m))
+    g = np.zeros(m)
+    # predictor for Newton: previous step's force
+    for i in range(m):
+        s = 0.0
+        for k in range(n):
+            s += Pt[i, k] * q[k]
+        r[i] = s
+    ball_states(0.0, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
+    contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
+    worst = 0
+    for step in range(n_steps):
+        t = (step + 1) * dt
+        for i in range(n):
+            qlin[i] = g0[i]
+        for h in range(nh):
+            ch = math.cos((h + 1) * omega * t)
+            sh = math.sin((h + 1) * omega * t)
+            for i in range(n):
+                qlin[i] += ch * gc[h, i] + sh * gs[h, i]
+        for i in range(n):
+            s = qlin[i]
+            for k in range(n):
+                s += Bu[i, k] * q[k] + Bv[i, k] * v[k] + Ba[i, k] * a[k]
+            qlin[i] = s
+        for i in range(m):
+            s = 0.0
+            for k in range(n):
+                s += Pt[i, k] * qlin[k]
+            rlin[i] = s
+        for i in range(m):
+            s = rlin[i]
+            for k in range(m):
+                s += S[i, k] * f[k]
+            r[i] = s
+        ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
+        converged = False
+        for it in range(max_newton):
+            contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
+            err = 0.0
+            for i in range(m):
+                s = r[i] - rlin[i]
+                for k in range(m):
+                    s -= S[i, k] * f[k]
+                g[i] = -s
+                if abs(s) > err:
+                    err = abs(s)
+            if err < tol:
+                converged = True
+                if it > worst:
+                    worst = it
+                break
+            for i in range(m):
+                for k in range(m):
+                    s = 0.0
+                    for l in range(m):
+                        s += S[i, l] * jac[l, k]
+                    A[i, k] = (1.0 if i == k else 0.0) - s
+            _solve_small(A, g)
+            for i in range(m):
+                r[i] += g[i]
+        if not converged:
+            status[0], status[1] = 1, step
+            return
+        big = 0.0
+        for i in range(n):
+            s = qlin[i]
+            for k in range(m):
+                s += W[i, k] * f[k]
+            an = a0 * (s - q[i]) - a2 * v[i] - a3 * a[i]
+            v[i] += dtg1 * a[i] + dtg * an
+            a[i] = an
+            q[i] = s
+            if not math.isfinite(s):
+                status[0], status[1] = 2, step
+                return
+        for i in range(m):
+            if abs(r[i]) > big:
+                big = abs(r[i])
+        if big > runaway:
+            status[0], status[1] = 3, step
+            return
+        for i in range(acc_dofs.shape[0]):
+            acc_out[step, i] = a[acc_dofs[i]]
+        for i in range(disp_dofs.shape[0]):
+            disp_out[step, i] = q[disp_dofs[i]]
+        for b in range(nb):
+            qmax_out[step, b] = qmax[b]
+    status[2] = worst + 1

@@ -1,0 +1,205 @@
+"""One simulated record: rig + operating point + faults -> decimated signals.
+
+Builds the FE model (``physics``), starts from static equilibrium, integrates with
+Newmark at an internal rate that is an integer multiple of the output rate, drops
+the transient and decimates with an anti-alias FIR filter (polyphase) to ``fs``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+
+from .physics.assembly import RotorModel, assemble, craig_bampton
+from .physics.bearing import RingTilt, build_bearing_arrays
+from .physics.faults import LocalDefect
+from .physics.loads import ShaftMisalignment, Unbalance, build_loads
+from .physics.solver import SimulationDiverged, integrate
+from .rig import BearingGeometry, characteristic_columns
+
+LABEL_ORDER = ("inner", "outer", "ball", "misalignment")
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A physical machine: bearing geometries (one per bearing), rotor-housing model, unbalance."""
+
+    name: str
+    bearings: tuple[BearingGeometry, ...]
+    rotor: RotorModel
+    unbalance: Unbalance | None = None
+
+    def __post_init__(self) -> None:
+        if len(self.bearings) != len(self.rotor.bearing_nodes):
+            raise ValueError(f"rig {self.name}: {len(self.bearings)} bearing geometries for "
+                             f"{len(self.rotor.bearing_nodes)} bearing nodes")
+
+
+@dataclass(frozen=True)
+class Operating:
+    """Operating point: speed (rad/s), radial load (N) on one bearing, torque (N m)."""
+
+    speed: float  # rad/s
+    radial_load: float = 0.0  # N
+    radial_load_bearing: int = 0  # 0-based
+    radial_load_angle: float = -math.pi / 2  # rad, direction of the load on the journal
+    torque: float = 0.0  # N m, transmitted (drives the misalignment load)
+    gravity: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.speed > 0:
+            raise ValueError(f"operating speed must be > 0, got {self.speed} rad/s")
+        if not 0 <= self.radial_load <= 15e3:
+            raise ValueError(f"radial load must be within 0-15 kN, got {self.radial_load} N")
+        if self.torque < 0:
+            raise ValueError("torque must be >= 0 N m")
+
+    @property
+    def rpm(self) -> float:
+        return self.speed * 60 / (2 * math.pi)
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Local defects, ring tilts (one per bearing or none), shaft misalignment."""
+
+    defects: tuple[LocalDefect, ...] = ()
+    tilts: tuple[RingTilt, ...] = ()
+    misalignment: ShaftMisalignment | None = None
+
+    @property
+    def label(self) -> str:
+        """Label vocabulary: normal, inner, outer, ball, misalignment, joined by '+'."""
+        parts = {d.kind for d in self.defects}
+        if any(t.any for t in self.tilts) or (self.misalignment and self.misalignment.angle > 0):
+            parts.add("misalignment")
+        return "+".join(p for p in LABEL_ORDER if p in parts) or "normal"
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Output rate (Hz), record length and transient (s), internal rate, reduction."""
+
+    fs: float = 25600.0
+    duration: float = 1.0
+    transient: float = 0.1
+    min_internal_rate: float = 204800.0  # Hz; chosen by the convergence study (docs/MODEL.md)
+    modal_cutoff: float = 40000.0  # Hz; <= 0 disables the Craig-Bampton reduction
+    newton_tol: float = 1e-12  # m
+
+    def __post_init__(self) -> None:
+        if not 1000 <= self.fs <= 1e6:
+            raise ValueError(f"measurement.fs_hz must be within 1 kHz-1 MHz, got {self.fs}")
+        if not self.duration > 0 or self.transient < 0:
+            raise ValueError("duration must be > 0 s and transient >= 0 s")
+        if self.min_internal_rate < self.fs:
+            raise ValueError("solver internal rate must be at least the output rate")
+
+    @property
+    def oversample(self) -> int:
+        return max(1, math.ceil(self.min_internal_rate / self.fs - 1e-9))
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    rig: Rig
+    operating: Operating
+    faults: Faults = Faults()
+    solver: SolverSettings = SolverSettings()
+
+    def __post_init__(self) -> None:
+        nb = len(self.rig.bearings)
+        if not 0 <= self.operating.radial_load_bearing < nb:
+            raise ValueError(f"radial load on bearing {self.operating.radial_load_bearing + 1}, rig has {nb}")
+        if self.faults.tilts and len(self.faults.tilts) != nb:
+            raise ValueError(f"give one tilt per bearing ({nb}), got {len(self.faults.tilts)}")
+        if self.faults.misalignment and not 0 <= self.faults.misalignment.bearing < nb:
+            raise ValueError("misalignment bearing outside the rig")
+
+    @property
+    def monitored_bearing(self) -> int:
+        """Bearing whose characteristic frequencies label the record: the faulty one, else 0."""
+        return self.faults.defects[0].bearing if self.faults.defects else 0
+
+
+@dataclass
+class Record:
+    """Decimated signals (SI) at ``fs`` Hz, and scalar metadata."""
+
+    fs: float
+    channels: dict[str, np.ndarray]
+    meta: dict[str, float | str | int] = field(default_factory=dict)
+
+
+def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
+    """Simulate ``spec``; every random draw (roughness) comes from ``seed``."""
+    rng = np.random.default_rng(seed)
+    rig, op, sv = spec.rig, spec.operating, spec.solver
+    full = assemble(rig.rotor)
+    loads = build_loads(
+        full, op.speed, rig.rotor.bearing_nodes, [g.width for g in rig.bearings],
+        op.radial_load, op.radial_load_bearing, op.radial_load_angle,
+        rig.unbalance, spec.faults.misalignment if op.torque > 0 else None, op.gravity,
+    )
+    system = full
+    if sv.modal_cutoff > 0:
+        boundary = np.concatenate([full.shaft_node_dofs[list(rig.rotor.bearing_nodes), :2].ravel(),
+                                   full.housing_dofs.ravel()])
+        system = craig_bampton(full, boundary, sv.modal_cutoff)
+    tilts = spec.faults.tilts or tuple(RingTilt() for _ in rig.bearings)
+    arrays = build_bearing_arrays(rig.bearings, tilts, spec.faults.defects, op.speed, rng)
+
+    m = sv.oversample
+    dt = 1.0 / (sv.fs * m)
+    n_out = int(round(sv.duration * sv.fs))
+    n_skip = int(round(sv.transient * sv.fs))
+    tail = 64  # output samples simulated past the end and dropped (filter edge)
+    n_steps = (n_skip + n_out + tail) * m
+    nodes = list(rig.rotor.bearing_nodes)
+    acc_dofs = system.housing_dofs.ravel()
+    disp_dofs = system.shaft_node_dofs[nodes, :2].ravel()
+    try:
+        traj = integrate(system, loads, arrays, op.speed, dt, n_steps, acc_dofs, disp_dofs,
+                         newton_tol=sv.newton_tol)
+    except SimulationDiverged as exc:
+        raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None
+
+    def out(x):
+        y = scipy.signal.resample_poly(x, 1, m, axis=0, window=("kaiser", 8.0)) if m > 1 else x
+        return y[n_skip:n_skip + n_out]
+
+    acc, disp, qmax = out(traj.acceleration), out(traj.displacement), out(traj.ball_load_max)
+    channels = {}
+    for b in range(len(nodes)):
+        channels[f"b{b + 1}_housing_x"] = acc[:, 2 * b]
+        channels[f"b{b + 1}_housing_y"] = acc[:, 2 * b + 1]
+    for b in range(len(nodes)):
+        channels[f"b{b + 1}_shaft_x"] = disp[:, 2 * b]
+        channels[f"b{b + 1}_shaft_y"] = disp[:, 2 * b + 1]
+        channels[f"b{b + 1}_ball_load_max"] = qmax[:, b]
+    geom = rig.bearings[spec.monitored_bearing]
+    meta = {"fs_hz": float(sv.fs), "rpm": op.rpm, **characteristic_columns(geom, op.rpm),
+            "label": spec.faults.label, "seed": int(seed),
+            "internal_rate_hz": float(sv.fs * m), "newton_iterations_max": traj.newton_iterations_max}
+    for b in range(len(nodes)):
+        meta[f"b{b + 1}_ball_load_peak_n"] = float(traj.ball_load_max[n_skip * m:, b].max())
+    return Record(sv.fs, channels, meta)
+
+
+def describe(spec: SimulationSpec) -> str:
+    """One line naming the configuration, for error messages and logs."""
+    op = spec.operating
+    parts = [f"rig={spec.rig.name}", f"label={spec.faults.label}", f"rpm={op.rpm:.1f}",
+             f"load={op.radial_load:.0f}N@b{op.radial_load_bearing + 1}"]
+    for d in spec.faults.defects:
+        parts.append(f"{d.kind}@b{d.bearing + 1}(L={d.length * 1e3:.3f}mm,H={d.depth * 1e3:.3f}mm)")
+    for b, t in enumerate(spec.faults.tilts):
+        if t.any:
+            parts.append(f"tilt@b{b + 1}(" + ",".join(f"{k}={math.degrees(getattr(t, k)):.3f}deg"
+                         for k in ("inner_x", "inner_y", "outer_x", "outer_y")) + ")")
+    if spec.faults.misalignment:
+        parts.append(f"misalignment={math.degrees(spec.faults.misalignment.angle):.3f}deg")
+    return " ".join(parts)

@@ -1,0 +1,1 @@
+"""Diagnosers trained on synthetic corpora."""
