@@ -203,3 +203,34 @@ def describe(spec: SimulationSpec) -> str:
     if spec.faults.misalignment:
         parts.append(f"misalignment={math.degrees(spec.faults.misalignment.angle):.3f}deg")
     return " ".join(parts)
+
+
+def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
+    """Every physical parameter of ``spec`` as flat SI columns (names carry the unit)."""
+    rig, op, f = spec.rig, spec.operating, spec.faults
+    g = rig.bearings[spec.monitored_bearing]
+    h = rig.rotor.housings[spec.monitored_bearing]
+    cols = {
+        "load_n": op.radial_load, "load_bearing": op.radial_load_bearing + 1,
+        "torque_nm": op.torque, "n_balls": g.n_balls, "ball_diameter_m": g.ball_diameter,
+        "pitch_diameter_m": g.pitch_diameter, "contact_angle_rad": g.contact_angle,
+        "radial_clearance_m": g.radial_clearance, "inner_conformity": g.inner_conformity,
+        "outer_conformity": g.outer_conformity, "hertz_constant": g.hertz_constant,
+        "housing_mass_kg": h.mass, "housing_stiffness_n_m": h.stiffness,
+        "housing_damping_n_s_m": h.damping, "housing_resonance_hz": h.natural_frequency_hz,
+        "ring_damping_n_s_m": rig.rotor.ring_damping,
+        "unbalance_kg_m": rig.unbalance.amount if rig.unbalance else 0.0,
+    }
+    for kind in ("outer", "inner", "ball"):
+        d = next((d for d in f.defects if d.kind == kind), None)
+        cols[f"{kind}_defect_bearing"] = d.bearing + 1 if d else 0
+        cols[f"{kind}_defect_length_m"] = d.length if d else 0.0
+        cols[f"{kind}_defect_depth_m"] = d.depth if d else 0.0
+        cols[f"{kind}_defect_edge_radius_m"] = d.edge_radius if d else 0.0
+        cols[f"{kind}_defect_roughness_m"] = d.roughness_rms if d else 0.0
+    tilt = max(f.tilts, key=lambda t: max(abs(t.inner_x), abs(t.inner_y), abs(t.outer_x), abs(t.outer_y)),
+               default=RingTilt())
+    for k in ("inner_x", "inner_y", "outer_x", "outer_y"):
+        cols[f"tilt_{k}_rad"] = getattr(tilt, k)
+    cols["misalignment_rad"] = f.misalignment.angle if f.misalignment else 0.0
+    return cols

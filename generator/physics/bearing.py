@@ -217,3 +217,9 @@ def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
         i = 2 * b
         jac[i, i], jac[i, i + 1], jac[i + 1, i], jac[i + 1, i + 1] = jxx, jxy, jxy, jyy
         qmax[b] = qm
+
+
+def allocate_ball_states(arrays: BearingArrays):
+    """Per-ball work arrays (cos, sin, gap, cos alpha) sized for ``arrays``."""
+    nb, nmax = len(arrays.bearing), arrays.max_balls
+    return (np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.ones((nb, nmax)))

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import BearingArrays, ball_states, contact_forces
+from .bearing import BearingArrays, allocate_ball_states, ball_states, contact_forces
 
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
 N_HARMONICS = 4
@@ -48,6 +48,7 @@ class Trajectory:
     displacement: np.ndarray  # (n_steps, len(disp_dofs)) m
     ball_load_max: np.ndarray  # (n_steps, n_bearings) N
     newton_iterations_max: int
+    final_state: tuple[np.ndarray, np.ndarray, np.ndarray]  # q, qdot, qddot at the last step
 
 
 def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArrays,
@@ -66,7 +67,7 @@ def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArra
     Kinv_F = np.linalg.solve(Kreg, system.dof_vector(loads.constant))
     Kinv_P = np.linalg.solve(Kreg, P)
     r0, S = P.T @ Kinv_F, P.T @ Kinv_P
-    states = _allocate_states(bearings)
+    states = allocate_ball_states(bearings)
     ball_states(0.0, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
                 bearings.defect, bearings.rough, *states)
     f, jac, qmax = np.zeros(m), np.zeros((m, m)), np.zeros(len(bearings.bearing))
@@ -111,7 +112,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
     v = np.zeros_like(q)
     # initial acceleration from the equations of motion at t = 0
-    states = _allocate_states(bearings)
+    states = allocate_ball_states(bearings)
     ball_states(0.0, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
                 bearings.defect, bearings.rough, *states)
     m = P.shape[1]
@@ -132,12 +133,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
-    return Trajectory(dt * np.arange(1, n_steps + 1), acc, disp, qm, int(status[2]))
-
-
-def _allocate_states(bearings: BearingArrays):
-    nb, nmax = len(bearings.bearing), bearings.max_balls
-    return (np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.ones((nb, nmax)))
+    return Trajectory(dt * np.arange(1, n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a))
 
 
 @njit(cache=True)

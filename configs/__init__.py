@@ -1,0 +1,1 @@
+"""Shipped configs: rig presets (rigs/), ready simulations (examples/), corpora."""

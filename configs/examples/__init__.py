@@ -1,0 +1,1 @@
+"""Ready single-record simulation configs on the cwru_6205 rig."""

@@ -1,0 +1,1 @@
+"""Rig presets: geometry, shaft and housing of known test rigs (TOML)."""

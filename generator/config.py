@@ -1,0 +1,344 @@
+"""Reading and validating simulation configs (TOML) into frozen parameter objects.
+
+User-facing units (``rpm``, ``_mm``, ``_um``, ``_deg``, ``_gpa``) appear only here and are
+converted to SI once. Every key is checked: an unknown key, a wrong type or an
+out-of-range value raises :class:`ConfigError` naming the dotted key and what is accepted.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .physics.assembly import Housing, RotorModel
+from .physics.bearing import RingTilt
+from .physics.faults import DEFECT_KINDS, LocalDefect
+from .physics.loads import ShaftMisalignment, Unbalance
+from .physics.shaft import Disk, Material, ShaftElement
+from .rig import HERTZ_BALL, HERTZ_ROLLER, BearingGeometry
+from .simulate import Faults, Operating, Rig, SimulationSpec, SolverSettings
+
+MM, UM, DEG = 1e-3, 1e-6, math.pi / 180
+_REQUIRED = object()
+
+
+class ConfigError(ValueError):
+    """A config value is missing, unknown, mistyped or out of range."""
+
+
+def rig_presets() -> list[str]:
+    """Names of the rig presets shipped in ``configs/rigs``."""
+    return sorted(p.name[:-5] for p in resources.files("rotorfault.configs.rigs").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def load_toml(path: str | Path) -> dict:
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file not found: {p}")
+    try:
+        return tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+
+
+def resolve_rig(value: Any, base_dir: Path | None = None) -> dict:
+    """A rig given as a preset name, a path to a rig TOML, or an inline table -> dict."""
+    if isinstance(value, dict):
+        return copy.deepcopy(value)
+    if not isinstance(value, str):
+        raise ConfigError(f"rig must be a preset name, a path or a table, got {type(value).__name__}")
+    if value in rig_presets():
+        text = resources.files("rotorfault.configs.rigs").joinpath(f"{value}.toml").read_text()
+        return tomllib.loads(text)
+    path = Path(value)
+    if base_dir is not None and not path.is_absolute() and not path.exists():
+        path = base_dir / path
+    if path.suffix == ".toml" and path.is_file():
+        return load_toml(path)
+    raise ConfigError(f"rig {value!r} is neither a preset ({', '.join(rig_presets())}) nor a rig TOML file")
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Apply ``dotted.key=value`` overrides (value parsed as a TOML literal, else string)."""
+    data = copy.deepcopy(data)
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(f"--set expects dotted.key=value, got {item!r}")
+        key, raw = item.split("=", 1)
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
+        node = data
+        parts = key.strip().split(".")
+        for p in parts[:-1]:
+            if isinstance(node, list):
+                node = node[_index(p, key)]
+            else:
+                node = node.setdefault(p, {})
+            if not isinstance(node, (dict, list)):
+                raise ConfigError(f"--set {key}: {p} is not a table")
+        if isinstance(node, list):
+            node[_index(parts[-1], key)] = value
+        else:
+            node[parts[-1]] = value
+    return data
+
+
+def resolve_config(path: str | Path, overrides: list[str] = ()) -> dict:
+    """Read a simulation config, inline its rig preset, apply overrides: the resolved dict."""
+    data = load_toml(path)
+    if "rig" not in data:
+        raise ConfigError(f"{path}: missing key 'rig' (a preset: {', '.join(rig_presets())}, a path, or a table)")
+    data["rig"] = resolve_rig(data["rig"], Path(path).parent)
+    return apply_overrides(data, list(overrides))
+
+
+def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
+    """Resolved config dict -> (SimulationSpec, seed)."""
+    top = _Section(data, "")
+    rig = parse_rig(top.table("rig"), "rig")
+    nb = len(rig.bearings)
+    op_s = top.table("operating")
+    rpm = op_s.num("rpm", check=lambda v: 1 <= v <= 100000, accepted="1-100000 rpm")
+    operating = Operating(
+        speed=rpm * 2 * math.pi / 60,
+        radial_load=op_s.num("radial_load_n", 0.0, lambda v: 0 <= v <= 15000, "0-15000 N"),
+        radial_load_bearing=op_s.integer("load_bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1,
+        radial_load_angle=op_s.num("load_angle_deg", -90.0) * DEG,
+        torque=op_s.num("torque_nm", 0.0, lambda v: v >= 0, ">= 0 N m"),
+        gravity=op_s.boolean("gravity", True),
+    )
+    op_s.done()
+    ms = top.table("measurement", {})
+    sv = top.table("solver", {})
+    solver = _build(SolverSettings, "measurement/solver",
+                    fs=ms.num("fs_hz", 25600.0, lambda v: 1000 <= v <= 1e6, "1 kHz - 1 MHz"),
+                    duration=ms.num("duration_s", 1.0, lambda v: v > 0, "> 0 s"),
+                    transient=ms.num("transient_s", 0.1, lambda v: v >= 0, ">= 0 s"),
+                    min_internal_rate=sv.num("internal_rate_hz", 204800.0, lambda v: v > 0, "> 0 Hz"),
+                    modal_cutoff=sv.num("modal_cutoff_hz", 40000.0),
+                    newton_tol=sv.num("newton_tol_m", 1e-12, lambda v: v > 0, "> 0 m"))
+    ms.done()
+    sv.done()
+    defects = []
+    for i, d in enumerate(top.array("defects", [])):
+        s = _Section(d, f"defects[{i}]")
+        kind = s.string("kind", choices=DEFECT_KINDS)
+        defects.append(_build(
+            LocalDefect, s.path, kind=kind,
+            bearing=s.integer("bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1,
+            length=s.num("length_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
+            depth=s.num("depth_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
+            edge_radius=s.num("edge_radius_mm", 0.0, lambda v: v >= 0, ">= 0 mm") * MM,
+            angle=s.num("angle_deg", -90.0) * DEG,
+            roughness_rms=s.num("roughness_um", 0.0, lambda v: v >= 0, ">= 0 um") * UM,
+            roughness_correlation=s.num("roughness_correlation_mm", 0.0, lambda v: v >= 0, ">= 0 mm") * MM,
+            ball_index=s.integer("ball", 0, lambda v: v >= 0, ">= 0"),
+        ))
+        s.done()
+    tilts = [RingTilt() for _ in range(nb)]
+    for i, t in enumerate(top.array("tilts", [])):
+        s = _Section(t, f"tilts[{i}]")
+        b = s.integer("bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1
+        tilts[b] = _build(RingTilt, s.path, **{k: s.num(f"{k}_deg", 0.0) * DEG
+                                               for k in ("inner_x", "inner_y", "outer_x", "outer_y")})
+        s.done()
+    mis = None
+    if "misalignment" in data:
+        s = top.table("misalignment")
+        mis = _build(ShaftMisalignment, "misalignment",
+                     bearing=s.integer("bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1,
+                     angle=s.num("angle_deg", check=lambda v: 0 <= v <= 2, accepted="0-2 deg") * DEG,
+                     torque=operating.torque,
+                     harmonic_weights=tuple(s.num_list("harmonic_weights", [1.0, 1.0, 1.0, 1.0])))
+        s.done()
+    seed = top.integer("seed", 0, lambda v: v >= 0, ">= 0")
+    top.done()
+    faults = Faults(tuple(defects), tuple(tilts), mis)
+    return _build(SimulationSpec, "config", rig=rig, operating=operating, faults=faults, solver=solver), seed
+
+
+def parse_rig(s: "_Section", path: str = "rig") -> Rig:
+    """Rig table (user units) -> Rig (SI)."""
+    name = s.string("name", "custom")
+    s.string("description", "")
+    shaft_s = s.table("shaft")
+    n_el = shaft_s.integer("n_elements", 10, lambda v: 2 <= v <= 200, "2-200")
+    length = shaft_s.num("length_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM
+    dia = shaft_s.value("diameter_mm")
+    if isinstance(dia, list):
+        if len(dia) != n_el or not all(isinstance(v, (int, float)) and v > 0 for v in dia):
+            raise ConfigError(f"{path}.shaft.diameter_mm: a list needs {n_el} positive numbers (one per element)")
+        diameters = [float(v) * MM for v in dia]
+    elif isinstance(dia, (int, float)) and not isinstance(dia, bool) and dia > 0:
+        diameters = [float(dia) * MM] * n_el
+    else:
+        raise ConfigError(f"{path}.shaft.diameter_mm must be a positive number or a list of {n_el}")
+    material = _build(Material, f"{path}.shaft",
+                      youngs_modulus=shaft_s.num("youngs_modulus_gpa", 208.0) * 1e9,
+                      poisson_ratio=shaft_s.num("poisson_ratio", 0.3),
+                      density=shaft_s.num("density_kg_m3", 7850.0))
+    elements = tuple(ShaftElement(length / n_el, d, material) for d in diameters)
+    nodes = shaft_s.int_list("bearing_nodes")
+    for nd in nodes:
+        if not 0 <= nd <= n_el:
+            raise ConfigError(f"{path}.shaft.bearing_nodes: node {nd} outside 0..{n_el}")
+    disks = []
+    for i, d in enumerate(shaft_s.array("disks", [])):
+        ds = _Section(d, f"{path}.shaft.disks[{i}]")
+        node = ds.integer("node", check=lambda v: 0 <= v <= n_el, accepted=f"0..{n_el}")
+        disks.append(Disk.solid(node, ds.num("mass_kg", check=lambda v: v >= 0, accepted=">= 0 kg"),
+                                ds.num("diameter_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
+                                ds.num("thickness_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM))
+        ds.done()
+    alpha = shaft_s.num("rayleigh_alpha", 2.0, lambda v: v >= 0, ">= 0 1/s")
+    beta = shaft_s.num("rayleigh_beta", 5e-7, lambda v: v >= 0, ">= 0 s")
+    shaft_s.done()
+
+    bearing_s = s.table("bearing")
+    geometry = _parse_bearing(bearing_s, f"{path}.bearing")
+    bearing_s.done()
+    hs = s.table("housing")
+    housing = _build(Housing, f"{path}.housing",
+                     mass=hs.num("mass_kg", check=lambda v: v > 0, accepted="> 0 kg"),
+                     stiffness=hs.num("stiffness_n_m", check=lambda v: v > 0, accepted="> 0 N/m"),
+                     damping=hs.num("damping_n_s_m", check=lambda v: v >= 0, accepted=">= 0 N s/m"))
+    hs.done()
+    ring = s.num("ring_damping_n_s_m", 200.0, lambda v: v >= 0, ">= 0 N s/m")
+    unb = None
+    if "unbalance" in s.data:
+        us = s.table("unbalance")
+        unb = Unbalance(us.integer("node", check=lambda v: 0 <= v <= n_el, accepted=f"0..{n_el}"),
+                        us.num("amount_kg_m", check=lambda v: v >= 0, accepted=">= 0 kg m"),
+                        us.num("phase_deg", 0.0) * DEG)
+        us.done()
+    s.done()
+    rotor = _build(RotorModel, path, elements=elements, disks=tuple(disks), bearing_nodes=tuple(nodes),
+                   housings=tuple(housing for _ in nodes), ring_damping=ring,
+                   rayleigh_alpha=alpha, rayleigh_beta=beta)
+    return _build(Rig, path, name=name, bearings=tuple(geometry for _ in nodes), rotor=rotor, unbalance=unb)
+
+
+def _parse_bearing(b: "_Section", path: str) -> BearingGeometry:
+    common = dict(
+        contact_angle=b.num("contact_angle_deg", 0.0, lambda v: 0 <= v < 60, "0-60 deg") * DEG,
+        inner_conformity=b.num("inner_conformity", 0.52, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
+        outer_conformity=b.num("outer_conformity", 0.53, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
+        width=b.num("width_mm", 10.0, lambda v: v > 0, "> 0 mm") * MM,
+        youngs_modulus=b.num("youngs_modulus_gpa", 208.0, lambda v: v > 0, "> 0 GPa") * 1e9,
+        poisson_ratio=b.num("poisson_ratio", 0.3, lambda v: 0 <= v < 0.5, "[0, 0.5)"),
+        hertz_exponent={"ball": HERTZ_BALL, "roller": HERTZ_ROLLER}[
+            b.string("element", "ball", choices=("ball", "roller"))],
+        hertz_constant_override=b.num("hertz_constant", None, lambda v: v > 0, "> 0 N/m^n"),
+    )
+    n_balls = b.integer("n_balls", check=lambda v: v >= 3, accepted=">= 3")
+    clearance = b.num("radial_clearance_um", 5.0) * UM
+    if "inner_raceway_radius_mm" in b.data or "outer_raceway_radius_mm" in b.data:
+        ri = b.num("inner_raceway_radius_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM
+        ro = b.num("outer_raceway_radius_mm", check=lambda v: v > ri / MM, accepted="> inner radius") * MM
+        return _build(BearingGeometry.from_raceway_radii, path, n_balls=n_balls, inner_raceway_radius=ri,
+                      outer_raceway_radius=ro, radial_clearance=clearance, **common)
+    return _build(BearingGeometry, path, n_balls=n_balls,
+                  ball_diameter=b.num("ball_diameter_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
+                  pitch_diameter=b.num("pitch_diameter_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
+                  radial_clearance=clearance, **common)
+
+
+def _build(factory, path, **kw):
+    try:
+        return factory(**kw)
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{path or 'config'}: {exc}") from None
+
+
+def _index(p: str, key: str) -> int:
+    try:
+        return int(p)
+    except ValueError:
+        raise ConfigError(f"--set {key}: {p!r} is not a list index") from None
+
+
+class _Section:
+    """One TOML table being read: typed getters, then ``done()`` rejects unknown keys."""
+
+    def __init__(self, data: Any, path: str):
+        if not isinstance(data, dict):
+            raise ConfigError(f"{path or 'config'} must be a table, got {type(data).__name__}")
+        self.data, self.path, self.used = data, path, set()
+
+    def _key(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def value(self, key, default=_REQUIRED):
+        self.used.add(key)
+        if key not in self.data:
+            if default is _REQUIRED:
+                raise ConfigError(f"missing key {self._key(key)}")
+            return default
+        return self.data[key]
+
+    def num(self, key, default=_REQUIRED, check=None, accepted=""):
+        v = self.value(key, default)
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ConfigError(f"{self._key(key)} must be a number, got {v!r}")
+        if not math.isfinite(v) or (check is not None and not check(v)):
+            raise ConfigError(f"{self._key(key)} = {v!r} is out of range (accepted: {accepted})")
+        return float(v)
+
+    def integer(self, key, default=_REQUIRED, check=None, accepted=""):
+        v = self.value(key, default)
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ConfigError(f"{self._key(key)} must be an integer, got {v!r}")
+        if check is not None and not check(v):
+            raise ConfigError(f"{self._key(key)} = {v!r} is out of range (accepted: {accepted})")
+        return v
+
+    def boolean(self, key, default=_REQUIRED):
+        v = self.value(key, default)
+        if not isinstance(v, bool):
+            raise ConfigError(f"{self._key(key)} must be true or false, got {v!r}")
+        return v
+
+    def string(self, key, default=_REQUIRED, choices=None):
+        v = self.value(key, default)
+        if not isinstance(v, str):
+            raise ConfigError(f"{self._key(key)} must be a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise ConfigError(f"{self._key(key)} = {v!r} is not one of: {', '.join(choices)}")
+        return v
+
+    def num_list(self, key, default=_REQUIRED):
+        v = self.value(key, default)
+        if not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            raise ConfigError(f"{self._key(key)} must be a list of numbers, got {v!r}")
+        return [float(x) for x in v]
+
+    def int_list(self, key, default=_REQUIRED):
+        v = self.value(key, default)
+        if not isinstance(v, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in v):
+            raise ConfigError(f"{self._key(key)} must be a list of integers, got {v!r}")
+        return list(v)
+
+    def table(self, key, default=_REQUIRED) -> "_Section":
+        return _Section(self.value(key, default), self._key(key))
+
+    def array(self, key, default=_REQUIRED) -> list:
+        v = self.value(key, default)
+        if not isinstance(v, list):
+            raise ConfigError(f"{self._key(key)} must be an array of tables ([[{key}]])")
+        return v
+
+    def done(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise ConfigError(f"unknown key {self._key(unknown[0])} (accepted here: {', '.join(sorted(self.used))})")

@@ -1,0 +1,87 @@
+"""Defect drop geometry and roughness against closed-form geometry and the model notes."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rotorfault.generator.physics.faults import (
+    LocalDefect, flat_defect_drop, ring_defect_drop, roughness_profile,
+)
+from rotorfault.generator.rig import BearingGeometry
+
+PAPER = BearingGeometry.from_raceway_radii(8, 14.55e-3, 19.98e-3, 2e-6)
+RB = PAPER.ball_radius
+RO, RI = PAPER.outer_raceway_radius, PAPER.inner_raceway_radius
+NONE = np.zeros(0)
+
+
+def _peak(ring, outer, length, depth=1e-3, edge=0.0):
+    half = math.asin(length / (2 * ring))
+    return max(ring_defect_drop(p, half, ring, RB, edge, depth, outer, NONE, 0, 0)
+               for p in np.linspace(-half, half, 2001))
+
+
+def test_sharp_edge_drop_matches_closed_form_chord_geometry():
+    # A ball resting on the two sharp ends of a chord L of a circle of radius R:
+    # outer race  l = R cos(ts) - sqrt(rb^2 - R^2 sin^2 ts), drop = l - (R - rb)
+    # inner race  l = R cos(ts) + sqrt(rb^2 - R^2 sin^2 ts), drop = (R + rb) - l
+    for L in (0.15e-3, 0.3e-3, 1.0e-3):
+        ts = math.asin(L / (2 * RO))
+        exact_o = RO * math.cos(ts) - math.sqrt(RB**2 - (RO * math.sin(ts)) ** 2) - (RO - RB)
+        ts = math.asin(L / (2 * RI))
+        exact_i = (RI + RB) - RI * math.cos(ts) - math.sqrt(RB**2 - (RI * math.sin(ts)) ** 2)
+        assert _peak(RO, True, L) == pytest.approx(exact_o, rel=1e-6)
+        assert _peak(RI, False, L) == pytest.approx(exact_i, rel=1e-6)
+
+
+def test_table3_defects_give_the_micrometre_drops_of_the_notes():
+    # MODEL_NOTES: 0.9 / 3.5 um (outer) and 1.2 / 4.8 um (inner) for 0.15 / 0.3 mm.
+    # Sharp edges give 4.92 um for the 0.3 mm inner case (closed form above); the notes'
+    # 4.8 um is matched within 3 %, as docs/MODEL.md records.
+    assert _peak(RO, True, 0.15e-3) == pytest.approx(0.9e-6, abs=0.06e-6)
+    assert _peak(RO, True, 0.30e-3) == pytest.approx(3.5e-6, abs=0.1e-6)
+    assert _peak(RI, False, 0.15e-3) == pytest.approx(1.2e-6, abs=0.06e-6)
+    assert _peak(RI, False, 0.30e-3) == pytest.approx(4.8e-6, rel=0.03)
+
+
+def test_drop_is_capped_by_depth_and_zero_outside():
+    L, H = 3e-3, 20e-6  # long and shallow: the ball reaches the bottom
+    half = math.asin(L / (2 * RO))
+    assert _peak(RO, True, L, depth=H) == pytest.approx(H)
+    assert ring_defect_drop(1.01 * half, half, RO, RB, 0.0, H, True, NONE, 0, 0) == 0.0
+    assert ring_defect_drop(-1.01 * half, half, RO, RB, 0.0, H, True, NONE, 0, 0) == 0.0
+
+
+def test_rounded_edges_soften_entry():
+    L = 1e-3
+    half = math.asin(L / (2 * RO))
+    near_edge = -half + 0.05 * half
+    sharp = ring_defect_drop(near_edge, half, RO, RB, 0.0, 1e-3, True, NONE, 0, 0)
+    round_ = ring_defect_drop(near_edge, half, RO, RB, 0.2e-3, 1e-3, True, NONE, 0, 0)
+    assert 0 <= round_ < sharp
+
+
+def test_flat_equivalent_agrees_with_exact_ring_geometry():
+    # The ball-defect model uses the relative-curvature (flat-equivalent) form; on a
+    # raceway defect it must agree with the exact ring geometry to second order.
+    L = 0.5e-3
+    r_eq_out = 1 / (1 / RB - 1 / RO)
+    r_eq_in = 1 / (1 / RB + 1 / RI)
+    flat_o = flat_defect_drop(0.0, L / 2, r_eq_out, 0.0, 1e-3, NONE, 0, 0)
+    flat_i = flat_defect_drop(0.0, L / 2, r_eq_in, 0.0, 1e-3, NONE, 0, 0)
+    assert flat_o == pytest.approx(_peak(RO, True, L), rel=0.01)
+    assert flat_i == pytest.approx(_peak(RI, False, L), rel=0.01)
+
+
+def test_roughness_is_seeded_zero_mean_and_has_the_requested_rms():
+    d = LocalDefect("outer", 0, 2e-3, 50e-6, roughness_rms=2e-6, roughness_correlation=0.1e-3)
+    a = roughness_profile(d, np.random.default_rng(7))
+    b = roughness_profile(d, np.random.default_rng(7))
+    c = roughness_profile(d, np.random.default_rng(8))
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+    assert a.std() == pytest.approx(2e-6, rel=1e-6)
+    assert abs(a.mean()) < 1e-12
+    # Gaussian filtering correlates neighbours: lag-1 autocorrelation close to 1
+    assert np.corrcoef(a[:-1], a[1:])[0, 1] > 0.9

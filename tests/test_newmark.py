@@ -1,0 +1,51 @@
+"""Newmark-beta integrator against analytic free vibration."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rotorfault.generator.physics.assembly import LinearSystem
+from rotorfault.generator.physics.bearing import RingTilt, build_bearing_arrays
+from rotorfault.generator.physics.solver import N_HARMONICS, Loads, integrate
+from rotorfault.generator.rig import BearingGeometry
+
+
+def _two_dof_system():
+    m1, m2, k1, k2 = 2.0, 1.0, 4e6, 1e6
+    M = np.diag([m1, m2])
+    K = np.array([[k1 + k2, -k2], [-k2, k2]])
+    z = np.zeros((2, 2))
+    # one "bearing" whose contact never closes (huge clearance): a purely linear run
+    coupling = np.array([[1.0, 0.0], [0.0, 1.0]])
+    sys_ = LinearSystem(M, K, z, z, coupling, np.zeros(2), np.array([[0, 1, -1, -1]]), np.array([[0, 1]]))
+    geom = BearingGeometry(8, 40e-3, 100e-3, radial_clearance=1.5e-3)
+    arrays = build_bearing_arrays([geom], [RingTilt()], [], 1.0, np.random.default_rng(0))
+    loads = Loads(np.zeros(2), np.zeros((N_HARMONICS, 2)), np.zeros((N_HARMONICS, 2)))
+    return sys_, arrays, loads
+
+
+def test_undamped_free_vibration_conserves_energy_and_period():
+    sys_, arrays, loads = _two_dof_system()
+    w2, phi = np.linalg.eig(np.linalg.solve(sys_.M, sys_.K))
+    w = np.sqrt(w2.real)
+    mode = phi[:, np.argmin(w)].real
+    omega = w.min()
+    period = 2 * math.pi / omega
+    dt = period / 200
+    q0 = 1e-5 * mode / np.abs(mode).max()
+    n = 10_000
+    tr = integrate(sys_, loads, arrays, 1.0, dt, n, np.array([0]), np.array([0, 1]), q0=q0)
+    q, v, _ = tr.final_state
+    e0 = 0.5 * q0 @ sys_.K @ q0
+    e1 = 0.5 * q @ sys_.K @ q + 0.5 * v @ sys_.M @ v
+    assert abs(e1 - e0) / e0 < 1e-6
+    # period from upward zero crossings of the first DOF (single-mode motion)
+    x = tr.displacement[:, 0]
+    t = tr.t
+    up = np.where((x[:-1] < 0) & (x[1:] >= 0))[0]
+    tc = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])
+    measured = np.mean(np.diff(tc))
+    # trapezoidal rule: period elongation (omega dt)^2 / 12 = 8e-5 here
+    assert measured == pytest.approx(period * (1 + (omega * dt) ** 2 / 12), rel=2e-5)
+    assert measured == pytest.approx(period, rel=2e-4)
