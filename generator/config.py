@@ -93,10 +93,13 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 def resolve_config(path: str | Path, overrides: list[str] = ()) -> dict:
     """Read a simulation config, inline its rig preset, apply overrides: the resolved dict."""
     data = load_toml(path)
+    overrides = list(overrides)
+    whole_rig = [o for o in overrides if o.split("=", 1)[0].strip() == "rig"]
+    data = apply_overrides(data, whole_rig)  # swapping the rig comes before its own keys
     if "rig" not in data:
         raise ConfigError(f"{path}: missing key 'rig' (a preset: {', '.join(rig_presets())}, a path, or a table)")
     data["rig"] = resolve_rig(data["rig"], Path(path).parent)
-    return apply_overrides(data, list(overrides))
+    return apply_overrides(data, [o for o in overrides if o not in whole_rig])
 
 
 def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:

@@ -134,9 +134,20 @@ class Record:
     meta: dict[str, float | str | int] = field(default_factory=dict)
 
 
-def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
-    """Simulate ``spec``; every random draw (roughness) comes from ``seed``."""
-    rng = np.random.default_rng(seed)
+@dataclass(frozen=True)
+class Model:
+    """Everything the integrators need for one spec: system, loads, bearings, output DOFs."""
+
+    system: object  # LinearSystem (reduced or full)
+    loads: object  # Loads, full DOFs
+    bearings: object  # BearingArrays
+    omega: float  # rad/s
+    acc_dofs: np.ndarray  # housing (x, y) per bearing
+    disp_dofs: np.ndarray  # journal (x, y) per bearing
+
+
+def build_model(spec: SimulationSpec, rng: np.random.Generator) -> Model:
+    """Assemble, reduce and pack ``spec``; roughness draws come from ``rng``."""
     rig, op, sv = spec.rig, spec.operating, spec.solver
     full = assemble(rig.rotor)
     loads = build_loads(
@@ -145,13 +156,20 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
         rig.unbalance, spec.faults.misalignment if op.torque > 0 else None, op.gravity,
     )
     system = full
+    nodes = list(rig.rotor.bearing_nodes)
     if sv.modal_cutoff > 0:
-        boundary = np.concatenate([full.shaft_node_dofs[list(rig.rotor.bearing_nodes), :2].ravel(),
-                                   full.housing_dofs.ravel()])
+        boundary = np.concatenate([full.shaft_node_dofs[nodes, :2].ravel(), full.housing_dofs.ravel()])
         system = craig_bampton(full, boundary, sv.modal_cutoff)
     tilts = spec.faults.tilts or tuple(RingTilt() for _ in rig.bearings)
     arrays = build_bearing_arrays(rig.bearings, tilts, spec.faults.defects, op.speed, rng)
+    return Model(system, loads, arrays, op.speed, system.housing_dofs.ravel(),
+                 system.shaft_node_dofs[nodes, :2].ravel())
 
+
+def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
+    """Simulate ``spec``; every random draw (roughness) comes from ``seed``."""
+    rig, op, sv = spec.rig, spec.operating, spec.solver
+    model = build_model(spec, np.random.default_rng(seed))
     m = sv.oversample
     dt = 1.0 / (sv.fs * m)
     n_out = int(round(sv.duration * sv.fs))
@@ -159,11 +177,9 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
     tail = 64  # output samples simulated past the end and dropped (filter edge)
     n_steps = (n_skip + n_out + tail) * m
     nodes = list(rig.rotor.bearing_nodes)
-    acc_dofs = system.housing_dofs.ravel()
-    disp_dofs = system.shaft_node_dofs[nodes, :2].ravel()
     try:
-        traj = integrate(system, loads, arrays, op.speed, dt, n_steps, acc_dofs, disp_dofs,
-                         newton_tol=sv.newton_tol)
+        traj = integrate(model.system, model.loads, model.bearings, op.speed, dt, n_steps,
+                         model.acc_dofs, model.disp_dofs, newton_tol=sv.newton_tol)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None
 

@@ -144,11 +144,17 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
     for b in range(nb):
         n = int(bearing[b, 0])
         cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        cc, sc = math.cos(cage), math.sin(cage)
+        cp, sp = math.cos(two_pi / n), math.sin(two_pi / n)
         for j in range(n):
-            th = cage + two_pi * j / n
-            cos_t[b, j] = math.cos(th)
-            sin_t[b, j] = math.sin(th)
+            # ball j at cage + 2 pi j / n (eq. 16): rotate ball j-1 by the pitch angle
+            if j == 0:
+                cos_t[b, j], sin_t[b, j] = cc, sc
+            else:
+                cos_t[b, j] = cos_t[b, j - 1] * cp - sin_t[b, j - 1] * sp
+                sin_t[b, j] = sin_t[b, j - 1] * cp + cos_t[b, j - 1] * sp
             if bearing[b, 6] != 0.0:
+                th = cage + two_pi * j / n
                 x = (th % two_pi) * (ntab / two_pi)
                 i0 = int(x)
                 w = x - i0
@@ -175,8 +181,12 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
                                           defect[k, 10], defect[k, 5], defect[k, 6], rough, rs, rc)
             continue
         centre = defect[k, 2] + defect[k, 7] * t  # fixed (outer) or rotating (inner, eq. 31)
+        psi0 = wrap_angle(cage - centre)
+        pitch = two_pi / n
         for j in range(n):
-            psi = wrap_angle(cage + two_pi * j / n - centre)
+            psi = psi0 + pitch * j
+            if psi >= math.pi:
+                psi -= two_pi
             gap[b, j] += ring_defect_drop(psi, defect[k, 3], defect[k, 4], defect[k, 13],
                                           defect[k, 5], defect[k, 6], kind == 0, rough, rs, rc)
 

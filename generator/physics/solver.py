@@ -107,6 +107,9 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     g0 = Keff_inv @ system.dof_vector(loads.constant)
     gc = np.array([Keff_inv @ system.dof_vector(c) for c in loads.cosine])
     gs = np.array([Keff_inv @ system.dof_vector(s) for s in loads.sine])
+    active = [k for k in range(N_HARMONICS) if np.any(loads.cosine[k]) or np.any(loads.sine[k])]
+    n_active = max(active) + 1 if active else 0  # skip harmonics that carry no load
+    gc, gs = np.ascontiguousarray(gc[:n_active]), np.ascontiguousarray(gs[:n_active])
     W = Keff_inv @ P
     S = P.T @ W
     q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
@@ -134,6 +137,16 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
     return Trajectory(dt * np.arange(1, n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a))
+
+
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _matvec_add(A, x, out):
+    """out += A @ x; reassociation lets the compiler vectorise this hot product (~5x)."""
+    for i in range(A.shape[0]):
+        s = 0.0
+        for k in range(A.shape[1]):
+            s += A[i, k] * x[k]
+        out[i] += s
 
 
 @njit(cache=True)
@@ -179,6 +192,8 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
     jac = np.zeros((m, m))
     qmax = np.zeros(nb)
     qlin = np.zeros(n)
+    Bz = np.hstack((Bu, Bv, Ba))  # one contiguous (n, 3n) product with z = (q, v, a)
+    z = np.zeros(3 * n)
     rlin = np.zeros(m)
     r = np.zeros(m)
     A = np.zeros((m, m))
@@ -201,11 +216,9 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
             sh = math.sin((h + 1) * omega * t)
             for i in range(n):
                 qlin[i] += ch * gc[h, i] + sh * gs[h, i]
-        for i in range(n):
-            s = qlin[i]
-            for k in range(n):
-                s += Bu[i, k] * q[k] + Bv[i, k] * v[k] + Ba[i, k] * a[k]
-            qlin[i] = s
+        for k in range(n):
+            z[k], z[n + k], z[2 * n + k] = q[k], v[k], a[k]
+        _matvec_add(Bz, z, qlin)
         for i in range(m):
             s = 0.0
             for k in range(n):

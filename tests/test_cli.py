@@ -1,0 +1,71 @@
+"""The simulate command: storage contract, overrides, and refusal of bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+CONTRACT = ["fs_hz", "rpm", "shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "label", "seed"]
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True)
+
+
+def test_simulate_writes_one_row_with_the_contract(tmp_path):
+    out = tmp_path / "rec.parquet"
+    r = _run("simulate", "configs/examples/inner_outer.toml", "--out", str(out), "--duration", "0.2",
+             "--seed", "3", "--set", "operating.rpm=1500")
+    assert r.returncode == 0, r.stderr
+    t = pq.read_table(out)
+    assert t.num_rows == 1
+    for ch in ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y"):
+        assert str(t.schema.field(ch).type) == "list<element: float>"
+        assert len(t.column(ch)[0]) == int(0.2 * 25600)
+    for c in CONTRACT:
+        assert c in t.column_names
+    row = t.to_pylist()[0]
+    assert row["label"] == "inner+outer" and row["seed"] == 3 and row["rpm"] == 1500
+    assert row["bpfo_hz"] == pytest.approx(3.5848 * 25.0, rel=1e-4)  # 6205 BPFO order x 25 Hz
+    assert row["inner_defect_length_m"] == pytest.approx(1e-3)
+    config = json.loads(t.schema.metadata[b"rotorfault.config"])
+    assert config["operating"]["rpm"] == 1500
+    assert config["rig"]["bearing"]["n_balls"] == 9  # preset resolved inline
+
+
+def test_any_output_rate_works(tmp_path):
+    out = tmp_path / "r12k.parquet"
+    r = _run("simulate", "configs/examples/outer.toml", "--out", str(out), "--duration", "0.1",
+             "--set", "measurement.fs_hz=12000")
+    assert r.returncode == 0, r.stderr
+    t = pq.read_table(out)
+    assert t.column("fs_hz")[0].as_py() == 12000
+    assert len(t.column("b1_housing_y")[0]) == 1200
+    assert np.isfinite(np.asarray(t.column("b1_housing_y")[0].as_py())).all()
+
+
+@pytest.mark.parametrize("override, message", [
+    ("operating.rpmm=100", "unknown key operating.rpmm"),
+    ("operating.rpm='fast'", "operating.rpm must be a number"),
+    ("operating.radial_load_n=20000", "operating.radial_load_n"),
+    ("defects.0.kind='cage'", "defects[0].kind"),
+    ("rig.bearing.inner_conformity=0.45", "rig.bearing.inner_conformity"),
+    ("rig.shaft.bearing_nodes=[1, 40]", "bearing_nodes"),
+    ("rig='no_such_rig'", "neither a preset"),
+])
+def test_bad_config_is_refused_naming_the_key_and_writes_nothing(tmp_path, override, message):
+    out = tmp_path / "bad.parquet"
+    r = _run("simulate", "configs/examples/outer.toml", "--out", str(out), "--set", override)
+    assert r.returncode == 2
+    assert message in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_output_path_is_refused(tmp_path):
+    r = _run("simulate", "configs/examples/outer.toml", "--out", str(tmp_path / "x.csv"))
+    assert r.returncode == 2 and ".parquet" in r.stderr
+    r = _run("simulate", "configs/examples/missing.toml", "--out", str(tmp_path / "x.parquet"))
+    assert r.returncode == 2 and "not found" in r.stderr

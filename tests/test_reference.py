@@ -1,0 +1,71 @@
+"""The fast solver against an independent integration of the same equations.
+
+scipy's LSODA (rtol 1e-8) integrates the first-order form of the same model; the
+Newmark solution must converge onto it at second order as the step shrinks, and
+agree with it within 1 % RMS at a fine step. The reduced (Craig-Bampton) model must
+agree with the full FE model.
+"""
+
+import numpy as np
+import pytest
+
+from rotorfault.generator.config import parse_simulation, resolve_config
+from rotorfault.generator.physics.reference import solve_reference
+from rotorfault.generator.physics.solver import integrate, static_equilibrium
+from rotorfault.generator.simulate import build_model, simulate
+
+FS = 25600.0
+T = 0.01  # s: short, impacts included (outer defect, 1800 rpm)
+
+
+@pytest.fixture(scope="module")
+def outer_case():
+    spec, seed = parse_simulation(resolve_config("configs/examples/outer.toml"))
+    m = build_model(spec, np.random.default_rng(seed))
+    q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
+    t_out = np.arange(1, int(T * FS) + 1) / FS
+    ref, _, _ = solve_reference(m.system, m.loads, m.bearings, m.omega, q0, t_out,
+                                m.acc_dofs, m.disp_dofs, rtol=1e-8)
+    return m, q0, ref
+
+
+def _newmark(m, q0, oversample):
+    n = int(T * FS) * oversample
+    tr = integrate(m.system, m.loads, m.bearings, m.omega, 1 / (FS * oversample), n,
+                   m.acc_dofs, m.disp_dofs, q0=q0)
+    return tr.acceleration[oversample - 1::oversample]
+
+
+def _rel_rms(a, b):
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b**2)))
+
+
+def test_newmark_matches_solve_ivp_within_1_percent(outer_case):
+    m, q0, ref = outer_case
+    acc = _newmark(m, q0, 16)
+    ch = 1  # bearing 1 housing, vertical
+    assert _rel_rms(acc[:, ch], ref[:, ch]) < 0.01
+    # at the production step (x8) the RMS level (what a diagnoser sees) agrees to 1 %
+    acc8 = _newmark(m, q0, 8)
+    assert acc8[:, ch].std() == pytest.approx(ref[:, ch].std(), rel=0.01)
+
+
+def test_time_step_convergence_is_second_order(outer_case):
+    m, q0, ref = outer_case
+    errs = [_rel_rms(_newmark(m, q0, k)[:, 1], ref[:, 1]) for k in (4, 8, 16)]
+    assert errs[0] > errs[1] > errs[2]
+    for coarse, fine in zip(errs, errs[1:]):
+        assert 3.0 < coarse / fine < 5.0  # halving dt divides the error by ~4
+
+
+def test_reduced_model_agrees_with_full_model():
+    spec, seed = parse_simulation(resolve_config(
+        "configs/examples/inner.toml", ["measurement.duration_s=0.1", "measurement.transient_s=0.05"]))
+    reduced = simulate(spec, seed)
+    spec_full, _ = parse_simulation(resolve_config(
+        "configs/examples/inner.toml",
+        ["measurement.duration_s=0.1", "measurement.transient_s=0.05", "solver.modal_cutoff_hz=0"]))
+    full = simulate(spec_full, seed)
+    for ch in ("b1_housing_y", "b1_shaft_y"):
+        a, b = reduced.channels[ch], full.channels[ch]
+        assert a.std() == pytest.approx(b.std(), rel=0.01)
