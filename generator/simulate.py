@@ -201,7 +201,7 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
             "label": spec.faults.label, "seed": int(seed),
             "internal_rate_hz": float(sv.fs * m), "newton_iterations_max": traj.newton_iterations_max}
     for b in range(len(nodes)):
-        meta[f"b{b + 1}_ball_load_peak_n"] = float(traj.ball_load_max[n_skip * m:, b].max())
+        meta[f"b{b + 1}_ball_load_peak_n"] = float(traj.ball_load_max[n_skip * m:(n_skip + n_out) * m, b].max())
     return Record(sv.fs, channels, meta)
 
 

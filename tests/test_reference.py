@@ -33,7 +33,7 @@ def _newmark(m, q0, oversample):
     n = int(T * FS) * oversample
     tr = integrate(m.system, m.loads, m.bearings, m.omega, 1 / (FS * oversample), n,
                    m.acc_dofs, m.disp_dofs, q0=q0)
-    return tr.acceleration[oversample - 1::oversample]
+    return tr.acceleration[oversample::oversample]
 
 
 def _rel_rms(a, b):

@@ -41,7 +41,7 @@ class Loads:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Recorded states at the internal rate: t (s), acc/disp at chosen DOFs, max ball load."""
+    """Recorded states at t = 0, dt, ..., n dt (s): acc/disp at chosen DOFs, max ball load."""
 
     t: np.ndarray
     acceleration: np.ndarray  # (n_steps, len(acc_dofs)) m/s^2
@@ -123,9 +123,11 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     contact_forces(P.T @ q, bearings.bearing, *states, f, jac, qmax)
     a = np.linalg.solve(M, system.dof_vector(loads.at(0.0, omega)) + P @ f - K @ q - Ct @ v)
 
-    acc = np.empty((n_steps, len(acc_dofs)))
-    disp = np.empty((n_steps, len(disp_dofs)))
-    qm = np.empty((n_steps, len(bearings.bearing)))
+    # row 0 is the initial state (t = 0), row k the state at t = k dt
+    acc = np.empty((n_steps + 1, len(acc_dofs)))
+    disp = np.empty((n_steps + 1, len(disp_dofs)))
+    qm = np.empty((n_steps + 1, len(bearings.bearing)))
+    acc[0], disp[0], qm[0] = a[acc_dofs], q[disp_dofs], qmax
     status = np.zeros(3)
     _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, np.ascontiguousarray(P.T),
                   bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos, bearings.defect,
@@ -136,7 +138,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
-    return Trajectory(dt * np.arange(1, n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a))
+    return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a))
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
@@ -277,9 +279,9 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
             status[0], status[1] = 3, step
             return
         for i in range(acc_dofs.shape[0]):
-            acc_out[step, i] = a[acc_dofs[i]]
+            acc_out[step + 1, i] = a[acc_dofs[i]]
         for i in range(disp_dofs.shape[0]):
-            disp_out[step, i] = q[disp_dofs[i]]
+            disp_out[step + 1, i] = q[disp_dofs[i]]
         for b in range(nb):
-            qmax_out[step, b] = qmax[b]
+            qmax_out[step + 1, b] = qmax[b]
     status[2] = worst + 1
