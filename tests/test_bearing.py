@@ -52,7 +52,7 @@ def test_stribeck_load_distribution_at_zero_clearance():
     arrays = build_bearing_arrays([geom], [RingTilt()], [], 1.0, np.random.default_rng(0))
     arrays.bearing[0, 5] = -math.pi / 2
     q, f, states = _static_ball_loads_arrays(arrays, geom, fr)
-    cos_t, sin_t = states[0][0, :9], states[1][0, :9]
+    sin_t = states[1][0, :9]
     # equilibrium: vertical components of the ball loads sum to the load
     assert np.sum(q * -sin_t[: len(q)]) == pytest.approx(fr, rel=1e-6)
     assert q.max() == pytest.approx(4.37 * fr / 9, rel=0.05)

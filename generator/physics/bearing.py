@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..rig import BearingGeometry
-from .faults import KIND_CODE, LocalDefect, flat_defect_drop, ring_defect_drop, roughness_profile, wrap_angle
+from .faults import KIND_CODE, flat_defect_drop, ring_defect_drop, roughness_profile, wrap_angle
 
 TILT_TABLE_SIZE = 4096  # samples of c'(theta), cos(alpha(theta)) over one turn
 

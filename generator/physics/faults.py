@@ -53,21 +53,6 @@ class LocalDefect:
             raise ValueError("defect edge radius and roughness must be >= 0")
 
 
-def ring_edge_drop_outer(phi: float, ring_radius: float, ball_radius: float, edge_radius: float) -> float:
-    """Drop (m) of a ball on an outer-race edge, ``phi`` rad inside the defect end.
-
-    Triangle O-O'-O_b (eq. 24): |OO'| = r_o + r, |O'O_b| = r + r_b, so the ball centre
-    is at l = B - A with B = (r_o + r) cos phi, A = sqrt((r + r_b)^2 - ((r_o + r) sin phi)^2)
-    (the printed A + B is a sign error) and the drop is l - (r_o - r_b).
-    """
-    return _edge_outer(phi, ring_radius, ball_radius, edge_radius)
-
-
-def ring_edge_drop_inner(phi: float, ring_radius: float, ball_radius: float, edge_radius: float) -> float:
-    """Drop (m) of a ball on an inner-race edge: (r_i + r_b) - (C + D), eqs. 32-34."""
-    return _edge_inner(phi, ring_radius, ball_radius, edge_radius)
-
-
 def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: int = 256) -> np.ndarray:
     """Bottom-height profile (m) across the defect length, eqs. 40-43.
 
@@ -99,6 +84,9 @@ def wrap_angle(a):
 
 @njit(cache=True)
 def _edge_outer(phi, ro, rb, re):
+    """Outer-race edge, ``phi`` rad inside the defect end: triangle O-O'-O_b (eq. 24),
+    |OO'| = r_o + r, |O'O_b| = r + r_b, ball centre at l = B - A (the printed A + B is a
+    sign error), drop = l - (r_o - r_b)."""
     a = (ro + re) * math.sin(phi)
     s = (re + rb) ** 2 - a * a
     if s < 0.0:
@@ -108,6 +96,7 @@ def _edge_outer(phi, ro, rb, re):
 
 @njit(cache=True)
 def _edge_inner(phi, ri, rb, re):
+    """Inner-race edge: ball centre at l = C + D (eqs. 32-34), drop = (r_i + r_b) - l."""
     a = (ri - re) * math.sin(phi)
     s = (re + rb) ** 2 - a * a
     if s < 0.0:
