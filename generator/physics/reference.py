@@ -55,7 +55,7 @@ def _rhs(t, y, n, omega, A, B, MP, Pt, f0, fc, fs, bearing, tilt_clearance, tilt
          cos_t, sin_t, gap, cos_a, f, jac, qmax):
     q = y[:n]
     v = y[n:]
-    r = Pt @ q
+    r = Pt @ np.ascontiguousarray(q)
     ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
     contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
     acc = A @ q + B @ v + MP @ f + f0
