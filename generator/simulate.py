@@ -87,7 +87,7 @@ class SolverSettings:
     duration: float = 1.0
     transient: float = 0.1
     min_internal_rate: float = 204800.0  # Hz; chosen by the convergence study (docs/MODEL.md)
-    modal_cutoff: float = 40000.0  # Hz; <= 0 disables the Craig-Bampton reduction
+    modal_cutoff: float | None = None  # Hz; None: 1.5 x output Nyquist; <= 0: full FE model
     newton_tol: float = 1e-12  # m
 
     def __post_init__(self) -> None:
@@ -97,6 +97,12 @@ class SolverSettings:
             raise ValueError("duration must be > 0 s and transient >= 0 s")
         if self.min_internal_rate < self.fs:
             raise ValueError("solver internal rate must be at least the output rate")
+
+    @property
+    def reduction_cutoff(self) -> float:
+        """Craig-Bampton cutoff (Hz): modes above 1.5 x the output Nyquist change the
+        decimated signal by < 0.05 % RMS (docs/MODEL.md), less than the time-step error."""
+        return 0.75 * self.fs if self.modal_cutoff is None else self.modal_cutoff
 
     @property
     def oversample(self) -> int:
@@ -157,9 +163,9 @@ def build_model(spec: SimulationSpec, rng: np.random.Generator) -> Model:
     )
     system = full
     nodes = list(rig.rotor.bearing_nodes)
-    if sv.modal_cutoff > 0:
+    if sv.reduction_cutoff > 0:
         boundary = np.concatenate([full.shaft_node_dofs[nodes, :2].ravel(), full.housing_dofs.ravel()])
-        system = craig_bampton(full, boundary, sv.modal_cutoff)
+        system = craig_bampton(full, boundary, sv.reduction_cutoff)
     tilts = spec.faults.tilts or tuple(RingTilt() for _ in rig.bearings)
     arrays = build_bearing_arrays(rig.bearings, tilts, spec.faults.defects, op.speed, rng)
     return Model(system, loads, arrays, op.speed, system.housing_dofs.ravel(),

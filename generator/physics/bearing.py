@@ -74,7 +74,7 @@ def tilt_contact_geometry(geom: BearingGeometry, tilt: RingTilt, theta: np.ndarr
 class BearingArrays:
     """Flat numeric description of all bearings and defects for the compiled kernel."""
 
-    bearing: np.ndarray  # (nb, 8) float, see BEARING_* columns
+    bearing: np.ndarray  # (nb, 10) float, see B_* columns
     tilt_clearance: np.ndarray  # (nb, TILT_TABLE_SIZE) m
     tilt_cos: np.ndarray  # (nb, TILT_TABLE_SIZE)
     defect: np.ndarray  # (nd, 14) float, see DEFECT_* columns
@@ -83,7 +83,7 @@ class BearingArrays:
 
 
 # bearing columns
-B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL = range(8)
+B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL, B_COS_PITCH, B_SIN_PITCH = range(10)
 # defect columns
 (D_KIND, D_BEARING, D_ANGLE, D_HALF, D_RING, D_EDGE, D_DEPTH, D_RATE, D_BALL,
  D_REQ_OUT, D_REQ_IN, D_RSTART, D_RCOUNT, D_RBALL) = range(14)
@@ -92,13 +92,14 @@ B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL = range(8)
 def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
     """Pack bearings (geometry, tilt) and defects at shaft speed ``omega`` (rad/s)."""
     nb = len(geoms)
-    bearing = np.zeros((nb, 8))
+    bearing = np.zeros((nb, 10))
     tc = np.zeros((nb, TILT_TABLE_SIZE))
     tcos = np.ones((nb, TILT_TABLE_SIZE))
     grid = np.arange(TILT_TABLE_SIZE) * (2 * math.pi / TILT_TABLE_SIZE)
     for b, (g, t) in enumerate(zip(geoms, tilts)):
         bearing[b] = [g.n_balls, g.hertz_constant, g.hertz_exponent, g.cage_ratio(),
-                      g.radial_clearance, 0.0, float(t.any), g.ball_radius]
+                      g.radial_clearance, 0.0, float(t.any), g.ball_radius,
+                      math.cos(2 * math.pi / g.n_balls), math.sin(2 * math.pi / g.n_balls)]
         alpha, clr = tilt_contact_geometry(g, t, grid)
         tc[b], tcos[b] = clr, np.cos(alpha)
     rows, rough = [], [np.zeros(0)]
@@ -139,13 +140,28 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
                 cos_t, sin_t, gap, cos_a):
     """Fill per-ball direction, gap (clearance + drops, m) and cos(alpha) at time t (s)."""
     nb = bearing.shape[0]
+    cage_c = np.empty(nb)
+    cage_s = np.empty(nb)
+    for b in range(nb):
+        cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
+    ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_cos, defect, rough,
+                        cos_t, sin_t, gap, cos_a)
+
+
+@njit(cache=True)
+def ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_cos, defect, rough,
+                        cos_t, sin_t, gap, cos_a):
+    """``ball_states`` given cos/sin of each bearing's cage angle at t (the solver
+    advances them by an exact rotation per step instead of evaluating trig)."""
+    nb = bearing.shape[0]
     ntab = tilt_clearance.shape[1]
     two_pi = 2.0 * math.pi
     for b in range(nb):
         n = int(bearing[b, 0])
         cage = bearing[b, 3] * omega * t + bearing[b, 5]
-        cc, sc = math.cos(cage), math.sin(cage)
-        cp, sp = math.cos(two_pi / n), math.sin(two_pi / n)
+        cc, sc = cage_c[b], cage_s[b]
+        cp, sp = bearing[b, 8], bearing[b, 9]  # cos, sin of the ball pitch angle
         for j in range(n):
             # ball j at cage + 2 pi j / n (eq. 16): rotate ball j-1 by the pitch angle
             if j == 0:
@@ -183,6 +199,13 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
         centre = defect[k, 2] + defect[k, 7] * t  # fixed (outer) or rotating (inner, eq. 31)
         psi0 = wrap_angle(cage - centre)
         pitch = two_pi / n
+        if defect[k, 3] < 0.5 * pitch:
+            # shorter than the ball spacing: only the ball nearest the defect can be in it
+            j = int(round(-psi0 / pitch)) % n
+            psi = wrap_angle(psi0 + pitch * j)
+            gap[b, j] += ring_defect_drop(psi, defect[k, 3], defect[k, 4], defect[k, 13],
+                                          defect[k, 5], defect[k, 6], kind == 0, rough, rs, rc)
+            continue
         for j in range(n):
             psi = psi0 + pitch * j
             if psi >= math.pi:

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import BearingArrays, allocate_ball_states, ball_states, contact_forces
+from .bearing import BearingArrays, allocate_ball_states, ball_states, ball_states_rotated, contact_forces
 
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
 N_HARMONICS = 4
@@ -93,7 +93,15 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
               dt: float, n_steps: int, acc_dofs: np.ndarray, disp_dofs: np.ndarray,
               q0: np.ndarray | None = None, newton_tol: float = 1e-12,
               max_newton: int = 30, runaway: float = 0.01) -> Trajectory:
-    """Integrate ``n_steps`` of ``dt`` s from static equilibrium (or ``q0``), at rest."""
+    """Integrate ``n_steps`` of ``dt`` s from static equilibrium (or ``q0``), at rest.
+
+    Newmark enforces the equation of motion at every step, so a_n = M^-1 (u_n - C_t v_n - K q_n)
+    with u = F + P f, and the recursion needs only (q, v):
+    q_{n+1} = K_eff^-1 (u_{n+1} + A_a M^-1 u_n) + B_q q_n + B_v v_n, and for gamma = 1/2,
+    beta = 1/4, v_{n+1} = 2 (q_{n+1} - q_n)/dt - v_n. Accelerations are carried only at
+    the recorded DOFs. Exactly the standard algorithm, with an n x 2n product per step.
+    """
+    assert GAMMA == 0.5 and BETA == 0.25  # the velocity update below is specific to them
     M, K = system.M, system.K
     Ct = system.C + omega * system.G
     P = system.coupling
@@ -101,16 +109,24 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     a2, a3 = 1.0 / (BETA * dt), 1.0 / (2 * BETA) - 1.0
     a4, a5 = GAMMA / BETA - 1.0, dt / 2.0 * (GAMMA / BETA - 2.0)
     Keff_inv = np.linalg.inv(K + a0 * M + a1 * Ct)
-    Bu = Keff_inv @ (a0 * M + a1 * Ct)
-    Bv = Keff_inv @ (a2 * M + a4 * Ct)
-    Ba = Keff_inv @ (a3 * M + a5 * Ct)
-    g0 = Keff_inv @ system.dof_vector(loads.constant)
-    gc = np.array([Keff_inv @ system.dof_vector(c) for c in loads.cosine])
-    gs = np.array([Keff_inv @ system.dof_vector(s) for s in loads.sine])
+    Aa_Minv = np.linalg.solve(M.T, (a3 * M + a5 * Ct).T).T  # A_a M^-1
+    E = Keff_inv @ Aa_Minv  # maps u_n into q_{n+1}
+    Bqv = np.hstack([Keff_inv @ (a0 * M + a1 * Ct - Aa_Minv @ K),
+                     Keff_inv @ (a2 * M + a4 * Ct - Aa_Minv @ Ct)])
     active = [k for k in range(N_HARMONICS) if np.any(loads.cosine[k]) or np.any(loads.sine[k])]
     n_active = max(active) + 1 if active else 0  # skip harmonics that carry no load
-    gc, gs = np.ascontiguousarray(gc[:n_active]), np.ascontiguousarray(gs[:n_active])
-    W = Keff_inv @ P
+
+    def proj(mat, vecs):
+        out = np.zeros((len(vecs), mat.shape[0]))
+        for i, x in enumerate(vecs):
+            out[i] = mat @ system.dof_vector(x)
+        return out
+
+    f0 = system.dof_vector(loads.constant)
+    g0 = (Keff_inv + E) @ f0
+    gc, gs = proj(Keff_inv, loads.cosine[:n_active]), proj(Keff_inv, loads.sine[:n_active])
+    ec, es = proj(E, loads.cosine[:n_active]), proj(E, loads.sine[:n_active])
+    W, W_prev = Keff_inv @ P, E @ P
     S = P.T @ W
     q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
     v = np.zeros_like(q)
@@ -123,22 +139,38 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     contact_forces(P.T @ q, bearings.bearing, *states, f, jac, qmax)
     a = np.linalg.solve(M, system.dof_vector(loads.at(0.0, omega)) + P @ f - K @ q - Ct @ v)
 
+    acc_dofs = np.asarray(acc_dofs, np.int64)
+    disp_dofs = np.asarray(disp_dofs, np.int64)
     # row 0 is the initial state (t = 0), row k the state at t = k dt
     acc = np.empty((n_steps + 1, len(acc_dofs)))
     disp = np.empty((n_steps + 1, len(disp_dofs)))
     qm = np.empty((n_steps + 1, len(bearings.bearing)))
     acc[0], disp[0], qm[0] = a[acc_dofs], q[disp_dofs], qmax
     status = np.zeros(3)
-    _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, np.ascontiguousarray(P.T),
-                  bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos, bearings.defect,
-                  bearings.rough, bearings.max_balls, np.asarray(acc_dofs, np.int64),
-                  np.asarray(disp_dofs, np.int64), acc, disp, qm, a0, a2, a3, dt * (1 - GAMMA),
-                  dt * GAMMA, newton_tol, max_newton, runaway, status)
+    a_rec = a[acc_dofs].copy()
+    _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S,
+                  np.ascontiguousarray(P.T), bearings.bearing, bearings.tilt_clearance,
+                  bearings.tilt_cos, bearings.defect, bearings.rough, bearings.max_balls,
+                  acc_dofs, disp_dofs, acc, disp, qm, a0, a2, a3, newton_tol, max_newton,
+                  runaway, status)
     if status[0] != 0:
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
-    return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a))
+    a_final = np.linalg.solve(M, system.dof_vector(loads.at(n_steps * dt, omega)) + P @ f_last(
+        q, P, bearings, omega, n_steps * dt) - K @ q - Ct @ v)
+    return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a_final))
+
+
+def f_last(q, P, bearings, omega, t):
+    """Contact force on the journals at state q and time t (N)."""
+    states = allocate_ball_states(bearings)
+    ball_states(t, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
+                bearings.defect, bearings.rough, *states)
+    m = P.shape[1]
+    f = np.zeros(m)
+    contact_forces(P.T @ q, bearings.bearing, *states, f, np.zeros((m, m)), np.zeros(len(bearings.bearing)))
+    return f
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
@@ -177,11 +209,11 @@ def _solve_small(A, b):
     return b
 
 
-@njit(cache=True)
-def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
+@njit(cache=True, fastmath={"reassoc", "contract"})
+def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
                   bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
-                  a0, a2, a3, dtg1, dtg, tol, max_newton, runaway, status):
+                  a0, a2, a3, tol, max_newton, runaway, status):
     n = q.shape[0]
     m = Pt.shape[0]
     nb = bearing.shape[0]
@@ -191,16 +223,15 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
     gap = np.zeros((nb, max_balls))
     cos_a = np.ones((nb, max_balls))
     f = np.zeros(m)
+    f_prev = np.zeros(m)
     jac = np.zeros((m, m))
     qmax = np.zeros(nb)
     qlin = np.zeros(n)
-    Bz = np.hstack((Bu, Bv, Ba))  # one contiguous (n, 3n) product with z = (q, v, a)
-    z = np.zeros(3 * n)
+    z = np.zeros(2 * n)
     rlin = np.zeros(m)
     r = np.zeros(m)
     A = np.zeros((m, m))
     g = np.zeros(m)
-    # predictor for Newton: previous step's force
     for i in range(m):
         s = 0.0
         for k in range(n):
@@ -209,18 +240,51 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
     ball_states(0.0, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
     contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
     worst = 0
+    two_dt = 2.0 / dt
+    # cage angles advance by a constant rotation per step; re-anchored on trig every
+    # 1024 steps so that rounding never accumulates beyond ~1e-13 rad
+    cage_c, cage_s = np.empty(nb), np.empty(nb)
+    rot_c, rot_s = np.empty(nb), np.empty(nb)
+    for b in range(nb):
+        rot_c[b] = math.cos(bearing[b, 3] * omega * dt)
+        rot_s[b] = math.sin(bearing[b, 3] * omega * dt)
+        cage_c[b] = math.cos(bearing[b, 5])
+        cage_s[b] = math.sin(bearing[b, 5])
+    hc, hs = np.ones(nh), np.zeros(nh)  # cos, sin of (h+1) omega t at t = 0
+    hrc, hrs = np.empty(nh), np.empty(nh)
+    for h in range(nh):
+        hrc[h], hrs[h] = math.cos((h + 1) * omega * dt), math.sin((h + 1) * omega * dt)
     for step in range(n_steps):
         t = (step + 1) * dt
+        for b in range(nb):
+            if (step + 1) % 1024 == 0:
+                cage = bearing[b, 3] * omega * t + bearing[b, 5]
+                cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
+            else:
+                c, s_ = cage_c[b], cage_s[b]
+                cage_c[b] = c * rot_c[b] - s_ * rot_s[b]
+                cage_s[b] = s_ * rot_c[b] + c * rot_s[b]
+        for k in range(m):
+            f_prev[k] = f[k]
         for i in range(n):
             qlin[i] = g0[i]
         for h in range(nh):
-            ch = math.cos((h + 1) * omega * t)
-            sh = math.sin((h + 1) * omega * t)
+            c0, s0 = hc[h], hs[h]  # harmonic h at t_n, then advanced to t_{n+1}
+            if (step + 1) % 1024 == 0:
+                c1, s1 = math.cos((h + 1) * omega * t), math.sin((h + 1) * omega * t)
+            else:
+                c1, s1 = c0 * hrc[h] - s0 * hrs[h], s0 * hrc[h] + c0 * hrs[h]
+            hc[h], hs[h] = c1, s1
             for i in range(n):
-                qlin[i] += ch * gc[h, i] + sh * gs[h, i]
+                qlin[i] += c1 * gc[h, i] + s1 * gs[h, i] + c0 * ec[h, i] + s0 * es[h, i]
         for k in range(n):
-            z[k], z[n + k], z[2 * n + k] = q[k], v[k], a[k]
-        _matvec_add(Bz, z, qlin)
+            z[k], z[n + k] = q[k], v[k]
+        _matvec_add(Bqv, z, qlin)
+        for i in range(n):
+            s = qlin[i]
+            for k in range(m):
+                s += W_prev[i, k] * f_prev[k]
+            qlin[i] = s
         for i in range(m):
             s = 0.0
             for k in range(n):
@@ -229,9 +293,10 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
         for i in range(m):
             s = rlin[i]
             for k in range(m):
-                s += S[i, k] * f[k]
+                s += S[i, k] * f[k]  # predictor: the previous step's force
             r[i] = s
-        ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
+        ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_cos, defect, rough,
+                            cos_t, sin_t, gap, cos_a)
         converged = False
         for it in range(max_newton):
             contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
@@ -260,26 +325,27 @@ def _newmark_loop(n_steps, dt, omega, q, v, a, Bu, Bv, Ba, g0, gc, gs, W, S, Pt,
         if not converged:
             status[0], status[1] = 1, step
             return
-        big = 0.0
+        for j in range(acc_dofs.shape[0]):
+            a_rec[j] = -a2 * v[acc_dofs[j]] - a3 * a_rec[j] - a0 * q[acc_dofs[j]]
         for i in range(n):
             s = qlin[i]
             for k in range(m):
                 s += W[i, k] * f[k]
-            an = a0 * (s - q[i]) - a2 * v[i] - a3 * a[i]
-            v[i] += dtg1 * a[i] + dtg * an
-            a[i] = an
-            q[i] = s
             if not math.isfinite(s):
                 status[0], status[1] = 2, step
                 return
+            v[i] = two_dt * (s - q[i]) - v[i]  # trapezoidal rule (gamma 1/2, beta 1/4)
+            q[i] = s
+        big = 0.0
         for i in range(m):
             if abs(r[i]) > big:
                 big = abs(r[i])
         if big > runaway:
             status[0], status[1] = 3, step
             return
-        for i in range(acc_dofs.shape[0]):
-            acc_out[step + 1, i] = a[acc_dofs[i]]
+        for j in range(acc_dofs.shape[0]):
+            a_rec[j] += a0 * q[acc_dofs[j]]  # a_{n+1} = a0 (q_{n+1} - q_n) - a2 v_n - a3 a_n
+            acc_out[step + 1, j] = a_rec[j]
         for i in range(disp_dofs.shape[0]):
             disp_out[step + 1, i] = q[disp_dofs[i]]
         for b in range(nb):
