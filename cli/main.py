@@ -40,6 +40,33 @@ def _parser() -> argparse.ArgumentParser:
                    help="override any config value, e.g. --set operating.rpm=1500")
     s.set_defaults(func=_simulate)
 
+    g = sub.add_parser("generate", help="generate a labelled corpus of windows (Parquet shards)")
+    g.add_argument("config", help="corpus config (TOML), e.g. configs/quickstart.toml")
+    g.add_argument("--out", required=True, help="output directory")
+    g.add_argument("--workers", type=_positive_int, help="worker processes (default: all cores)")
+    g.add_argument("--resume", action="store_true", help="finish an interrupted corpus of the same config")
+    g.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
+    g.add_argument("--rig", help="rig preset name or RIG.toml (overrides rig)")
+    g.add_argument("--rpm", metavar="MIN:MAX", help="speed range in rpm")
+    g.add_argument("--load-n", metavar="MIN:MAX", help="radial load range in N")
+    g.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate")
+    g.add_argument("--classes", help="comma-separated classes, e.g. normal,inner,outer,inner+outer")
+    g.add_argument("--windows", type=_positive_int, help="total windows, split evenly over classes")
+    g.add_argument("--window-length", type=_positive_int, help="samples per window")
+    g.add_argument("--seed", type=int, help="corpus seed")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.set_defaults(func=_generate)
+
+    i = sub.add_parser("info", help="summarise a corpus directory")
+    i.add_argument("corpus")
+    i.set_defaults(func=_info)
+
+    pl = sub.add_parser("plot", help="per class: waveform, spectrum and envelope spectrum (PNG)")
+    pl.add_argument("input", help="corpus directory or a record .parquet from simulate")
+    pl.add_argument("--out", required=True, help="output directory for PNG files")
+    pl.add_argument("--channel", help="channel to plot (default: the first)")
+    pl.set_defaults(func=_plot)
+
     r = sub.add_parser("rigs", help="list the rig presets with their characteristic orders")
     r.set_defaults(func=_rigs)
     return p
@@ -70,6 +97,48 @@ def _simulate(args) -> int:
     n = len(next(iter(record.channels.values())))
     print(f"{out}: label={scalars['label']} {n} samples at {record.fs:g} Hz, "
           f"{len(record.channels)} channels, {wall:.1f} s wall")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def _generate(args) -> int:
+    from rotorfault.generator.config import load_toml
+    from rotorfault.generator.corpus import generate
+    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
+
+    if args.seed is not None and args.seed < 0:
+        raise ValueError("--seed must be >= 0")
+    config = apply_cli_overrides(load_toml(args.config), rig=args.rig, rpm=args.rpm, load_n=args.load_n,
+                                 fs=args.fs, classes=args.classes, windows=args.windows,
+                                 window_length=args.window_length, seed=args.seed)
+    plan = plan_corpus(config, Path(args.config).parent)  # validates everything before any output
+    summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
+                       overwrite=args.overwrite, progress=not args.no_progress)
+    print(summary.text())
+    return 0
+
+
+def _info(args) -> int:
+    from rotorfault.generator.inspect import corpus_info
+
+    print(corpus_info(args.corpus))
+    return 0
+
+
+def _plot(args) -> int:
+    from rotorfault.generator.plots import plot_classes
+
+    for path in plot_classes(args.input, args.out, args.channel):
+        print(path)
     return 0
 
 

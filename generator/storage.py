@@ -49,3 +49,65 @@ def write_atomic(table: pa.Table, path: str | Path) -> Path:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+MANIFEST = "manifest.json"
+PLAN_FILE = ".rotorfault-plan.json"
+SHARD_GLOB = "part-*.parquet"
+
+
+def shard_name(index: int) -> str:
+    return f"part-{index:05d}.parquet"
+
+
+def window_table(scalars: dict[str, list], channels: dict[str, np.ndarray]) -> pa.Table:
+    """Rows of windows: scalar columns, then one fixed_size_list<float32>[L] per channel."""
+    cols, names = [], []
+    for name, values in scalars.items():
+        if name == "window_index":
+            cols.append(pa.array(values, type=pa.int32()))
+        elif name == "seed":
+            cols.append(pa.array(values, type=pa.int64()))
+        else:
+            cols.append(pa.array(values))
+        names.append(name)
+    for name, x in channels.items():
+        x = np.ascontiguousarray(x, dtype=np.float32)
+        flat = pa.array(x.reshape(-1), type=pa.float32())
+        cols.append(pa.FixedSizeListArray.from_arrays(flat, x.shape[1]))
+        names.append(name)
+    return pa.Table.from_arrays(cols, names=names).replace_schema_metadata(
+        {"rotorfault.schema_version": SCHEMA_VERSION})
+
+
+def sha256_file(path: str | Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def write_json_atomic(obj, path: str | Path) -> None:
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def read_manifest(corpus_dir: str | Path) -> dict:
+    """The manifest of a complete corpus, or a clear error naming what is wrong."""
+    p = Path(corpus_dir) / MANIFEST
+    if not p.is_file():
+        raise ValueError(f"{corpus_dir}: no {MANIFEST}: not a complete rotorfault corpus "
+                         "(an interrupted generate finishes with --resume)")
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{p}: not valid JSON: {exc}") from None

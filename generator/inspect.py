@@ -1,0 +1,55 @@
+"""``rotorfault info``: what a corpus holds, from its manifest and metadata columns."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from .storage import read_manifest
+
+CONDITION_COLUMNS = ("rpm", "load_n")
+
+
+def corpus_info(corpus_dir: str | Path) -> str:
+    """A one-screen summary: windows per label and condition, parameter ranges, size."""
+    corpus_dir = Path(corpus_dir)
+    man = read_manifest(corpus_dir)
+    files = [corpus_dir / s["file"] for s in man["shards"]]
+    for f in files:
+        if not f.is_file():
+            raise ValueError(f"{corpus_dir}: shard {f.name} listed in the manifest is missing")
+    schema = pq.read_schema(files[0])
+    scalar = [n for n in schema.names if n not in man["channels"]]
+    table = pq.read_table(files, columns=scalar) if len(files) > 1 else pq.read_table(files[0], columns=scalar)
+    size = sum(f.stat().st_size for f in files)
+    lines = [f"{corpus_dir}: {table.num_rows} windows, {man['runs']} runs, {len(files)} shards, "
+             f"{size / 1e6:.1f} MB on disk",
+             f"  origin {man.get('origin', '?')}, {man['fs_hz']:g} Hz, window {man['window_length']} "
+             f"(hop {man['hop']}), channels {', '.join(man['channels'])}, units {man['units']}, "
+             f"rotorfault {man['rotorfault_version']}", "", "windows per label:"]
+    labels = table.column("label").to_numpy(zero_copy_only=False)
+    for lab, n in zip(*np.unique(labels, return_counts=True)):
+        lines.append(f"  {lab:32s} {n:8d}")
+    for col in CONDITION_COLUMNS:
+        if col in table.column_names:
+            x = table.column(col).to_numpy()
+            edges = np.unique(np.quantile(x, [0, 0.25, 0.5, 0.75, 1.0]))
+            if len(edges) < 2:
+                lines.append(f"windows per {col}: all at {edges[0]:g}")
+                continue
+            counts, _ = np.histogram(x, bins=edges)
+            lines.append(f"windows per {col}: " + ", ".join(
+                f"[{a:.0f}, {b:.0f}]: {c}" for a, b, c in zip(edges[:-1], edges[1:], counts)))
+    lines.append("")
+    lines.append("parameter ranges (SI):")
+    for name in scalar:
+        col = table.column(name)
+        if col.type in ("double", "float", "int64", "int32") or str(col.type) in ("double", "int64", "int32"):
+            mm = pc.min_max(col)
+            lo, hi = mm["min"].as_py(), mm["max"].as_py()
+            if lo is not None:
+                lines.append(f"  {name:34s} {lo:12.6g} .. {hi:<12.6g}")
+    return "\n".join(lines)

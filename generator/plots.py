@@ -1,0 +1,84 @@
+"""``rotorfault plot``: per class, waveform, spectrum and envelope spectrum with the
+characteristic-frequency markers (f_r, FTF, BPFO, BPFI, BSF and harmonics), as PNG."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+from .signal import amplitude_spectrum, envelope_spectrum
+
+MARKERS = (("shaft_hz", "f_r", "k"), ("ftf_hz", "FTF", "tab:gray"), ("bpfo_hz", "BPFO", "tab:red"),
+           ("bpfi_hz", "BPFI", "tab:blue"), ("bsf_hz", "BSF", "tab:green"))
+
+
+def plot_classes(input_path: str | Path, out_dir: str | Path, channel: str | None = None) -> list[Path]:
+    """One PNG per label found in ``input_path`` (a corpus dir or a record file)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise RuntimeError("plot needs matplotlib: pip install 'rotorfault[plot]'") from None
+    examples = _one_example_per_label(Path(input_path), channel)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for label, (x, row, ch) in examples.items():
+        fs = row["fs_hz"]
+        fig, ax = plt.subplots(3, 1, figsize=(10, 9))
+        t = np.arange(len(x)) / fs
+        ax[0].plot(t, x, lw=0.5)
+        ax[0].set(xlabel="time (s)", ylabel=ch, title=f"{label}  ({row['rpm']:.0f} rpm, {fs:g} Hz)")
+        f, a = amplitude_spectrum(x, fs)
+        ax[1].semilogy(f, a + 1e-12, lw=0.5)
+        ax[1].set(xlabel="frequency (Hz)", ylabel="amplitude", xlim=(0, fs / 2))
+        fe, ae = envelope_spectrum(x, fs, (min(1000.0, 0.1 * fs), 0.45 * fs))
+        top = 6 * max(row["bpfi_hz"], 2 * row["bsf_hz"])
+        keep = fe <= top
+        ax[2].plot(fe[keep], ae[keep], lw=0.8)
+        for key, name, color in MARKERS:
+            for k in (1, 2, 3):
+                f0 = k * row[key]
+                if f0 < top:
+                    ax[2].axvline(f0, color=color, ls="--", lw=0.7, alpha=0.8,
+                                  label=name if k == 1 else None)
+        ax[2].set(xlabel="frequency (Hz)", ylabel="envelope amplitude", title="envelope spectrum",
+                  xlim=(0, top))
+        ax[2].legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
+        p = out / f"{label.replace('+', '_')}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def _one_example_per_label(path: Path, channel):
+    if path.is_dir():
+        files = sorted(path.glob("part-*.parquet"))
+        if not files:
+            raise ValueError(f"{path}: no part-*.parquet shards")
+    elif path.suffix == ".parquet" and path.is_file():
+        files = [path]
+    else:
+        raise ValueError(f"plot input must be a corpus directory or a .parquet file, got {path}")
+    found = {}
+    for f in files:
+        table = pq.read_table(f)
+        signal_cols = [n for n in table.column_names if n.startswith("b") and "_housing_" in n]
+        if not signal_cols:
+            raise ValueError(f"{f}: no housing acceleration channel")
+        ch = channel or signal_cols[0]
+        if ch not in table.column_names:
+            raise ValueError(f"{f}: no channel {ch!r} (has {', '.join(signal_cols)})")
+        labels = table.column("label").to_pylist()
+        for i, lab in enumerate(labels):
+            if lab not in found:
+                row = {k: table.column(k)[i].as_py() for k in ("fs_hz", "rpm", "shaft_hz", "ftf_hz",
+                                                               "bpfo_hz", "bpfi_hz", "bsf_hz")}
+                found[lab] = (np.asarray(table.column(ch)[i].as_py(), dtype=float), row, ch)
+    return found

@@ -1,0 +1,369 @@
+"""Corpus configs -> a deterministic list of run plans (what to simulate, with which seed).
+
+A corpus config names a rig, the classes and how many windows, and *ranges* for
+everything that is randomised: rig parameters (domain randomisation), operating
+conditions, fault severities and the measurement chain. Each run draws its values
+from its own child of ``numpy.random.SeedSequence(seed).spawn(n_runs)``, so a plan
+depends only on the config and the seed, never on the number of workers.
+
+Ranges: ``[min, max]`` is uniform, ``{min = a, max = b, log = true}`` log-uniform, a
+number is fixed. Each drawn run becomes a simulation config dict (user units) that
+goes through the same validated parser as ``rotorfault simulate``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .config import _REQUIRED, ConfigError, _Section, parse_simulation, resolve_rig
+from .physics.faults import DEFECT_KINDS
+from .sensors import UNITS, Measurement
+from .simulate import LABEL_ORDER, SimulationSpec
+
+COMPONENTS = ("normal",) + LABEL_ORDER
+MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
+CHANNELS = ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y")
+
+DEFAULT_SEVERITY = {
+    "outer": {"length_mm": [0.2, 2.5], "depth_mm": [0.05, 0.5], "edge_radius_mm": [0.0, 0.1],
+              "roughness_um": [0.0, 2.0], "angle_deg": [-110.0, -70.0], "bearing": 1},
+    "inner": {"length_mm": [0.2, 2.5], "depth_mm": [0.05, 0.5], "edge_radius_mm": [0.0, 0.1],
+              "roughness_um": [0.0, 2.0], "angle_deg": [0.0, 360.0], "bearing": 1},
+    "ball": {"length_mm": [0.2, 1.5], "depth_mm": [0.05, 0.3], "edge_radius_mm": [0.0, 0.05],
+             "roughness_um": [0.0, 1.0], "angle_deg": [0.0, 360.0], "bearing": 1},
+    "misalignment": {"kinds": list(MISALIGNMENT_KINDS), "tilt_deg": [0.05, 0.3],
+                     "angle_deg": [0.05, 0.3], "bearing": 1},
+}
+RIG_RANGES = ("radial_clearance_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
+              "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m")
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """One run of a corpus: its identity, spec, measurement chain and windows."""
+
+    index: int
+    run_id: str
+    label: str
+    spec: SimulationSpec
+    measurement: Measurement
+    seed: int  # physics seed (roughness), also the ``seed`` column
+    noise_seed: int
+    n_windows: int
+    window_length: int
+    hop: int
+    channels: tuple[str, ...]
+    params: dict  # sampled values as SI columns
+
+
+@dataclass(frozen=True)
+class CorpusPlan:
+    config: dict  # resolved config (what the manifest records)
+    config_hash: str
+    runs: tuple[RunPlan, ...]
+    runs_per_shard: int
+
+    @property
+    def n_windows(self) -> int:
+        return sum(r.n_windows for r in self.runs)
+
+    @property
+    def n_shards(self) -> int:
+        return math.ceil(len(self.runs) / self.runs_per_shard)
+
+
+def config_hash(config: dict) -> str:
+    return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def apply_cli_overrides(config: dict, *, rig=None, rpm=None, load_n=None, fs=None, classes=None,
+                        windows=None, window_length=None, seed=None) -> dict:
+    """The ``generate`` command-line overrides, written into the config before validation."""
+    c = copy.deepcopy(config)
+    if rig is not None:
+        c["rig"] = rig
+    if rpm is not None:
+        c.setdefault("operating", {})["rpm"] = _parse_range(rpm, "--rpm")
+    if load_n is not None:
+        c.setdefault("operating", {})["load_n"] = _parse_range(load_n, "--load-n")
+    if fs is not None:
+        c.setdefault("measurement", {})["fs_hz"] = fs
+    if classes is not None:
+        c["classes"] = [x.strip() for x in classes.split(",") if x.strip()]
+    if windows is not None:
+        c["windows"] = windows
+    if window_length is not None:
+        c.setdefault("window", {})["length"] = window_length
+    if seed is not None:
+        c["seed"] = seed
+    return c
+
+
+def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
+    """Validate a corpus config (every key) and draw all runs."""
+    config = copy.deepcopy(config)
+    if "rig" not in config:
+        raise ConfigError("missing key 'rig' (a preset name, a rig TOML path or a table)")
+    config["rig"] = resolve_rig(config["rig"], base_dir)
+    top = _Section(config, "")
+    seed = top.integer("seed", 0, lambda v: v >= 0, ">= 0")
+    total = top.integer("windows", check=lambda v: v >= 1, accepted=">= 1")
+    classes = _parse_classes(top.value("classes"))
+    rig = top.value("rig")
+    w = top.table("window", {})
+    length = w.integer("length", 4096, lambda v: 64 <= v <= 2**20, "64 - 1048576 samples")
+    hop = w.integer("hop", length, lambda v: v >= 1, ">= 1 sample")
+    per_run = w.integer("per_run", 4, lambda v: 1 <= v <= 10000, "1 - 10000")
+    w.done()
+    runs_per_shard = top.integer("runs_per_shard", 16, lambda v: 1 <= v <= 100000, ">= 1")
+    op = top.table("operating")
+    ranges_op = {k: op.value(k, d) for k, d in (("rpm", _REQUIRED), ("load_n", 0.0), ("torque_nm", 0.0),
+                                                ("load_bearing", 1), ("transient_s", 0.1),
+                                                ("duration_s", None))}
+    op.done()
+    ms = top.table("measurement", {})
+    fs = ms.num("fs_hz", 25600.0, lambda v: 1000 <= v <= 1e6, "1 kHz - 1 MHz")
+    channels = tuple(ms.value("channels", ["b1_housing_y"]))
+    for ch in channels:
+        if ch not in CHANNELS:
+            raise ConfigError(f"measurement.channels: {ch!r} is not one of {', '.join(CHANNELS)}")
+    units = ms.string("units", "m/s2", choices=UNITS)
+    if "snr_db" in ms.data and "noise_rms_ms2" in ms.data:
+        raise ConfigError("measurement: give either snr_db or noise_rms_ms2, not both")
+    meas_ranges = {k: ms.value(k, d) for k, d in (
+        ("snr_db", None), ("noise_rms_ms2", None), ("pink_fraction", 0.0), ("sensor_gain", 1.0),
+        ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
+        ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0))}
+    ms.done()
+    rnd = top.table("randomise", {})
+    rig_ranges = {k: rnd.value(k) for k in RIG_RANGES if k in rnd.data}
+    rnd.done()
+    sev = top.table("severity", {})
+    severity = copy.deepcopy(DEFAULT_SEVERITY)
+    for comp in list(sev.data):
+        if comp not in DEFAULT_SEVERITY:
+            raise ConfigError(f"unknown key severity.{comp} (accepted: {', '.join(DEFAULT_SEVERITY)})")
+        s = _Section(sev.value(comp), f"severity.{comp}")
+        for k in s.data:
+            if k not in DEFAULT_SEVERITY[comp]:
+                raise ConfigError(f"unknown key severity.{comp}.{k} (accepted: {', '.join(DEFAULT_SEVERITY[comp])})")
+            severity[comp][k] = s.value(k)
+        s.done()
+    sev.done()
+    top.done()
+
+    needed = (per_run - 1) * hop + length  # samples the windows of one run cover
+    duration = needed / fs
+    if ranges_op["duration_s"] is not None:
+        duration = _fixed_number(ranges_op["duration_s"], "operating.duration_s")
+        if needed > round(duration * fs):
+            raise ConfigError(
+                f"window.length = {length} with per_run = {per_run}, hop = {hop} needs {needed} samples, "
+                f"longer than the run (operating.duration_s = {duration} s = {round(duration * fs)} "
+                f"samples at {fs:g} Hz)")
+    transient = _fixed_number(ranges_op["transient_s"], "operating.transient_s")
+    counts = _split(total, classes)
+    labels = []  # interleave classes so that shards mix them, deterministically
+    runs_of = {c: math.ceil(n / per_run) for c, n in counts.items()}
+    left = dict(counts)
+    for r in range(max(runs_of.values(), default=0)):
+        for c in classes:
+            if r < runs_of[c]:
+                labels.append((c, min(per_run, left[c])))
+                left[c] -= min(per_run, left[c])
+    children = np.random.SeedSequence(seed).spawn(len(labels))
+    runs = []
+    for i, ((label, nw), ss) in enumerate(zip(labels, children)):
+        s_par, s_phys, s_noise = ss.spawn(3)
+        rng = np.random.default_rng(s_par)
+        sim, params = _draw_simulation(rng, label, rig, rig_ranges, ranges_op, severity, fs,
+                                       duration, transient)
+        try:
+            spec, _ = parse_simulation(sim)
+        except ConfigError as exc:
+            raise ConfigError(f"run {i} ({label}) drew an invalid configuration: {exc}") from None
+        meas, mparams = _draw_measurement(rng, meas_ranges, fs, units, spec)
+        phys_seed = int(s_phys.generate_state(1, np.uint32)[0])
+        noise_seed = int(s_noise.generate_state(1, np.uint32)[0])
+        runs.append(RunPlan(i, f"run-{seed}-{i:06d}", spec.faults.label, spec, meas, phys_seed,
+                            noise_seed, nw, length, hop, channels, {**params, **mparams}))
+    return CorpusPlan(config, config_hash(config), tuple(runs), runs_per_shard)
+
+
+
+def _draw(rng, value, key):
+    """Draw one value from a range spec (see module doc)."""
+    if isinstance(value, bool):
+        raise ConfigError(f"{key} must be a number or a range, got {value!r}")
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, list):
+        if len(value) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise ConfigError(f"{key} must be a number or [min, max], got {value!r}")
+        lo, hi = float(value[0]), float(value[1])
+        if lo > hi:
+            raise ConfigError(f"{key}: range min {lo} > max {hi}")
+        return float(rng.uniform(lo, hi)) if hi > lo else lo
+    if isinstance(value, dict):
+        s = _Section(value, key)
+        lo, hi = s.num("min"), s.num("max")
+        log = s.boolean("log", False)
+        s.done()
+        if lo > hi:
+            raise ConfigError(f"{key}: range min {lo} > max {hi}")
+        if log:
+            if lo <= 0:
+                raise ConfigError(f"{key}: a log range needs min > 0")
+            return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+        return float(rng.uniform(lo, hi))
+    raise ConfigError(f"{key} must be a number, [min, max] or {{min, max, log}}, got {value!r}")
+
+
+def _parse_range(text: str, flag: str) -> list[float]:
+    try:
+        parts = [float(p) for p in str(text).split(":")]
+    except ValueError:
+        raise ConfigError(f"{flag} expects MIN:MAX (or one number), got {text!r}") from None
+    if len(parts) == 1:
+        parts = parts * 2
+    if len(parts) != 2 or parts[0] > parts[1]:
+        raise ConfigError(f"{flag} expects MIN:MAX with MIN <= MAX, got {text!r}")
+    return parts
+
+
+def _fixed_number(v, key):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
+        raise ConfigError(f"{key} must be a number >= 0, got {v!r}")
+    return float(v)
+
+
+def _parse_classes(value: Any) -> dict[str, float]:
+    """Class list or {class: weight} -> ordered {label: weight}; labels checked."""
+    if isinstance(value, list):
+        value = {c: 1.0 for c in value}
+    if not isinstance(value, dict) or not value:
+        raise ConfigError("classes must be a non-empty list of labels or a table {label = weight}")
+    out = {}
+    for name, w in value.items():
+        if not isinstance(name, str):
+            raise ConfigError(f"classes: {name!r} is not a label")
+        parts = name.split("+")
+        bad = [p for p in parts if p not in COMPONENTS]
+        if bad or (len(parts) > 1 and "normal" in parts) or len(set(parts)) != len(parts):
+            raise ConfigError(f"classes: unknown class {name!r} (accepted: normal, or '+'-joined "
+                              f"{', '.join(LABEL_ORDER)}, e.g. inner+outer)")
+        canonical = "+".join(p for p in COMPONENTS if p in parts)
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or w <= 0:
+            raise ConfigError(f"classes.{name}: weight must be a number > 0, got {w!r}")
+        out[canonical] = float(w)
+    return out
+
+
+def _split(total: int, classes: dict[str, float]) -> dict[str, int]:
+    """Windows per class, proportional to weight, summing exactly to ``total``."""
+    wsum = sum(classes.values())
+    raw = {c: total * w / wsum for c, w in classes.items()}
+    counts = {c: int(math.floor(v)) for c, v in raw.items()}
+    for c in sorted(classes, key=lambda c: raw[c] - counts[c], reverse=True)[: total - sum(counts.values())]:
+        counts[c] += 1
+    if any(v == 0 for v in counts.values()):
+        raise ConfigError(f"windows = {total} is too few for {len(classes)} classes")
+    return counts
+
+
+def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, transient):
+    rig = copy.deepcopy(rig)
+    drawn, params = {}, {}  # drawn rig values reach the rows in SI via parameter_columns
+    b, h = rig.setdefault("bearing", {}), rig.setdefault("housing", {})
+    for key, spec in rig_ranges.items():
+        v = _draw(rng, spec, f"randomise.{key}")
+        drawn[key] = v
+        if key in ("radial_clearance_um", "inner_conformity", "outer_conformity"):
+            b[key] = v
+        elif key == "housing_mass_kg":
+            h["mass_kg"] = v
+        elif key == "ring_damping_n_s_m":
+            rig["ring_damping_n_s_m"] = v
+        elif key == "unbalance_kg_m":
+            rig.setdefault("unbalance", {"node": rig.get("shaft", {}).get("bearing_nodes", [0])[0]})
+            rig["unbalance"]["amount_kg_m"] = v
+    if "housing_resonance_hz" in drawn:  # move the structural resonance: k = m (2 pi f)^2
+        h["stiffness_n_m"] = h["mass_kg"] * (2 * math.pi * drawn["housing_resonance_hz"]) ** 2
+    if "housing_damping_ratio" in drawn:
+        h["damping_n_s_m"] = 2 * drawn["housing_damping_ratio"] * math.sqrt(h["stiffness_n_m"] * h["mass_kg"])
+    sim = {"rig": rig, "seed": 0,
+           "operating": {"rpm": _draw(rng, op["rpm"], "operating.rpm"),
+                         "radial_load_n": _draw(rng, op["load_n"], "operating.load_n"),
+                         "torque_nm": _draw(rng, op["torque_nm"], "operating.torque_nm"),
+                         "load_bearing": int(_draw(rng, op["load_bearing"], "operating.load_bearing"))},
+           "measurement": {"fs_hz": fs, "duration_s": duration, "transient_s": transient}}
+    parts = label.split("+")
+    defects = []
+    for kind in DEFECT_KINDS:
+        if kind in parts:
+            s = severity[kind]
+            key = f"severity.{kind}"
+            d = {"kind": kind, "bearing": int(_draw(rng, s["bearing"], f"{key}.bearing"))}
+            for k in ("length_mm", "depth_mm", "edge_radius_mm", "roughness_um", "angle_deg"):
+                d[k] = _draw(rng, s[k], f"{key}.{k}")
+            if kind == "ball":
+                d["ball"] = int(rng.integers(0, 3))
+            defects.append(d)
+    if defects:
+        sim["defects"] = defects
+    if "misalignment" in parts:
+        s = severity["misalignment"]
+        kinds = s["kinds"]
+        if not isinstance(kinds, list) or not kinds or any(k not in MISALIGNMENT_KINDS for k in kinds):
+            raise ConfigError(f"severity.misalignment.kinds must be a non-empty list of {MISALIGNMENT_KINDS}")
+        kind = kinds[int(rng.integers(len(kinds)))]
+        bearing = int(_draw(rng, s["bearing"], "severity.misalignment.bearing"))
+        if kind == "shaft":
+            sim["misalignment"] = {"bearing": bearing,
+                                   "angle_deg": _draw(rng, s["angle_deg"], "severity.misalignment.angle_deg")}
+            if sim["operating"]["torque_nm"] <= 0:
+                sim["operating"]["torque_nm"] = 5.0  # misalignment loads need a transmitted torque
+        else:
+            ring = kind.split("_")[0]
+            tilt = _draw(rng, s["tilt_deg"], "severity.misalignment.tilt_deg")
+            direction = rng.uniform(0, 2 * math.pi)
+            sim["tilts"] = [{"bearing": bearing, f"{ring}_x_deg": tilt * math.cos(direction),
+                             f"{ring}_y_deg": tilt * math.sin(direction)}]
+        params["misalignment_kind"] = kind
+    else:
+        params["misalignment_kind"] = ""
+    return sim, params
+
+
+def _draw_measurement(rng, r, fs, units, spec):
+    shaft_hz = spec.operating.rpm / 60.0
+    snr = None if r["snr_db"] is None else _draw(rng, r["snr_db"], "measurement.snr_db")
+    noise = 0.0 if r["noise_rms_ms2"] is None else _draw(rng, r["noise_rms_ms2"], "measurement.noise_rms_ms2")
+    teeth = int(round(_draw(rng, r["gear_teeth"], "measurement.gear_teeth")))
+    tone = _draw(rng, r["gear_tone_ms2"], "measurement.gear_tone_ms2")
+    tones = () if teeth <= 0 or tone <= 0 else (teeth * shaft_hz, (teeth - 1) * shaft_hz, (teeth + 1) * shaft_hz)
+    amps = () if not tones else (tone, tone / 3, tone / 3)
+    m = dict(fs=fs, gain=_draw(rng, r["sensor_gain"], "measurement.sensor_gain"),
+             resonance_hz=_draw(rng, r["sensor_resonance_hz"], "measurement.sensor_resonance_hz"),
+             resonance_q=_draw(rng, r["sensor_q"], "measurement.sensor_q"),
+             noise_rms=noise, snr_db=snr,
+             pink_fraction=_draw(rng, r["pink_fraction"], "measurement.pink_fraction"),
+             line_hz=_draw(rng, r["line_hz"], "measurement.line_hz"),
+             line_amplitude=_draw(rng, r["line_amplitude_ms2"], "measurement.line_amplitude_ms2"),
+             tones_hz=tones, tones_amplitude=amps, units=units)
+    try:
+        meas = Measurement(**m)
+    except ValueError as exc:
+        raise ConfigError(f"measurement: {exc}") from None
+    params = {"sensor_gain": meas.gain, "sensor_resonance_hz": meas.resonance_hz,
+              "sensor_q": meas.resonance_q, "noise_rms_ms2": meas.noise_rms,
+              "pink_fraction": meas.pink_fraction, "line_amplitude_ms2": meas.line_amplitude,
+              "gear_teeth": float(teeth), "gear_tone_ms2": tone}
+    return meas, params

@@ -1,0 +1,94 @@
+"""Measurement chain: accelerometer response, background noise, interference, units.
+
+Applied to the decimated housing acceleration (m/s^2). Real recordings differ from a
+clean simulation mostly here: a broadband noise floor that healthy machines show too,
+electrical line interference, tones from other machine elements, and the sensor's own
+mounted resonance and sensitivity error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+G0 = 9.80665  # m/s^2 per g
+UNITS = ("m/s2", "g")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One run's measurement chain (SI; noise levels in m/s^2 RMS)."""
+
+    fs: float  # Hz
+    gain: float = 1.0  # sensitivity error, multiplies the signal
+    resonance_hz: float = 0.0  # mounted resonance; 0 = ideal sensor
+    resonance_q: float = 20.0
+    noise_rms: float = 0.0  # absolute broadband noise (m/s^2 RMS)
+    snr_db: float | None = None  # if set, noise RMS = signal RMS / 10^(snr/20) instead
+    pink_fraction: float = 0.0  # share of the noise power given a 1/f spectrum
+    line_hz: float = 50.0
+    line_amplitude: float = 0.0  # m/s^2, fundamental; 2nd and 3rd harmonics at 1/2, 1/3
+    tones_hz: tuple[float, ...] = ()  # gear-mesh-like tones
+    tones_amplitude: tuple[float, ...] = ()  # m/s^2
+    units: str = "m/s2"
+
+    def __post_init__(self) -> None:
+        if self.units not in UNITS:
+            raise ValueError(f"measurement.units must be one of {UNITS}, got {self.units!r}")
+        if self.gain <= 0 or self.noise_rms < 0 or self.line_amplitude < 0:
+            raise ValueError("sensor gain must be > 0 and noise/interference levels >= 0")
+        if len(self.tones_hz) != len(self.tones_amplitude):
+            raise ValueError("tones_hz and tones_amplitude need the same length")
+        if not 0 <= self.pink_fraction <= 1:
+            raise ValueError("pink_fraction must be in [0, 1]")
+
+
+def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+    """Sensor output for the true acceleration ``x`` (m/s^2); returns (signal, achieved SNR dB)."""
+    y = m.gain * np.asarray(x, dtype=float)
+    if 0 < m.resonance_hz < 0.49 * m.fs:
+        y = _resonance(y, m.fs, m.resonance_hz, m.resonance_q)
+    y = y - y.mean()  # accelerometers are AC coupled
+    sig_rms = float(np.sqrt(np.mean(y**2)))
+    noise_rms = m.noise_rms if m.snr_db is None else sig_rms / 10 ** (m.snr_db / 20)
+    noise = _noise(len(y), m.fs, noise_rms, m.pink_fraction, rng)
+    t = np.arange(len(y)) / m.fs
+    interference = np.zeros_like(y)
+    if m.line_amplitude > 0:
+        for k in (1, 2, 3):
+            interference += m.line_amplitude / k * np.sin(2 * np.pi * k * m.line_hz * t + rng.uniform(0, 2 * np.pi))
+    for f, a in zip(m.tones_hz, m.tones_amplitude):
+        if f < 0.5 * m.fs:
+            interference += a * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+    disturbance = noise + interference
+    d_rms = float(np.sqrt(np.mean(disturbance**2)))
+    snr = 20 * math.log10(max(sig_rms, 1e-30) / d_rms) if d_rms > 0 else math.inf
+    out = y + disturbance
+    if m.units == "g":
+        out = out / G0
+    return out, snr
+
+
+def _resonance(x, fs, fn, q):
+    """Second-order accelerometer response: unity at low frequency, gain ~q at fn."""
+    wn = 2 * np.pi * fn
+    b, a = scipy.signal.bilinear([wn**2], [1.0, wn / q, wn**2], fs=fs)
+    return scipy.signal.lfilter(b, a, x)
+
+
+def _noise(n, fs, rms, pink_fraction, rng):
+    if rms == 0:
+        return np.zeros(n)
+    white = rng.standard_normal(n)
+    if pink_fraction > 0:
+        spec = np.fft.rfft(rng.standard_normal(n))
+        f = np.fft.rfftfreq(n, 1 / fs)
+        spec[1:] /= np.sqrt(f[1:] / f[1])
+        spec[0] = 0
+        pink = np.fft.irfft(spec, n)
+        pink /= pink.std()
+        white = math.sqrt(1 - pink_fraction) * white + math.sqrt(pink_fraction) * pink
+    return rms * white / white.std()

@@ -1,0 +1,160 @@
+"""Corpus generation: determinism, crash safety, storage contract, config validation."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from rotorfault.generator.config import ConfigError, load_toml
+from rotorfault.generator.corpus import CorpusError, generate
+from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
+
+TINY = Path(__file__).parent / "data" / "tiny_corpus.toml"
+CONTRACT = ["run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz", "ftf_hz", "bpfo_hz",
+            "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed"]
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True, **kw)
+
+
+def _files(d: Path):
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "corpus"
+    generate(plan_corpus(load_toml(TINY)), out, workers=1, progress=False)
+    return out
+
+
+def test_same_config_and_seed_is_bit_identical_for_any_worker_count(reference, tmp_path):
+    out = tmp_path / "two"
+    generate(plan_corpus(load_toml(TINY)), out, workers=2, progress=False)
+    assert _files(out) == _files(reference)
+    other = tmp_path / "other_seed"
+    generate(plan_corpus(apply_cli_overrides(load_toml(TINY), seed=8)), other, workers=2, progress=False)
+    assert _files(other)["part-00000.parquet"] != _files(reference)["part-00000.parquet"]
+
+
+def test_schema_and_manifest(reference):
+    man = json.loads((reference / "manifest.json").read_text())
+    assert man["schema_version"] == "1" and man["windows"] == 24 and man["origin"] == "synthetic"
+    assert man["labels"] == {"inner+misalignment": 8, "normal": 8, "outer": 8}
+    assert man["config"]["rig"]["bearing"]["n_balls"] == 9  # resolved, not just a preset name
+    rows = 0
+    for shard in man["shards"]:
+        import hashlib
+        p = reference / shard["file"]
+        assert hashlib.sha256(p.read_bytes()).hexdigest() == shard["sha256"]
+        t = pq.read_table(p)
+        assert t.num_rows == shard["rows"]
+        rows += t.num_rows
+        for c in CONTRACT:
+            assert c in t.column_names, c
+        ftype = t.schema.field("b1_housing_y").type
+        assert ftype.list_size == 1024 and str(ftype.value_type) == "float"
+        assert str(ftype).startswith("fixed_size_list")
+        assert str(t.schema.field("window_index").type) == "int32"
+        assert set(t.column("origin").to_pylist()) == {"synthetic"}
+        # a run's windows share run_id and never mix with another run's
+        for run in set(t.column("run_id").to_pylist()):
+            sel = [i for i, r in enumerate(t.column("run_id").to_pylist()) if r == run]
+            assert sorted(t.column("window_index").to_numpy()[sel]) == [0, 1]
+            assert len({t.column("label")[i].as_py() for i in sel}) == 1
+        assert np.all(t.column("radial_clearance_m").to_numpy() < 2e-5)  # SI, not um
+    assert rows == 24
+
+
+def test_windows_of_a_run_overlap_by_the_hop(reference):
+    t = pq.read_table(reference / "part-00000.parquet")
+    w0 = np.asarray(t.column("b1_housing_y")[0].as_py())
+    w1 = np.asarray(t.column("b1_housing_y")[1].as_py())
+    np.testing.assert_array_equal(w0[512:], w1[:512])  # hop 512 of 1024
+
+
+def test_resume_after_sigkill_gives_the_uninterrupted_corpus(reference, tmp_path):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "rotorfault", "generate", str(TINY), "--out", str(out),
+                             "--workers", "1", "--no-progress"], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(out.glob("part-*.parquet")):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole group: the CLI and its worker
+    proc.wait()
+    assert not (out / "manifest.json").exists()
+    shards = list(out.glob("part-*.parquet"))
+    assert 1 <= len(shards) < 6
+    r = _cli("generate", str(TINY), "--out", str(out), "--no-progress")
+    assert r.returncode != 0 and "--resume" in r.stderr  # refuses to silently mix
+    r = _cli("generate", str(TINY), "--out", str(out), "--resume", "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "kept from an earlier run" in r.stdout
+    assert _files(out) == _files(reference)
+
+
+def test_existing_corpus_of_another_config_is_never_overwritten(reference, tmp_path):
+    out = tmp_path / "c"
+    generate(plan_corpus(load_toml(TINY)), out, workers=1, progress=False)
+    before = _files(out)
+    r = _cli("generate", str(TINY), "--out", str(out), "--seed", "9", "--no-progress")
+    assert r.returncode != 0 and "not empty" in r.stderr
+    r = _cli("generate", str(TINY), "--out", str(out), "--seed", "9", "--resume", "--no-progress")
+    assert r.returncode != 0 and "another config" in r.stderr
+    assert _files(out) == before
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    with pytest.raises(CorpusError, match="not part of a rotorfault corpus"):
+        generate(plan_corpus(load_toml(TINY)), tmp_path / "foreign", overwrite=True, progress=False)
+    assert (tmp_path / "foreign" / "notes.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda c: c.update(colour="red"), "unknown key colour"),
+    (lambda c: c["operating"].update(rpm="fast"), "operating.rpm must be a number"),
+    (lambda c: c["operating"].update(rpm=[1800, 1700]), "range min 1800.0 > max 1700.0"),
+    (lambda c: (c["window"].update(length=4096), c["operating"].update(duration_s=0.2)),
+     "longer than the run"),
+    (lambda c: c.update(classes=["normal", "cage"]), "unknown class 'cage'"),
+    (lambda c: c.update(rig="no_such_rig"), "neither a preset"),
+    (lambda c: c["measurement"].update(channels=["b3_housing_y"]), "measurement.channels"),
+    (lambda c: c["randomise"].update(housing_mass_kg=[-1, 2]), "housing"),
+    (lambda c: c.update(windows=2), "too few"),
+])
+def test_bad_config_stops_before_any_output(tmp_path, mutate, message):
+    import tomllib
+    cfg = tomllib.loads(TINY.read_text())
+    mutate(cfg)
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("(", r"\(")):
+        plan_corpus(cfg)
+
+
+def test_cli_bad_config_exits_nonzero_and_writes_nothing(tmp_path):
+    out = tmp_path / "never"
+    r = _cli("generate", str(TINY), "--out", str(out), "--rpm", "1800:1700")
+    assert r.returncode == 2 and "--rpm" in r.stderr
+    r = _cli("generate", str(TINY), "--out", str(out), "--classes", "normal,cage")
+    assert r.returncode == 2 and "cage" in r.stderr
+    r = _cli("generate", str(TINY), "--out", str(out), "--window-length", "0")
+    assert r.returncode == 2
+    assert not out.exists()
+
+
+def test_info_and_plot(reference, tmp_path):
+    r = _cli("info", str(reference))
+    assert r.returncode == 0, r.stderr
+    assert "24 windows" in r.stdout and "outer" in r.stdout and "rpm" in r.stdout
+    r = _cli("plot", str(reference), "--out", str(tmp_path / "png"))
+    assert r.returncode == 0, r.stderr
+    pngs = sorted(p.name for p in (tmp_path / "png").glob("*.png"))
+    assert pngs == ["inner_misalignment.png", "normal.png", "outer.png"]
+    assert (tmp_path / "png" / "outer.png").read_bytes()[:4] == b"\x89PNG"
