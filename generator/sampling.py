@@ -6,8 +6,8 @@ conditions, fault severities and the measurement chain. Each run draws its value
 from its own child of ``numpy.random.SeedSequence(seed).spawn(n_runs)``, so a plan
 depends only on the config and the seed, never on the number of workers.
 
-Ranges: ``[min, max]`` is uniform, ``{min = a, max = b, log = true}`` log-uniform, a
-number is fixed. Each drawn run becomes a simulation config dict (user units) that
+Ranges: ``[min, max]`` is uniform, ``{min = a, max = b, log = true}`` log-uniform,
+``{choices = [a, b, c]}`` one of the values, a number is fixed. Each drawn run becomes a simulation config dict (user units) that
 goes through the same validated parser as ``rotorfault simulate``.
 """
 
@@ -211,6 +211,13 @@ def _draw(rng, value, key):
         if lo > hi:
             raise ConfigError(f"{key}: range min {lo} > max {hi}")
         return float(rng.uniform(lo, hi)) if hi > lo else lo
+    if isinstance(value, dict) and "choices" in value:
+        s = _Section(value, key)
+        choices = s.num_list("choices")
+        s.done()
+        if not choices:
+            raise ConfigError(f"{key}.choices must not be empty")
+        return float(choices[int(rng.integers(len(choices)))])
     if isinstance(value, dict):
         s = _Section(value, key)
         lo, hi = s.num("min"), s.num("max")
