@@ -67,6 +67,22 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--channel", help="channel to plot (default: the first)")
     pl.set_defaults(func=_plot)
 
+    im = sub.add_parser("import-rig", help="import real recordings described by a rig manifest")
+    im.add_argument("manifest", help="rig manifest (TOML)")
+    im.add_argument("--out", required=True, help="output corpus directory")
+    im.add_argument("--fs", type=float, metavar="HZ", help="resample to this rate (polyphase, anti-aliased)")
+    im.add_argument("--window", type=_positive_int, default=4096, help="samples per window (default 4096)")
+    im.add_argument("--hop", type=_positive_int, help="hop between windows (default: the window, no overlap)")
+    im.add_argument("--units", choices=("m/s2", "g"), default="m/s2", help="output units (default m/s2)")
+    im.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
+    im.set_defaults(func=_import_rig)
+
+    mm = sub.add_parser("make-manifest", help="write a rig manifest for a published data set layout")
+    mm.add_argument("recipe", choices=("cwru", "cwru48k", "mfpt", "femto", "xjtu"))
+    mm.add_argument("root", help="folder in the data set's published layout")
+    mm.add_argument("--out", required=True, help="manifest file to write (TOML)")
+    mm.set_defaults(func=_make_manifest)
+
     r = sub.add_parser("rigs", help="list the rig presets with their characteristic orders")
     r.set_defaults(func=_rigs)
     return p
@@ -124,6 +140,31 @@ def _generate(args) -> int:
     summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
                        overwrite=args.overwrite, progress=not args.no_progress)
     print(summary.text())
+    return 0
+
+
+def _import_rig(args) -> int:
+    from rotorfault.datasets.importers import import_rig
+
+    man = import_rig(args.manifest, args.out, fs=args.fs, window=args.window, hop=args.hop,
+                     units=args.units, overwrite=args.overwrite)
+    print(f"{args.out}: {man['windows']} windows from {man['runs']} recordings/groups, "
+          + ", ".join(f"{k} {v}" for k, v in man["labels"].items()))
+    return 0
+
+
+def _make_manifest(args) -> int:
+    from rotorfault.datasets.recipes import make_manifest
+
+    recipe, kw = args.recipe, {}
+    if recipe == "cwru48k":
+        recipe, kw = "cwru", {"rate_khz": 48}
+    text = make_manifest(recipe, args.root, **kw)
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise ValueError(f"--out folder does not exist: {out.parent}")
+    out.write_text(text)
+    print(f"{out}: {text.count('[[recording]]')} recordings")
     return 0
 
 

@@ -27,7 +27,7 @@ from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .simulate import describe, parameter_columns, simulate
 from .storage import (MANIFEST, PLAN_FILE, SCHEMA_VERSION, SHARD_GLOB, read_manifest, sha256_file,
-                      shard_name, window_table, write_atomic, write_json_atomic)
+                      shard_name, window_table, write_atomic, write_json_atomic, WINDOW_ROW_GROUP)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -238,7 +238,7 @@ def _write_shard(path: Path, results: list[dict], keys: list[str]) -> None:
         for ch, x in res["channels"].items():
             channels.setdefault(ch, []).append(x)
     table = window_table(scalars, {ch: np.concatenate(xs) for ch, xs in channels.items()})
-    write_atomic(table, path)
+    write_atomic(table, path, row_group_size=WINDOW_ROW_GROUP)
 
 
 def _write_manifest(out: Path, plan: CorpusPlan, shards) -> None:

@@ -34,7 +34,10 @@ def record_table(channels: dict[str, np.ndarray], scalars: dict, metadata: dict 
     return table.replace_schema_metadata(meta)
 
 
-def write_atomic(table: pa.Table, path: str | Path) -> Path:
+WINDOW_ROW_GROUP = 64  # rows per row group: small reads for random access by the data layer
+
+
+def write_atomic(table: pa.Table, path: str | Path, row_group_size: int | None = None) -> Path:
     """Write ``table`` as zstd Parquet at ``path`` via a temporary file and a rename."""
     path = Path(path)
     if path.suffix != ".parquet":
@@ -43,7 +46,7 @@ def write_atomic(table: pa.Table, path: str | Path) -> Path:
         raise ValueError(f"output folder does not exist: {path.parent}")
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        pq.write_table(table, tmp, compression="zstd")
+        pq.write_table(table, tmp, compression="zstd", row_group_size=row_group_size)
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -1,0 +1,159 @@
+"""A PyTorch ``Dataset`` over a rotorfault corpus directory (synthetic or imported real).
+
+Lazy by default: only the scalar columns are read up front; a window's signal is read
+from its Parquet row group on access, through a file handle opened per worker process
+(safe with ``DataLoader(num_workers=N)``), with a small cache of decoded row groups.
+``in_memory=True`` decodes the selected channels once, for fast training.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pyarrow.parquet as pq
+import torch
+from torch.utils.data import Dataset
+
+from rotorfault.generator.storage import read_manifest
+
+from .labels import get_mapping
+
+
+class CorpusDataset(Dataset):
+    """Windows of a corpus as ``(signal[channels, length] float32, label_index)``.
+
+    Parameters
+    ----------
+    root : corpus directory (``manifest.json`` + ``part-*.parquet``)
+    channels : channel columns to stack (default: all signal channels of the corpus)
+    labels : a label mapping name (``full``, ``location``, ``binary``) or ``a=b`` pairs
+    classes : the class order for label indices (default: sorted mapped labels); labels
+        outside it get index -1 (reported, never silently dropped)
+    transform : callable ``(x, meta) -> x`` (see ``transforms.py``)
+    with_meta : also return the row's scalar metadata as a dict
+    indices : restrict to these window indices (e.g. one side of a split)
+    """
+
+    def __init__(self, root: str | Path, channels: list[str] | None = None, labels: str = "full",
+                 classes: list[str] | None = None, transform: Callable | None = None,
+                 with_meta: bool = False, indices=None, in_memory: bool = False):
+        self.root = Path(root)
+        self.manifest = read_manifest(self.root)
+        self.files = [self.root / s["file"] for s in self.manifest["shards"]]
+        for f in self.files:
+            if not f.is_file():
+                raise ValueError(f"{self.root}: shard {f.name} listed in the manifest is missing")
+        available = list(self.manifest["channels"])
+        self.channels = list(channels or available)
+        for ch in self.channels:
+            if ch not in available:
+                raise ValueError(f"{self.root}: no channel {ch!r} (has {', '.join(available)})")
+        schema = pq.read_schema(self.files[0])
+        self.scalar_columns = [n for n in schema.names if n not in available]
+        tables, loc = [], []
+        for fi, f in enumerate(self.files):
+            pf = pq.ParquetFile(f)
+            t = pf.read(columns=self.scalar_columns)
+            tables.append(t)
+            for rg in range(pf.num_row_groups):
+                n = pf.metadata.row_group(rg).num_rows
+                loc.extend((fi, rg, r) for r in range(n))
+        self.meta = _concat_columns(tables)
+        self._loc = np.array(loc, dtype=np.int64).reshape(-1, 3)
+        mapping = get_mapping(labels)
+        self.stored_labels = np.asarray(self.meta["label"])
+        self.mapped_labels = np.array([mapping(x) for x in self.stored_labels])
+        self.classes = list(classes) if classes is not None else sorted(set(self.mapped_labels))
+        lookup = {c: i for i, c in enumerate(self.classes)}
+        self.targets = np.array([lookup.get(x, -1) for x in self.mapped_labels], dtype=np.int64)
+        self.indices = np.arange(len(self._loc)) if indices is None else np.asarray(indices, dtype=np.int64)
+        self.transform = transform
+        self.with_meta = with_meta
+        self._handles: dict = {}
+        self._pid = None
+        self._cache: OrderedDict = OrderedDict()
+        self._memory = self._load_all() if in_memory else None
+
+    # --- public -------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, i: int):
+        k = int(self.indices[i])
+        x = self._memory[k] if self._memory is not None else self._read(k)
+        meta = self.row_meta(k)
+        if self.transform is not None:
+            x = self.transform(x, meta)
+        out = (torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)), int(self.targets[k]))
+        return (*out, meta) if self.with_meta else out
+
+    def row_meta(self, k: int) -> dict:
+        return {c: _py(self.meta[c][k]) for c in self.scalar_columns}
+
+    def groups(self) -> np.ndarray:
+        """Split groups per window: ``group`` for real data, ``run_id`` for synthetic."""
+        return np.asarray(self.meta["group"] if "group" in self.meta else self.meta["run_id"])
+
+    def subset(self, indices) -> "CorpusDataset":
+        """The same dataset restricted to ``indices`` (positions in the full corpus)."""
+        new = object.__new__(CorpusDataset)
+        new.__dict__.update(self.__dict__)
+        new.indices = np.asarray(indices, dtype=np.int64)
+        new._handles, new._cache, new._pid = {}, OrderedDict(), None
+        return new
+
+    # --- reading ------------------------------------------------------------
+    def _read(self, k: int) -> np.ndarray:
+        fi, rg, r = (int(v) for v in self._loc[k])
+        block = self._row_group(fi, rg)
+        return block[:, r, :]
+
+    def _row_group(self, fi: int, rg: int) -> np.ndarray:
+        if self._pid != os.getpid():  # a new DataLoader worker: own handles
+            self._handles, self._cache, self._pid = {}, OrderedDict(), os.getpid()
+        key = (fi, rg)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        pf = self._handles.get(fi)
+        if pf is None:
+            pf = self._handles[fi] = pq.ParquetFile(self.files[fi])
+        t = pf.read_row_group(rg, columns=self.channels)
+        block = np.stack([_fixed_list_to_numpy(t.column(ch)) for ch in self.channels])
+        self._cache[key] = block
+        if len(self._cache) > 4:
+            self._cache.popitem(last=False)
+        return block
+
+    def _load_all(self) -> np.ndarray:
+        parts = []
+        for f in self.files:
+            t = pq.read_table(f, columns=self.channels)
+            parts.append(np.stack([_fixed_list_to_numpy(t.column(ch)) for ch in self.channels], axis=1))
+        return np.concatenate(parts)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_handles"], state["_cache"], state["_pid"] = {}, OrderedDict(), None
+        return state
+
+
+def _fixed_list_to_numpy(col) -> np.ndarray:
+    arr = col.combine_chunks() if hasattr(col, "combine_chunks") else col
+    size = arr.type.list_size
+    return arr.values.to_numpy(zero_copy_only=False).reshape(-1, size).astype(np.float32, copy=False)
+
+
+def _concat_columns(tables) -> dict[str, np.ndarray]:
+    out = {}
+    for name in tables[0].column_names:
+        out[name] = np.concatenate([t.column(name).to_numpy(zero_copy_only=False) for t in tables])
+    return out
+
+
+def _py(v):
+    return v.item() if isinstance(v, np.generic) else v

@@ -1,0 +1,392 @@
+"""Import real test-rig recordings into the corpus schema (``origin = "real"``).
+
+A rig manifest (TOML) describes any rig without code changes: ``[defaults]`` applying
+to every ``[[recording]]`` unless overridden. Readers: MATLAB v5 ``.mat`` (scipy),
+delimited text with or without header, ``.npy``, Parquet. Recordings sharing a
+``group`` with ``stitch = true`` are joined in manifest (time) order. Every recording
+is read and checked before anything is written; the corpus is written into a
+temporary folder and renamed into place when complete.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import shutil
+import tomllib
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import scipy.io
+import scipy.signal
+
+from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, resolve_rig
+from rotorfault.generator.rig import BearingGeometry, characteristic_columns
+from rotorfault.generator.sensors import G0
+from rotorfault.generator.storage import (MANIFEST, SCHEMA_VERSION, WINDOW_ROW_GROUP, sha256_file,
+                                          shard_name, window_table, write_atomic, write_json_atomic)
+
+FORMATS = ("mat", "csv", "npy", "parquet")
+LABEL_PARTS = ("inner", "outer", "ball", "misalignment")
+RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "bearing",
+                  "label", "rpm", "load_n", "group", "channel", "stitch", "root")
+ROWS_PER_SHARD = 2048
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One recording file as the manifest describes it (SI, absolute path)."""
+
+    path: Path
+    rel: str
+    format: str
+    variable: str | None
+    column: int | str | None
+    delimiter: str | None
+    fs_hz: float
+    units: str
+    bearing: BearingGeometry
+    label: str
+    rpm: float
+    load_n: float
+    group: str
+    channel: str
+    stitch: bool
+
+
+def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
+    """Parse and validate a rig manifest; returns the recordings and the raw dict."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"rig manifest not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    unknown = set(data) - {"defaults", "recording"}
+    if unknown:
+        raise ConfigError(f"{path}: unknown top-level key {sorted(unknown)[0]} (accepted: defaults, recording)")
+    defaults = data.get("defaults", {})
+    recs = data.get("recording", [])
+    if not isinstance(recs, list) or not recs:
+        raise ConfigError(f"{path}: no [[recording]] entries")
+    for k in defaults:
+        if k not in RECORDING_KEYS:
+            raise ConfigError(f"{path}: unknown key defaults.{k} (accepted: {', '.join(RECORDING_KEYS)})")
+    out, bearings = [], {}
+    for i, r in enumerate(recs):
+        where = f"{path}: recording[{i}]"
+        for k in r:
+            if k not in RECORDING_KEYS or k == "root":
+                raise ConfigError(f"{where}: unknown key {k} (accepted: {', '.join(RECORDING_KEYS[:-1])})")
+        e = {**defaults, **r}
+        if "path" not in e:
+            raise ConfigError(f"{where}: missing key path")
+        root = Path(os.path.expandvars(str(e["root"]))) if "root" in e else path.parent
+        if not root.is_absolute():
+            root = path.parent / root
+        file = root / e["path"]
+        fmt = e.get("format") or _format_from_suffix(file, where)
+        if fmt not in FORMATS:
+            raise ConfigError(f"{where}: format {fmt!r} is not one of {', '.join(FORMATS)}")
+        label = _check_label(e.get("label"), where)
+        for key in ("fs_hz", "rpm"):
+            v = e.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                raise ConfigError(f"{where}: {key} must be a number > 0, got {v!r}")
+        load = e.get("load_n", float("nan"))
+        if isinstance(load, bool) or not isinstance(load, (int, float)):
+            raise ConfigError(f"{where}: load_n must be a number, got {load!r}")
+        units = e.get("units", "g")
+        if units not in ("g", "m/s2"):
+            raise ConfigError(f"{where}: units must be g or m/s2, got {units!r}")
+        bkey = repr(e.get("bearing"))
+        if bkey not in bearings:
+            bearings[bkey] = _bearing(e.get("bearing"), where)
+        out.append(Recording(
+            path=file, rel=str(e["path"]), format=fmt, variable=e.get("variable"), column=e.get("column"),
+            delimiter=e.get("delimiter"), fs_hz=float(e["fs_hz"]), units=units, bearing=bearings[bkey],
+            label=label, rpm=float(e["rpm"]), load_n=float(load), group=str(e.get("group", e["path"])),
+            channel=str(e.get("channel", "acc")), stitch=bool(e.get("stitch", False))))
+    if len({r.channel for r in out}) > 1:
+        raise ConfigError(f"{path}: all recordings must use one channel name, got "
+                          f"{sorted({r.channel for r in out})}")
+    return out, data
+
+
+def read_signal(rec: Recording) -> np.ndarray:
+    """The recording's samples as float64, checked (numeric, finite, not constant)."""
+    if not rec.path.is_file():
+        raise ValueError(f"{rec.path}: file not found")
+    try:
+        x = {"mat": _read_mat, "csv": _read_csv, "npy": _read_npy, "parquet": _read_parquet}[rec.format](rec)
+    except ValueError:
+        raise
+    except Exception as exc:  # unreadable file: name it
+        raise ValueError(f"{rec.path}: cannot read as {rec.format}: {exc}") from None
+    x = np.asarray(x)
+    if x.dtype.kind not in "fiu":
+        raise ValueError(f"{rec.path}: data is not numeric ({x.dtype})")
+    x = x.astype(np.float64).ravel()
+    if x.size == 0:
+        raise ValueError(f"{rec.path}: no samples")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{rec.path}: {int(np.sum(~np.isfinite(x)))} NaN or infinite samples")
+    if np.ptp(x) == 0:
+        raise ValueError(f"{rec.path}: constant signal")
+    return x
+
+
+def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, float]:
+    """Polyphase, anti-aliased resampling; returns (signal, exact output rate)."""
+    if fs_in == fs_out:
+        return x, fs_in
+    ratio = Fraction(str(fs_out)) / Fraction(str(fs_in))
+    if ratio.denominator > 20000 or ratio.numerator > 20000:
+        ratio = ratio.limit_denominator(2000)
+    y = scipy.signal.resample_poly(x, ratio.numerator, ratio.denominator, window=("kaiser", 8.0))
+    return y, fs_in * ratio.numerator / ratio.denominator
+
+
+def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int = 4096,
+               hop: int | None = None, units: str = "m/s2", overwrite: bool = False) -> dict:
+    """Write the recordings of ``manifest`` as a corpus in ``out_dir``; returns its manifest."""
+    recs, raw = read_rig_manifest(manifest)
+    hop = hop or window
+    if window < 16 or hop < 1:
+        raise ValueError(f"--window must be >= 16 and --hop >= 1, got {window}, {hop}")
+    if fs is not None and not fs > 0:
+        raise ValueError(f"--fs must be > 0, got {fs}")
+    out = Path(out_dir)
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise ValueError(f"--out {out} is not empty (use --overwrite to replace it)")
+    groups = _groups(recs)
+    # pass 1: read and check everything before writing anything
+    plans = []
+    for gname, members in groups:
+        x, rate = _load_group(members, fs)
+        n = 0 if len(x) < window else 1 + (len(x) - window) // hop
+        if n == 0:
+            raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "
+                             f"window ({window})" + (" even after stitching its group" if len(members) > 1 else ""))
+        plans.append((gname, members, n))
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        shards, buf, labels = [], [], {}
+        for gname, members, n in plans:
+            x, rate = _load_group(members, fs)
+            if members[0].units == "g" and units == "m/s2":
+                x = x * G0
+            elif members[0].units == "m/s2" and units == "g":
+                x = x / G0
+            idx = np.arange(n)[:, None] * hop + np.arange(window)[None, :]
+            buf.append((gname, members, x[idx].astype(np.float32), rate))
+            labels[members[0].label] = labels.get(members[0].label, 0) + n
+            if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
+                shards.append(_write(tmp, len(shards), buf, units))
+                buf = []
+        if buf:
+            shards.append(_write(tmp, len(shards), buf, units))
+        man = {"schema_version": SCHEMA_VERSION, "rotorfault_version": _version(), "origin": "real",
+               "config": {"manifest": str(Path(manifest).resolve()), **raw}, "windows": sum(s["rows"] for s in shards),
+               "runs": len(plans), "window_length": window, "hop": hop,
+               "fs_hz": _rate_of(plans, fs), "channels": [recs[0].channel], "units": units,
+               "labels": dict(sorted(labels.items())), "shards": shards}
+        write_json_atomic(man, tmp / MANIFEST)
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return man
+
+
+# --- helpers ----------------------------------------------------------------------------
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rotorfault")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def _rate_of(plans, fs):
+    rates = {_load_rate(m[0], fs) for _, m, _ in plans}
+    return rates.pop() if len(rates) == 1 else sorted(rates)
+
+
+def _load_rate(rec, fs):
+    return rec.fs_hz if fs is None else float(fs)
+
+
+def _groups(recs):
+    order, members = [], {}
+    for r in recs:
+        key = r.group if r.stitch else f"{r.group}\x00{r.rel}"
+        if key not in members:
+            order.append(key)
+            members[key] = []
+        members[key].append(r)
+    out = []
+    for key in order:
+        ms = members[key]
+        for field in ("label", "fs_hz", "rpm", "units", "channel"):
+            if len({getattr(m, field) for m in ms}) > 1:
+                raise ConfigError(f"group {ms[0].group!r}: stitched recordings differ in {field}")
+        out.append((ms[0].group, ms))
+    return out
+
+
+def _load_group(members, fs):
+    x = np.concatenate([read_signal(m) for m in members])
+    if fs is not None:
+        x, rate = resample(x, members[0].fs_hz, float(fs))
+        return x, rate
+    return x, members[0].fs_hz
+
+
+def _write(tmp: Path, index: int, buf, units) -> dict:
+    scalars = {k: [] for k in ("run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz",
+                               "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed",
+                               "units", "source_file", "group")}
+    sigs = []
+    for gname, members, w, rate in buf:
+        n = len(w)
+        r0 = members[0]
+        freqs = characteristic_columns(r0.bearing, r0.rpm)
+        source = r0.rel if len(members) == 1 else f"{r0.rel} .. {members[-1].rel} ({len(members)} files)"
+        run_id = gname if len(members) > 1 else r0.rel  # one recording (or stitched group) = one run
+        row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate), "rpm": r0.rpm,
+               **freqs, "load_n": r0.load_n, "snr_db": float("nan"), "seed": 0, "units": units,
+               "source_file": source, "group": gname}
+        for k in scalars:
+            scalars[k].extend(range(n) if k == "window_index" else [row[k]] * n)
+        sigs.append(w)
+    table = window_table(scalars, {buf[0][1][0].channel: np.concatenate(sigs)})
+    path = tmp / shard_name(index)
+    write_atomic(table, path, row_group_size=WINDOW_ROW_GROUP)
+    return {"file": path.name, "rows": table.num_rows, "runs": len(buf), "sha256": sha256_file(path)}
+
+
+def _format_from_suffix(path: Path, where: str) -> str:
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix in ("mat", "npy", "parquet"):
+        return suffix
+    if suffix in ("csv", "txt", "tsv"):
+        return "csv"
+    raise ConfigError(f"{where}: cannot tell the format of {path.name}; set format = mat|csv|npy|parquet")
+
+
+def _check_label(label, where) -> str:
+    if not isinstance(label, str):
+        raise ConfigError(f"{where}: missing or non-string label")
+    if label in ("normal", "fault"):
+        return label
+    parts = label.split("+")
+    if any(p not in LABEL_PARTS for p in parts) or len(set(parts)) != len(parts):
+        raise ConfigError(f"{where}: unknown label {label!r} (accepted: normal, fault, or '+'-joined "
+                          f"{', '.join(LABEL_PARTS)})")
+    return "+".join(p for p in LABEL_PARTS if p in parts)
+
+
+def _bearing(value, where) -> BearingGeometry:
+    if value is None:
+        raise ConfigError(f"{where}: missing key bearing (a rig preset name or an inline table)")
+    try:
+        if isinstance(value, str):
+            table = resolve_rig(value)["bearing"]
+        elif isinstance(value, dict):
+            table = dict(value)
+        else:
+            raise ConfigError(f"bearing must be a preset name or a table, got {value!r}")
+        s = _Section(table, "bearing")
+        g = _parse_bearing(s, "bearing")
+        s.done()
+        return g
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _read_mat(rec: Recording):
+    data = scipy.io.loadmat(rec.path, squeeze_me=True, struct_as_record=False)
+    names = [k for k in data if not k.startswith("__")]
+    if rec.variable:
+        head, *rest = rec.variable.split(".")
+        if head not in data:
+            raise ValueError(f"{rec.path}: no variable {head!r} (has {', '.join(names)})")
+        v = data[head]
+        for field in rest:
+            if not hasattr(v, field):
+                raise ValueError(f"{rec.path}: {head} has no field {field!r}")
+            v = getattr(v, field)
+        return v
+    vectors = [k for k in names if isinstance(data[k], np.ndarray) and data[k].dtype.kind in "fiu"
+               and data[k].size > 16 and min(np.atleast_2d(data[k]).shape) == 1]
+    if len(vectors) != 1:
+        raise ValueError(f"{rec.path}: variable is ambiguous or missing ({len(vectors)} numeric vectors: "
+                         f"{', '.join(vectors) or 'none'}); set variable = ...")
+    return data[vectors[0]]
+
+
+def _read_csv(rec: Recording):
+    text = rec.path.read_text()
+    delim = rec.delimiter
+    if delim is None:
+        sample = text[:4096]
+        try:
+            delim = csv.Sniffer().sniff(sample, delimiters=",;\t ").delimiter
+        except csv.Error:
+            delim = ","
+    rows = list(csv.reader(io.StringIO(text), delimiter=delim))
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    header = None
+    if rows and not _numeric_row(rows[0]):
+        header, rows = rows[0], rows[1:]
+    col = rec.column if rec.column is not None else 0
+    if isinstance(col, str):
+        if header is None or col not in [h.strip() for h in header]:
+            raise ValueError(f"{rec.path}: no column named {col!r}"
+                             + (f" (header: {', '.join(header)})" if header else " (file has no header)"))
+        col = [h.strip() for h in header].index(col)
+    try:
+        return np.array([float(r[col]) for r in rows])
+    except IndexError:
+        raise ValueError(f"{rec.path}: column {col} does not exist (rows have {len(rows[0])} columns)") from None
+    except ValueError as exc:
+        raise ValueError(f"{rec.path}: non-numeric data in column {col}: {exc}") from None
+
+
+def _numeric_row(row) -> bool:
+    try:
+        [float(c) for c in row if c.strip()]
+        return True
+    except ValueError:
+        return False
+
+
+def _read_npy(rec: Recording):
+    x = np.load(rec.path, allow_pickle=False)
+    if x.ndim == 2:
+        col = 0 if rec.column is None else int(rec.column)
+        x = x[:, col] if x.shape[0] >= x.shape[1] else x[col]
+    return x
+
+
+def _read_parquet(rec: Recording):
+    t = pq.read_table(rec.path)
+    col = rec.column if rec.column is not None else t.column_names[0]
+    if isinstance(col, int):
+        col = t.column_names[col]
+    if col not in t.column_names:
+        raise ValueError(f"{rec.path}: no column {col!r} (has {', '.join(t.column_names)})")
+    return t.column(col).to_numpy()
+

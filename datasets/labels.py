@@ -1,0 +1,47 @@
+"""Label mappings: from the stored vocabulary to the classes a diagnoser predicts.
+
+Stored labels: ``normal``, ``inner``, ``outer``, ``ball``, ``misalignment`` and their
+``+``-joined compounds, plus ``fault`` (a fault of unknown kind, real data only).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+FAULT_PARTS = ("inner", "outer", "ball")
+
+
+def full(label: str) -> str:
+    """The stored label itself."""
+    return label
+
+
+def location(label: str) -> str:
+    """Fault location only: misalignment is ignored (``outer+misalignment`` -> ``outer``,
+    ``misalignment`` -> ``normal``)."""
+    if label == "fault":
+        return "fault"
+    parts = [p for p in label.split("+") if p in FAULT_PARTS]
+    return "+".join(parts) or "normal"
+
+
+def binary(label: str) -> str:
+    """``normal`` or ``fault``."""
+    return "normal" if label == "normal" else "fault"
+
+
+MAPPINGS: dict[str, Callable[[str], str]] = {"full": full, "location": location, "binary": binary}
+
+
+def get_mapping(spec: str) -> Callable[[str], str]:
+    """A mapping by name (full, location, binary) or as ``from=to,from=to`` pairs
+    (labels not listed map to themselves)."""
+    if spec in MAPPINGS:
+        return MAPPINGS[spec]
+    pairs = {}
+    for item in spec.split(","):
+        if "=" not in item:
+            raise ValueError(f"label mapping {spec!r}: use one of {', '.join(MAPPINGS)} or from=to pairs")
+        a, b = (s.strip() for s in item.split("=", 1))
+        pairs[a] = b
+    return lambda label: pairs.get(label, label)

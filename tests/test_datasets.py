@@ -1,0 +1,195 @@
+"""Data layer: importers on the real recordings, resampling, splits, the torch Dataset."""
+
+import json
+import math
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+import torch
+from torch.utils.data import DataLoader
+
+from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.importers import import_rig, resample
+from rotorfault.datasets.labels import binary, location
+from rotorfault.datasets.recipes import make_manifest
+from rotorfault.datasets.splits import group_split
+from rotorfault.datasets.transforms import OrderEnvelope, Standardize
+from rotorfault.generator.config import ConfigError
+from rotorfault.generator.signal import envelope_spectrum
+
+
+@pytest.fixture(scope="module")
+def cwru12k(rigdata, tmp_path_factory):
+    d = tmp_path_factory.mktemp("cwru")
+    (d / "m.toml").write_text(make_manifest("cwru", rigdata / "CWRU"))
+    import_rig(d / "m.toml", d / "corpus")
+    return d / "corpus"
+
+
+def test_cwru_import_shapes_rates_labels_and_defect_orders(cwru12k):
+    man = json.loads((cwru12k / "manifest.json").read_text())
+    assert man["origin"] == "real" and man["fs_hz"] == 12000 and man["channels"] == ["de"]
+    assert set(man["labels"]) == {"normal", "inner", "outer", "ball"}
+    t = pq.read_table(cwru12k / man["shards"][0]["file"])
+    assert t.schema.field("de").type.list_size == 4096
+    row = t.slice(0, 1).to_pylist()[0]
+    assert row["origin"] == "real" and row["source_file"].endswith(".mat")
+    assert row["bpfo_hz"] / row["shaft_hz"] == pytest.approx(3.585, abs=1e-3)  # CWRU DE 6205
+    assert row["bpfi_hz"] / row["shaft_hz"] == pytest.approx(5.415, abs=1e-3)
+    assert row["units"] == "m/s2"
+    # 97_Normal_0: 243 938 samples -> 59 non-overlapping windows of 4096
+    ds = CorpusDataset(cwru12k)
+    assert int(np.sum(ds.stored_labels == "normal")) == 243938 // 4096
+
+
+def test_cwru_outer_race_record_shows_bpfo_in_its_envelope(cwru12k):
+    # independent physics check on real data: 130@6_0 (0.007 in, load zone)
+    ds = CorpusDataset(cwru12k, with_meta=True)
+    k = [i for i in range(len(ds)) if "130@6_0" in ds.meta["source_file"][i]][0]
+    x, _, meta = ds[k]
+    f, a = envelope_spectrum(x.numpy()[0], meta["fs_hz"], (2000, 5500))
+    peak = f[(f > 20) & (f < 200)][np.argmax(a[(f > 20) & (f < 200)])]
+    assert abs(peak - meta["bpfo_hz"]) < 2 * (f[1] - f[0])
+
+
+def test_mfpt_and_femto_recipes(rigdata, tmp_path):
+    (tmp_path / "mfpt.toml").write_text(make_manifest("mfpt", rigdata / "MFPT"))
+    man = import_rig(tmp_path / "mfpt.toml", tmp_path / "mfpt", fs=25600)
+    assert man["labels"] == {"inner": 126, "outer": 126} or set(man["labels"]) == {"inner", "outer"}
+    t = pq.read_table(tmp_path / "mfpt" / "part-00000.parquet", columns=["fs_hz", "rpm", "load_n"])
+    assert set(t.column("fs_hz").to_pylist()) == {25600.0}
+    assert set(t.column("rpm").to_pylist()) == {1500.0}
+    (tmp_path / "femto.toml").write_text(make_manifest("femto", rigdata / "FEMTO"))
+    man = import_rig(tmp_path / "femto.toml", tmp_path / "femto", window=2560)
+    assert man["labels"] == {"fault": 120, "normal": 120}  # 20 + 20 snapshots of 6 runs, stitched
+    assert man["runs"] == 12
+    with pytest.raises(ValueError, match="shorter than the window"):
+        import_rig(tmp_path / "femto.toml", tmp_path / "femto2", window=1 << 20)
+    assert not (tmp_path / "femto2").exists()
+
+
+def test_xjtu_layout_on_synthetic_files(tmp_path):
+    root = tmp_path / "XJTU-SY"
+    rng = np.random.default_rng(0)
+    for run in ("Bearing1_1", "Bearing1_4"):
+        d = root / "35Hz12kN" / run
+        d.mkdir(parents=True)
+        for n in range(1, 31):
+            x = rng.standard_normal((2048, 2))
+            body = "\n".join(f"{a:.6f},{b:.6f}" for a, b in x)
+            (d / f"{n}.csv").write_text("Horizontal_vibration_signals,Vertical_vibration_signals\n" + body)
+    (tmp_path / "x.toml").write_text(make_manifest("xjtu", root))
+    man = import_rig(tmp_path / "x.toml", tmp_path / "xc", window=2048)
+    assert man["labels"] == {"normal": 20, "outer": 10, "fault": 10}  # 1_1 outer race, 1_4 cage
+    t = pq.read_table(tmp_path / "xc" / "part-00000.parquet", columns=["rpm", "bpfo_hz", "shaft_hz"])
+    assert set(t.column("rpm").to_pylist()) == {2100.0}
+    assert t.column("bpfo_hz")[0].as_py() / t.column("shaft_hz")[0].as_py() == pytest.approx(3.0831, abs=1e-3)
+
+
+def test_resampling_preserves_tone_frequency_and_amplitude():
+    fs_in, f0, amp = 48828.0, 1234.5, 0.7
+    t = np.arange(int(2 * fs_in)) / fs_in
+    x = amp * np.sin(2 * np.pi * f0 * t)
+    y, fs_out = resample(x, fs_in, 25600.0)
+    assert fs_out == 25600.0
+    mid = y[len(y) // 4: 3 * len(y) // 4]
+    spec = np.abs(np.fft.rfft(mid * np.hanning(len(mid))))
+    f = np.fft.rfftfreq(len(mid), 1 / fs_out)
+    assert abs(f[np.argmax(spec)] - f0) <= f[1] - f[0]
+    assert np.sqrt(2) * mid.std() == pytest.approx(amp, rel=0.01)
+    # a tone above the new Nyquist is removed, not aliased
+    z, _ = resample(np.sin(2 * np.pi * 20000 * t), fs_in, 25600.0)
+    assert z[len(z) // 4: 3 * len(z) // 4].std() < 0.01
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("body, message", [
+    ('path = "missing.csv"\nlabel = "normal"', "file not found"),
+    ('path = "nan.csv"\nlabel = "normal"', "NaN"),
+    ('path = "const.csv"\nlabel = "normal"', "constant"),
+    ('path = "text.csv"\nlabel = "normal"', "non-numeric"),
+    ('path = "ok.csv"\nlabel = "cage"', "unknown label 'cage'"),
+    ('path = "ok.csv"\nlabel = "normal"\nbearing = "no_such"', "neither a preset"),
+    ('path = "two.mat"\nlabel = "normal"', "ambiguous"),
+    ('path = "ok.csv"\nlabel = "normal"\ncolour = 1', "unknown key colour"),
+])
+def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
+    import scipy.io
+    _write(tmp_path, "nan.csv", "1\n2\nnan\n4\n" * 100)
+    _write(tmp_path, "const.csv", "3\n" * 500)
+    _write(tmp_path, "text.csv", "1\n2\nabc\n" * 100)
+    _write(tmp_path, "ok.csv", "\n".join(str(v) for v in np.random.default_rng(0).standard_normal(500)))
+    scipy.io.savemat(tmp_path / "two.mat", {"a": np.arange(100.0), "b": np.arange(100.0) * 2})
+    m = _write(tmp_path, "m.toml", '[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
+               f'[[recording]]\n{body}\n')
+    with pytest.raises((ValueError, ConfigError), match=message):
+        import_rig(m, tmp_path / "out", window=64)
+    assert not (tmp_path / "out").exists()
+
+
+def test_group_split_keeps_groups_apart_and_stratifies():
+    rng = np.random.default_rng(1)
+    groups = np.repeat(np.arange(60), 10)
+    labels = np.repeat(rng.choice(["normal", "inner", "outer"], 60), 10)
+    a, b = group_split(labels, groups, (0.75, 0.25), seed=3)
+    assert set(groups[a]).isdisjoint(groups[b])
+    assert len(a) + len(b) == 600
+    for lab in ("normal", "inner", "outer"):
+        n = np.sum(labels == lab)
+        assert abs(np.sum(labels[b] == lab) - 0.25 * n) <= 10  # within one group of the target
+    a2, b2 = group_split(labels, groups, (0.75, 0.25), seed=3)
+    np.testing.assert_array_equal(a, a2)
+
+
+def test_label_mappings():
+    assert location("inner+outer+misalignment") == "inner+outer"
+    assert location("misalignment") == "normal"
+    assert binary("ball") == "fault" and binary("normal") == "normal"
+
+
+def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
+    from rotorfault.generator.config import load_toml
+    from rotorfault.generator.corpus import generate
+    from rotorfault.generator.sampling import plan_corpus
+    from pathlib import Path
+
+    tiny = Path(__file__).parent / "data" / "tiny_corpus.toml"
+    out = tmp_path / "c"
+    generate(plan_corpus(load_toml(tiny)), out, workers=2, progress=False)
+    ds = CorpusDataset(out, channels=["b1_housing_y"], labels="location", transform=Standardize())
+    assert ds.classes == ["inner", "normal", "outer"]
+    x, y = ds[0]
+    assert x.shape == (1, 1024) and x.dtype == torch.float32
+    assert abs(float(x.mean())) < 1e-5 and float(x.std()) == pytest.approx(1.0, rel=1e-2)
+    loader = DataLoader(ds, batch_size=5, num_workers=2, shuffle=True,
+                        generator=torch.Generator().manual_seed(0))
+    seen = sum(len(b[0]) for b in loader)
+    assert seen == len(ds) == 24
+    mem = CorpusDataset(out, channels=["b1_housing_y"], in_memory=True)
+    lazy = CorpusDataset(out, channels=["b1_housing_y"])
+    for k in (0, 7, 23):
+        np.testing.assert_array_equal(mem[k][0].numpy(), lazy[k][0].numpy())
+    tr, te = group_split(ds.stored_labels, ds.groups(), (0.5, 0.5), seed=0)
+    assert set(ds.groups()[tr]).isdisjoint(ds.groups()[te])
+    sub = ds.subset(te)
+    assert len(sub) == len(te)
+    withmeta = CorpusDataset(out, with_meta=True, transform=OrderEnvelope(n_orders=256))
+    x, y, meta = withmeta[0]
+    assert x.shape == (2, 256) and meta["origin"] == "synthetic"
+
+
+def test_order_envelope_puts_a_defect_line_at_its_order():
+    # amplitude-modulated carrier: impacts at 3.585 x shaft on a 3 kHz resonance
+    fs, shaft = 25600.0, 29.95
+    t = np.arange(8192) / fs
+    x = (1 + np.cos(2 * np.pi * 3.585 * shaft * t)) * np.sin(2 * np.pi * 3000 * t)
+    tr = OrderEnvelope(max_order=12, n_orders=1200, band_hz=(1000, 10000))
+    out = tr(x[None, :], {"fs_hz": fs, "shaft_hz": shaft})[0]
+    assert tr.orders[np.argmax(out)] == pytest.approx(3.585, abs=0.1)
+    assert not math.isnan(out.sum())
