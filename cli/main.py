@@ -83,6 +83,37 @@ def _parser() -> argparse.ArgumentParser:
     mm.add_argument("--out", required=True, help="manifest file to write (TOML)")
     mm.set_defaults(func=_make_manifest)
 
+    t = sub.add_parser("train", help="train a diagnoser on a synthetic corpus")
+    t.add_argument("corpus", help="synthetic corpus directory")
+    t.add_argument("--out", required=True, help="run directory (model.pt, config.json, curves, log)")
+    t.add_argument("--input", choices=("time", "order_envelope"), default="order_envelope")
+    t.add_argument("--labels", default="location", help="label mapping: full, location, binary or a=b,c=d")
+    t.add_argument("--channel", help="channel to train on (default: the corpus's first)")
+    t.add_argument("--epochs", type=_positive_int, default=15)
+    t.add_argument("--seed", type=int, default=0)
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser("evaluate", help="evaluate a trained diagnoser on a corpus (synthetic or real)")
+    e.add_argument("run", help="run directory written by train")
+    e.add_argument("data", help="corpus directory (generate or import-rig)")
+    e.add_argument("--out", help="REPORT.json (a confusion-matrix PNG is written beside it)")
+    e.add_argument("--channel", help="channel of DATA to use (default: the model's, else the first)")
+    e.set_defaults(func=_evaluate)
+
+    q = sub.add_parser("quickstart", help="generate a small corpus, train, evaluate (the main job, end to end)")
+    q.add_argument("--out", default="quickstart", help="working directory (default ./quickstart)")
+    q.add_argument("--real", help="also evaluate on this real corpus directory or rig manifest (TOML)")
+    q.add_argument("--workers", type=_positive_int)
+    q.add_argument("--epochs", type=_positive_int, default=12)
+    q.set_defaults(func=_quickstart)
+
+    bf = sub.add_parser("bench-features", help="classic features + simple classifier vs the CNN, synthetic -> real")
+    bf.add_argument("corpus", help="synthetic training corpus")
+    bf.add_argument("data", help="evaluation corpus (e.g. imported real recordings)")
+    bf.add_argument("--labels", default="location")
+    bf.add_argument("--run", help="a trained CNN run to put side by side")
+    bf.set_defaults(func=_bench_features)
+
     r = sub.add_parser("rigs", help="list the rig presets with their characteristic orders")
     r.set_defaults(func=_rigs)
     return p
@@ -140,6 +171,73 @@ def _generate(args) -> int:
     summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
                        overwrite=args.overwrite, progress=not args.no_progress)
     print(summary.text())
+    return 0
+
+
+def _train(args) -> int:
+    from rotorfault.models.train import train
+
+    train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
+          epochs=args.epochs, seed=args.seed)
+    return 0
+
+
+def _evaluate(args) -> int:
+    from rotorfault.models.evaluate import evaluate
+
+    r = evaluate(args.run, args.data, args.out, channel=args.channel)
+    print(_report_text(r))
+    return 0
+
+
+def _report_text(r: dict) -> str:
+    lines = [f"{r['data']} ({r['origin']}, {r['windows']} windows, channel {r['channel']}, input {r['input']}):",
+             f"  balanced accuracy {r['balanced_accuracy']:.3f}   macro-F1 {r['macro_f1']:.3f}   "
+             f"per-recording majority vote: accuracy {r['per_recording'].get('accuracy', float('nan')):.3f} "
+             f"over {r['per_recording']['recordings']} recordings"]
+    for c, rec in r["per_class_recall"].items():
+        lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
+    for lab, u in r["unpredictable_labels"].items():
+        lines.append(f"  not predictable by this model: {lab} ({u['windows']} windows), predicted as {u['predicted_as']}")
+    return "\n".join(lines)
+
+
+def _quickstart(args) -> int:
+    from rotorfault.generator.config import load_toml
+    from rotorfault.generator.corpus import generate
+    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
+    from rotorfault.models.evaluate import evaluate
+    from rotorfault.models.train import train
+
+    import importlib.resources as ir
+
+    work = Path(args.out)
+    work.mkdir(parents=True, exist_ok=True)
+    config = load_toml(Path(str(ir.files("rotorfault.configs").joinpath("quickstart.toml"))))
+    print("1/4 generate the training corpus")
+    print(generate(plan_corpus(config), work / "corpus", workers=args.workers, overwrite=True).text())
+    print("2/4 generate held-out synthetic runs (another seed)")
+    held = apply_cli_overrides(config, seed=int(config.get("seed", 0)) + 1000, windows=300)
+    print(generate(plan_corpus(held), work / "heldout", workers=args.workers, overwrite=True).text())
+    print("3/4 train")
+    train(work / "corpus", work / "run", epochs=args.epochs)
+    print("4/4 evaluate")
+    print(_report_text(evaluate(work / "run", work / "heldout", work / "report_heldout.json")))
+    if args.real:
+        real = Path(args.real)
+        if real.suffix == ".toml":
+            from rotorfault.datasets.importers import import_rig
+
+            import_rig(real, work / "real", overwrite=True)
+            real = work / "real"
+        print(_report_text(evaluate(work / "run", real, work / "report_real.json")))
+    return 0
+
+
+def _bench_features(args) -> int:
+    from rotorfault.models.features import bench_features
+
+    print(bench_features(args.corpus, args.data, labels=args.labels, run=args.run))
     return 0
 
 

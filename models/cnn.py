@@ -1,0 +1,33 @@
+"""A small WDCNN-style 1-D CNN: a wide first kernel, then narrow convolutions.
+
+The same backbone serves time windows (wide, strided first layer as in Zhang et al.
+2017, "WDCNN") and order-domain envelope spectra (shorter, unstrided first layer).
+Global average pooling makes it independent of the input length. CPU-friendly:
+about 60 k parameters.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class WDCNN(nn.Module):
+    def __init__(self, in_channels: int, n_classes: int, input_kind: str = "time", width: int = 32,
+                 dropout: float = 0.3):
+        super().__init__()
+        if input_kind == "time":
+            first = nn.Conv1d(in_channels, 16, kernel_size=64, stride=16, padding=24)
+        else:
+            first = nn.Conv1d(in_channels, 16, kernel_size=9, stride=1, padding=4)
+        layers = [first, nn.BatchNorm1d(16), nn.ReLU(), nn.MaxPool1d(2)]
+        chans = [16, width, width * 2, width * 2]
+        for a, b in zip(chans[:-1], chans[1:]):
+            layers += [nn.Conv1d(a, b, 3, padding=1), nn.BatchNorm1d(b), nn.ReLU(), nn.MaxPool1d(2)]
+        self.features = nn.Sequential(*layers)
+        self.head = nn.Sequential(nn.Dropout(dropout), nn.Linear(chans[-1], 64), nn.ReLU(),
+                                  nn.Linear(64, n_classes))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = self.features(x)
+        return self.head(h.mean(dim=-1))

@@ -1,0 +1,95 @@
+"""Evaluating a trained diagnoser on any corpus (synthetic, or imported real recordings).
+
+Predictions are computed first, from the signals and the speed metadata only; the true
+labels are read afterwards to score them. Windows whose label the model cannot predict
+(e.g. ``ball`` for a model trained without it, or ``fault`` of unknown kind) are
+reported apart with what they were predicted as, never silently dropped. Besides the
+window scores, a per-recording majority vote (what a user acting on a recording sees).
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.labels import get_mapping
+
+from .metrics import confusion_matrix, summary
+from .train import load_model, predict, prepare_inputs
+
+
+def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
+             channel: str | None = None) -> dict:
+    model, cfg = load_model(run)
+    probe = CorpusDataset(data)
+    ch = channel or (cfg["channel"] if cfg["channel"] in probe.channels else probe.channels[0])
+    ds = CorpusDataset(data, channels=[ch], in_memory=True)
+    fs = float(np.median(ds.meta["fs_hz"]))
+    if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
+        raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
+                         f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
+    X = prepare_inputs(ds, cfg["input"])
+    pred = predict(model, X)  # no label has been looked at so far
+    classes = cfg["classes"]
+    mapping = get_mapping(cfg["labels"])
+    true = np.array([mapping(x) for x in ds.stored_labels])
+    lookup = {c: i for i, c in enumerate(classes)}
+    known = np.array([t in lookup for t in true])
+    y = np.array([lookup.get(t, -1) for t in true])
+    report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
+              "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
+              "label_mapping": cfg["labels"], "windows": int(len(ds)), "windows_scored": int(known.sum())}
+    cm = confusion_matrix(y[known], pred[known], len(classes))
+    report.update(summary(cm, classes))
+    report["unpredictable_labels"] = {
+        lab: {"windows": int(np.sum(true == lab)),
+              "predicted_as": dict(Counter(classes[p] for p in pred[true == lab]))}
+        for lab in sorted(set(true[~known]))}
+    report["per_recording"] = _majority_vote(ds.meta["run_id"], y, pred, known, classes)
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=2) + "\n")
+        _plot_confusion(cm, classes, out.with_suffix(".png"))
+    return report
+
+
+def _majority_vote(groups, y, pred, known, classes) -> dict:
+    votes, truth = defaultdict(Counter), {}
+    for g, t, p, k in zip(groups, y, pred, known):
+        if k:
+            votes[g][int(p)] += 1
+            truth[g] = int(t)
+    if not votes:
+        return {"recordings": 0}
+    yt = [truth[g] for g in votes]
+    yp = [votes[g].most_common(1)[0][0] for g in votes]
+    s = summary(confusion_matrix(yt, yp, len(classes)), classes)
+    return {"recordings": len(votes), "accuracy": s["accuracy"], "balanced_accuracy": s["balanced_accuracy"],
+            "confusion_matrix": s["confusion_matrix"]}
+
+
+def _plot_confusion(cm, classes, path: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(figsize=(1.2 * len(classes) + 2, 1.2 * len(classes) + 1.5))
+    norm = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
+    ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
+    for i in range(len(classes)):
+        for j in range(len(classes)):
+            ax.text(j, i, str(cm[i, j]), ha="center", va="center", color="k" if norm[i, j] < 0.6 else "w")
+    ax.set_xticks(range(len(classes)), classes, rotation=45, ha="right")
+    ax.set_yticks(range(len(classes)), classes)
+    ax.set(xlabel="predicted", ylabel="true")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,184 @@
+"""Training a diagnoser on a synthetic corpus; model selection on held-out synthetic runs only.
+
+The corpus is split by ``run_id`` (no run on both sides), stratified by label. Inputs are
+computed once (``time``: standardised windows; ``order_envelope``: envelope spectrum on a
+fixed order grid); the time input is augmented on the fly (noise at a random SNR,
+circular shift, polarity). The state with the best balanced accuracy on the held-out
+runs is kept (early stopping); real data is never seen.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.splits import group_split
+from rotorfault.datasets.transforms import make_transform
+
+from .cnn import WDCNN
+from .metrics import confusion_matrix, summary
+
+INPUTS = ("time", "order_envelope")
+
+
+def prepare_inputs(ds: CorpusDataset, input_kind: str) -> np.ndarray:
+    """All windows of ``ds`` through the input transform: (n, channels, length) float32."""
+    tr = make_transform(input_kind)
+    out = None
+    for j, k in enumerate(ds.indices):
+        x = tr(ds._memory[k] if ds._memory is not None else ds._read(int(k)), ds.row_meta(int(k)))
+        if out is None:
+            out = np.empty((len(ds.indices),) + x.shape, dtype=np.float32)
+        out[j] = x
+    return out
+
+
+def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels: str = "location",
+          channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
+          lr: float = 2e-3, val_fraction: float = 0.2, log=print) -> dict:
+    """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``."""
+    if input_kind not in INPUTS:
+        raise ValueError(f"--input must be one of {', '.join(INPUTS)}, got {input_kind!r}")
+    if epochs < 1:
+        raise ValueError("--epochs must be >= 1")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    logger = _file_logger(out / "train.log")
+
+    def say(msg):
+        logger.info(msg)
+        if log:
+            log(msg)
+
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    probe = CorpusDataset(corpus)
+    ch = channel or probe.channels[0]
+    ds = CorpusDataset(corpus, channels=[ch], labels=labels, in_memory=True)
+    if ds.manifest.get("origin") != "synthetic":
+        raise ValueError(f"{corpus}: training takes a synthetic corpus (origin = synthetic); real data is for evaluation")
+    classes = ds.classes
+    if len(classes) < 2:
+        raise ValueError(f"{corpus}: need at least two classes after mapping {labels!r}, got {classes}")
+    tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
+    t0 = time.perf_counter()
+    X = prepare_inputs(ds, input_kind)
+    y = ds.targets
+    say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {classes}, "
+        f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
+        f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
+    model = WDCNN(X.shape[1], len(classes), input_kind)
+    opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-3)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=epochs * max(1, -(-len(tr_idx) // batch_size)))
+    counts = np.bincount(y[tr_idx], minlength=len(classes)).astype(float)
+    weight = torch.tensor(counts.sum() / np.maximum(counts, 1) / len(classes), dtype=torch.float32)
+    loss_fn = nn.CrossEntropyLoss(weight=weight, label_smoothing=0.1)
+    Xt, yt = torch.from_numpy(X), torch.from_numpy(y)
+    history, best, best_state = [], -1.0, None
+    for epoch in range(epochs):
+        model.train()
+        order = rng.permutation(tr_idx)
+        total, n = 0.0, 0
+        for b in range(0, len(order), batch_size):
+            idx = order[b:b + batch_size]
+            xb = _augment(Xt[idx], input_kind, rng)
+            opt.zero_grad()
+            loss = loss_fn(model(xb), yt[idx])
+            loss.backward()
+            opt.step()
+            sched.step()
+            total += float(loss.detach()) * len(idx)
+            n += len(idx)
+        pred = predict(model, X[va_idx])
+        m = summary(confusion_matrix(y[va_idx], pred, len(classes)), classes)
+        history.append({"epoch": epoch + 1, "train_loss": total / max(n, 1),
+                        "heldout_balanced_accuracy": m["balanced_accuracy"]})
+        say(f"epoch {epoch + 1:3d}  train loss {total / max(n, 1):.4f}  held-out synthetic balanced accuracy "
+            f"{m['balanced_accuracy']:.3f}")
+        if m["balanced_accuracy"] > best:
+            best, best_state = m["balanced_accuracy"], {k: v.clone() for k, v in model.state_dict().items()}
+    model.load_state_dict(best_state)
+    torch.save(model.state_dict(), out / "model.pt")
+    config = {"input": input_kind, "labels": labels, "classes": classes, "channel": ch,
+              "in_channels": int(X.shape[1]), "input_shape": list(X.shape[1:]),
+              "window_length": int(ds.manifest["window_length"]), "fs_hz": ds.manifest["fs_hz"],
+              "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
+              "corpus_config_hash": ds.manifest.get("config_hash"),
+              "heldout_balanced_accuracy": best, "history": history}
+    (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    _plot_curves(history, out / "curves.png")
+    say(f"saved {out / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
+    return config
+
+
+def load_model(run: str | Path) -> tuple[WDCNN, dict]:
+    """The trained model of ``run`` (state_dict loaded with weights_only=True) and its config."""
+    run = Path(run)
+    for f in ("model.pt", "config.json"):
+        if not (run / f).is_file():
+            raise ValueError(f"{run}: no {f} (not a training run directory)")
+    config = json.loads((run / "config.json").read_text())
+    model = WDCNN(config["in_channels"], len(config["classes"]), config["input"])
+    model.load_state_dict(torch.load(run / "model.pt", weights_only=True))
+    model.eval()
+    return model, config
+
+
+@torch.no_grad()
+def predict(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.ndarray:
+    """Class indices for inputs ``X`` (n, channels, length)."""
+    model.eval()
+    out = []
+    for b in range(0, len(X), batch_size):
+        out.append(model(torch.from_numpy(np.ascontiguousarray(X[b:b + batch_size]))).argmax(1).numpy())
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+
+
+def _augment(x: torch.Tensor, kind: str, rng: np.random.Generator) -> torch.Tensor:
+    n = x.shape[0]
+    if kind == "time":
+        shift = int(rng.integers(0, x.shape[-1]))
+        x = torch.roll(x, shift, dims=-1)
+        sign = torch.from_numpy(rng.choice([-1.0, 1.0], size=(n, 1, 1)).astype(np.float32))
+        snr_db = rng.uniform(-5, 30, size=(n, 1, 1)).astype(np.float32)
+        noise = torch.randn_like(x) * torch.from_numpy(10 ** (-snr_db / 20))
+        x = sign * x + noise
+        return (x - x.mean(-1, keepdim=True)) / (x.std(-1, keepdim=True) + 1e-6)
+    return x + 0.05 * torch.randn_like(x)
+
+
+def _file_logger(path: Path) -> logging.Logger:
+    logger = logging.getLogger(f"rotorfault.train.{path}")
+    logger.setLevel(logging.INFO)
+    logger.handlers.clear()
+    h = logging.FileHandler(path, mode="w")
+    h.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
+    logger.addHandler(h)
+    logger.propagate = False
+    return logger
+
+
+def _plot_curves(history, path: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    ep = [h["epoch"] for h in history]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    ax[0].plot(ep, [h["train_loss"] for h in history], "o-")
+    ax[0].set(xlabel="epoch", ylabel="training loss")
+    ax[1].plot(ep, [h["heldout_balanced_accuracy"] for h in history], "o-")
+    ax[1].set(xlabel="epoch", ylabel="held-out synthetic balanced accuracy", ylim=(0, 1))
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

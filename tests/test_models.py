@@ -1,0 +1,90 @@
+"""Diagnosers: learning works, checkpoints reload, evaluation is deterministic, metrics are right."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rotorfault.generator.config import load_toml
+from rotorfault.generator.corpus import generate
+from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
+from rotorfault.models.evaluate import evaluate
+from rotorfault.models.features import bench_features, fuzzy_entropy
+from rotorfault.models.metrics import confusion_matrix, summary
+from rotorfault.models.train import train
+
+SMALL = Path(__file__).parent / "data" / "small_3class.toml"
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    d = tmp_path_factory.mktemp("models")
+    cfg = load_toml(SMALL)
+    generate(plan_corpus(cfg), d / "train", workers=2, progress=False)
+    generate(plan_corpus(apply_cli_overrides(cfg, seed=99, windows=60)), d / "test", workers=2, progress=False)
+    train(d / "train", d / "run", input_kind="time", labels="full", epochs=10, seed=0, log=None)
+    return d
+
+
+def test_tiny_train_evaluate_beats_chance_clearly(trained):
+    r = evaluate(trained / "run", trained / "test", trained / "report.json")
+    assert r["classes"] == ["inner", "normal", "outer"]
+    assert r["balanced_accuracy"] > 0.6  # chance is 1/3
+    assert (trained / "report.json").is_file() and (trained / "report.png").is_file()
+    assert (trained / "run" / "curves.png").is_file() and (trained / "run" / "train.log").is_file()
+
+
+def test_checkpoint_loads_in_a_fresh_process_and_evaluation_is_deterministic(trained):
+    here = evaluate(trained / "run", trained / "test")
+    code = ("import json, sys; from rotorfault.models.evaluate import evaluate; "
+            f"r = evaluate({str(trained / 'run')!r}, {str(trained / 'test')!r}); "
+            "print(json.dumps(r['confusion_matrix']))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == here["confusion_matrix"]
+    again = evaluate(trained / "run", trained / "test")
+    assert again == here
+
+
+def test_labels_the_model_cannot_predict_are_reported_apart(trained, tmp_path):
+    cfg = apply_cli_overrides(load_toml(SMALL), seed=5, windows=20, classes="ball,normal")
+    generate(plan_corpus(cfg), tmp_path / "ball", workers=2, progress=False)
+    r = evaluate(trained / "run", tmp_path / "ball")
+    assert r["windows"] == 20 and r["windows_scored"] == 10
+    assert r["unpredictable_labels"]["ball"]["windows"] == 10
+    assert sum(r["unpredictable_labels"]["ball"]["predicted_as"].values()) == 10
+
+
+def test_metrics_match_a_hand_computed_confusion_matrix():
+    y_true = [0, 0, 0, 0, 1, 1, 2, 2, 2, 2]
+    y_pred = [0, 0, 1, 2, 1, 1, 2, 2, 0, 2]
+    cm = confusion_matrix(y_true, y_pred, 3)
+    assert cm.tolist() == [[2, 1, 1], [0, 2, 0], [1, 0, 3]]
+    s = summary(cm, ["a", "b", "c"])
+    # recalls 2/4, 2/2, 3/4 -> balanced 0.75; precisions 2/3, 2/3, 3/4
+    assert s["balanced_accuracy"] == pytest.approx((0.5 + 1.0 + 0.75) / 3)
+    f1 = [2 * p * r / (p + r) for p, r in ((2 / 3, 0.5), (2 / 3, 1.0), (0.75, 0.75))]
+    assert s["macro_f1"] == pytest.approx(np.mean(f1))
+    assert s["accuracy"] == pytest.approx(0.7)
+
+
+def test_fuzzy_entropy_agrees_with_entropyhub():
+    EH = pytest.importorskip("EntropyHub", reason="EntropyHub (test extra) is the reference implementation")
+    rng = np.random.default_rng(0)
+    t = np.arange(400)
+    signals = [rng.standard_normal(300), np.sin(0.07 * t) + 0.1 * rng.standard_normal(400),
+               np.cumsum(rng.standard_normal(350)) / 10]
+    for x in signals:
+        for m, r in ((2, (0.2, 2.0)), (3, (0.15, 2.0))):
+            ref = EH.FuzzEn(x, m=m, tau=1, r=r)[0][m - 1]
+            assert fuzzy_entropy(x, m, r[0], r[1], 1) == pytest.approx(ref, abs=1e-6)
+
+
+def test_bench_features_prints_one_table(trained):
+    text = bench_features(trained / "train", trained / "test", labels="full", run=trained / "run")
+    lines = [ln for ln in text.splitlines() if ln.startswith("|")]
+    assert len(lines) == 2 + 4 + 1  # header, rule, 4 extractor sets, the CNN
+    assert "fuzzy" not in lines[0]
+    assert all(float(ln.split("|")[2]) >= 0 for ln in lines[2:])
