@@ -91,6 +91,7 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--channel", help="channel to train on (default: the corpus's first)")
     t.add_argument("--epochs", type=_positive_int, default=15)
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
     t.set_defaults(func=_train)
 
     e = sub.add_parser("evaluate", help="evaluate a trained diagnoser on a corpus (synthetic or real)")
@@ -178,7 +179,7 @@ def _train(args) -> int:
     from rotorfault.models.train import train
 
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
-          epochs=args.epochs, seed=args.seed)
+          epochs=args.epochs, seed=args.seed, val_corpus=args.val)
     return 0
 
 

@@ -116,6 +116,8 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
         radial_load_angle=op_s.num("load_angle_deg", -90.0) * DEG,
         torque=op_s.num("torque_nm", 0.0, lambda v: v >= 0, ">= 0 N m"),
         gravity=op_s.boolean("gravity", True),
+        cage_slip=op_s.num("cage_slip", 0.0, lambda v: 0 <= v <= 0.1, "0-0.1 (fraction of the cage speed)"),
+        slip_bandwidth=op_s.num("slip_bandwidth_hz", 20.0, lambda v: v > 0, "> 0 Hz"),
     )
     op_s.done()
     ms = top.table("measurement", {})

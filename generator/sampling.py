@@ -126,7 +126,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     op = top.table("operating")
     ranges_op = {k: op.value(k, d) for k, d in (("rpm", _REQUIRED), ("load_n", 0.0), ("torque_nm", 0.0),
                                                 ("load_bearing", 1), ("transient_s", 0.1),
-                                                ("duration_s", None))}
+                                                ("duration_s", None), ("cage_slip", 0.0))}
     op.done()
     ms = top.table("measurement", {})
     fs = ms.num("fs_hz", 25600.0, lambda v: 1000 <= v <= 1e6, "1 kHz - 1 MHz")
@@ -135,10 +135,9 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         if ch not in CHANNELS:
             raise ConfigError(f"measurement.channels: {ch!r} is not one of {', '.join(CHANNELS)}")
     units = ms.string("units", "m/s2", choices=UNITS)
-    if "snr_db" in ms.data and "noise_rms_ms2" in ms.data:
-        raise ConfigError("measurement: give either snr_db or noise_rms_ms2, not both")
     meas_ranges = {k: ms.value(k, d) for k, d in (
-        ("snr_db", None), ("noise_rms_ms2", None), ("pink_fraction", 0.0), ("sensor_gain", 1.0),
+        ("snr_db", None), ("noise_rms_ms2", None), ("noise_modulation", 0.0), ("pink_fraction", 0.0),
+        ("sensor_gain", 1.0),
         ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
         ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0))}
     ms.done()
@@ -309,7 +308,8 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, tr
            "operating": {"rpm": _draw(rng, op["rpm"], "operating.rpm"),
                          "radial_load_n": _draw(rng, op["load_n"], "operating.load_n"),
                          "torque_nm": _draw(rng, op["torque_nm"], "operating.torque_nm"),
-                         "load_bearing": int(_draw(rng, op["load_bearing"], "operating.load_bearing"))},
+                         "load_bearing": int(_draw(rng, op["load_bearing"], "operating.load_bearing")),
+                         "cage_slip": _draw(rng, op["cage_slip"], "operating.cage_slip")},
            "measurement": {"fs_hz": fs, "duration_s": duration, "transient_s": transient}}
     parts = label.split("+")
     defects = []
@@ -360,7 +360,8 @@ def _draw_measurement(rng, r, fs, units, spec):
     m = dict(fs=fs, gain=_draw(rng, r["sensor_gain"], "measurement.sensor_gain"),
              resonance_hz=_draw(rng, r["sensor_resonance_hz"], "measurement.sensor_resonance_hz"),
              resonance_q=_draw(rng, r["sensor_q"], "measurement.sensor_q"),
-             noise_rms=noise, snr_db=snr,
+             noise_rms=noise, snr_db=snr, shaft_hz=shaft_hz,
+             noise_modulation=_draw(rng, r["noise_modulation"], "measurement.noise_modulation"),
              pink_fraction=_draw(rng, r["pink_fraction"], "measurement.pink_fraction"),
              line_hz=_draw(rng, r["line_hz"], "measurement.line_hz"),
              line_amplitude=_draw(rng, r["line_amplitude_ms2"], "measurement.line_amplitude_ms2"),
@@ -371,6 +372,7 @@ def _draw_measurement(rng, r, fs, units, spec):
         raise ConfigError(f"measurement: {exc}") from None
     params = {"sensor_gain": meas.gain, "sensor_resonance_hz": meas.resonance_hz,
               "sensor_q": meas.resonance_q, "noise_rms_ms2": meas.noise_rms,
+              "snr_cap_db": float("nan") if snr is None else snr, "noise_modulation": meas.noise_modulation,
               "pink_fraction": meas.pink_fraction, "line_amplitude_ms2": meas.line_amplitude,
               "gear_teeth": float(teeth), "gear_tone_ms2": tone}
     return meas, params

@@ -26,8 +26,10 @@ class Measurement:
     gain: float = 1.0  # sensitivity error, multiplies the signal
     resonance_hz: float = 0.0  # mounted resonance; 0 = ideal sensor
     resonance_q: float = 20.0
-    noise_rms: float = 0.0  # absolute broadband noise (m/s^2 RMS)
-    snr_db: float | None = None  # if set, noise RMS = signal RMS / 10^(snr/20) instead
+    noise_rms: float = 0.0  # absolute broadband noise floor (m/s^2 RMS)
+    snr_db: float | None = None  # if set, the SNR is capped here: noise >= signal RMS / 10^(snr/20)
+    noise_modulation: float = 0.0  # depth of the noise's modulation at the shaft frequency
+    shaft_hz: float = 0.0  # for the cyclostationary noise
     pink_fraction: float = 0.0  # share of the noise power given a 1/f spectrum
     line_hz: float = 50.0
     line_amplitude: float = 0.0  # m/s^2, fundamental; 2nd and 3rd harmonics at 1/2, 1/3
@@ -44,6 +46,8 @@ class Measurement:
             raise ValueError("tones_hz and tones_amplitude need the same length")
         if not 0 <= self.pink_fraction <= 1:
             raise ValueError("pink_fraction must be in [0, 1]")
+        if not 0 <= self.noise_modulation <= 1:
+            raise ValueError("noise_modulation must be in [0, 1]")
 
 
 def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np.ndarray, float]:
@@ -53,9 +57,13 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
         y = _resonance(y, m.fs, m.resonance_hz, m.resonance_q)
     y = y - y.mean()  # accelerometers are AC coupled
     sig_rms = float(np.sqrt(np.mean(y**2)))
-    noise_rms = m.noise_rms if m.snr_db is None else sig_rms / 10 ** (m.snr_db / 20)
+    # the floor, raised where the machine's own vibration would exceed the SNR cap:
+    # background noise of a real machine grows with its vibration level
+    noise_rms = m.noise_rms if m.snr_db is None else max(m.noise_rms, sig_rms / 10 ** (m.snr_db / 20))
     noise = _noise(len(y), m.fs, noise_rms, m.pink_fraction, rng)
     t = np.arange(len(y)) / m.fs
+    if m.noise_modulation > 0 and m.shaft_hz > 0:  # cyclostationary at the shaft frequency
+        noise = noise * (1 + m.noise_modulation * np.cos(2 * np.pi * m.shaft_hz * t + rng.uniform(0, 2 * np.pi)))
     interference = np.zeros_like(y)
     if m.line_amplitude > 0:
         for k in (1, 2, 3):

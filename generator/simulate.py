@@ -7,6 +7,7 @@ the transient and decimates with an anti-alias FIR filter (polyphase) to ``fs``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -14,7 +15,7 @@ import numpy as np
 import scipy.signal
 
 from .physics.assembly import RotorModel, assemble, craig_bampton
-from .physics.bearing import RingTilt, build_bearing_arrays
+from .physics.bearing import RingTilt, build_bearing_arrays, cage_slip_table
 from .physics.faults import LocalDefect
 from .physics.loads import ShaftMisalignment, Unbalance, build_loads
 from .physics.solver import SimulationDiverged, integrate
@@ -48,6 +49,8 @@ class Operating:
     radial_load_angle: float = -math.pi / 2  # rad, direction of the load on the journal
     torque: float = 0.0  # N m, transmitted (drives the misalignment load)
     gravity: bool = True
+    cage_slip: float = 0.0  # RMS fractional fluctuation of the cage speed (0.01 = 1 %)
+    slip_bandwidth: float = 20.0  # Hz, bandwidth of that fluctuation
 
     def __post_init__(self) -> None:
         if not self.speed > 0:
@@ -56,6 +59,8 @@ class Operating:
             raise ValueError(f"radial load must be within 0-15 kN, got {self.radial_load} N")
         if self.torque < 0:
             raise ValueError("torque must be >= 0 N m")
+        if not 0 <= self.cage_slip <= 0.1 or self.slip_bandwidth <= 0:
+            raise ValueError(f"cage slip must be within 0-0.1 (10 %) and its bandwidth > 0, got {self.cage_slip}")
 
     @property
     def rpm(self) -> float:
@@ -183,8 +188,14 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
     tail = 64  # output samples simulated past the end and dropped (filter edge)
     n_steps = (n_skip + n_out + tail) * m
     nodes = list(rig.rotor.bearing_nodes)
+    bearings = model.bearings
+    if op.cage_slip > 0:
+        slip_rng = np.random.default_rng([seed, 0x511B])  # its own stream: roughness draws stay put
+        table, sdt = cage_slip_table(len(nodes), (n_steps + 1) * dt, rig.bearings[0].cage_ratio() * op.rpm / 60,
+                                     op.cage_slip, op.slip_bandwidth, slip_rng)
+        bearings = dataclasses.replace(bearings, slip=table, slip_dt=sdt)
     try:
-        traj = integrate(model.system, model.loads, model.bearings, op.speed, dt, n_steps,
+        traj = integrate(model.system, model.loads, bearings, op.speed, dt, n_steps,
                          model.acc_dofs, model.disp_dofs, newton_tol=sv.newton_tol)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None
@@ -234,7 +245,7 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
     h = rig.rotor.housings[spec.monitored_bearing]
     cols = {
         "load_n": op.radial_load, "load_bearing": op.radial_load_bearing + 1,
-        "torque_nm": op.torque, "n_balls": g.n_balls, "ball_diameter_m": g.ball_diameter,
+        "torque_nm": op.torque, "cage_slip": op.cage_slip, "n_balls": g.n_balls, "ball_diameter_m": g.ball_diameter,
         "pitch_diameter_m": g.pitch_diameter, "contact_angle_rad": g.contact_angle,
         "radial_clearance_m": g.radial_clearance, "inner_conformity": g.inner_conformity,
         "outer_conformity": g.outer_conformity, "hertz_constant": g.hertz_constant,

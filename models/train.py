@@ -42,8 +42,14 @@ def prepare_inputs(ds: CorpusDataset, input_kind: str) -> np.ndarray:
 
 def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels: str = "location",
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
-          lr: float = 2e-3, val_fraction: float = 0.2, log=print) -> dict:
-    """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``."""
+          lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
+          log=print) -> dict:
+    """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
+
+    Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
+    ``val_corpus``: a synthetic corpus built with a *different* randomisation (another
+    rig, other ranges), which rewards models that generalise beyond one simulator setting.
+    """
     if input_kind not in INPUTS:
         raise ValueError(f"--input must be one of {', '.join(INPUTS)}, got {input_kind!r}")
     if epochs < 1:
@@ -67,10 +73,20 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
     classes = ds.classes
     if len(classes) < 2:
         raise ValueError(f"{corpus}: need at least two classes after mapping {labels!r}, got {classes}")
-    tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
     t0 = time.perf_counter()
     X = prepare_inputs(ds, input_kind)
     y = ds.targets
+    if val_corpus is None:
+        tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
+        Xv, yv = X[va_idx], y[va_idx]
+    else:
+        vds = CorpusDataset(val_corpus, channels=[CorpusDataset(val_corpus).channels[0]], labels=labels,
+                            classes=classes, in_memory=True)
+        if vds.manifest.get("origin") != "synthetic":
+            raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
+        keep = vds.targets >= 0
+        tr_idx, va_idx = np.arange(len(ds)), np.flatnonzero(keep)
+        Xv, yv = prepare_inputs(vds, input_kind)[keep], vds.targets[keep]
     say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {classes}, "
         f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
         f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
@@ -81,6 +97,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
     weight = torch.tensor(counts.sum() / np.maximum(counts, 1) / len(classes), dtype=torch.float32)
     loss_fn = nn.CrossEntropyLoss(weight=weight, label_smoothing=0.1)
     Xt, yt = torch.from_numpy(X), torch.from_numpy(y)
+    shaft_lines = _shaft_line_profiles(input_kind, X.shape[-1])
     history, best, best_state = [], -1.0, None
     for epoch in range(epochs):
         model.train()
@@ -88,7 +105,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
         total, n = 0.0, 0
         for b in range(0, len(order), batch_size):
             idx = order[b:b + batch_size]
-            xb = _augment(Xt[idx], input_kind, rng)
+            xb = _augment(Xt[idx], input_kind, rng, shaft_lines)
             opt.zero_grad()
             loss = loss_fn(model(xb), yt[idx])
             loss.backward()
@@ -96,8 +113,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
             sched.step()
             total += float(loss.detach()) * len(idx)
             n += len(idx)
-        pred = predict(model, X[va_idx])
-        m = summary(confusion_matrix(y[va_idx], pred, len(classes)), classes)
+        pred = predict(model, Xv)
+        m = summary(confusion_matrix(yv, pred, len(classes)), classes)
         history.append({"epoch": epoch + 1, "train_loss": total / max(n, 1),
                         "heldout_balanced_accuracy": m["balanced_accuracy"]})
         say(f"epoch {epoch + 1:3d}  train loss {total / max(n, 1):.4f}  held-out synthetic balanced accuracy "
@@ -111,6 +128,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
               "window_length": int(ds.manifest["window_length"]), "fs_hz": ds.manifest["fs_hz"],
               "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
               "corpus_config_hash": ds.manifest.get("config_hash"),
+              "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
               "heldout_balanced_accuracy": best, "history": history}
     (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     _plot_curves(history, out / "curves.png")
@@ -141,7 +159,18 @@ def predict(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.ndarra
     return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
 
-def _augment(x: torch.Tensor, kind: str, rng: np.random.Generator) -> torch.Tensor:
+def _shaft_line_profiles(input_kind: str, length: int):
+    """(3, length) unit bumps at orders 1, 2, 3 on the order-envelope grid, else None."""
+    if input_kind != "order_envelope":
+        return None
+    from rotorfault.datasets.transforms import OrderEnvelope
+
+    grid = OrderEnvelope(n_orders=length).orders
+    width = 2 * (grid[1] - grid[0])
+    return torch.from_numpy(np.stack([np.exp(-0.5 * ((grid - k) / width) ** 2) for k in (1, 2, 3)]).astype(np.float32))
+
+
+def _augment(x: torch.Tensor, kind: str, rng: np.random.Generator, orders=None) -> torch.Tensor:
     n = x.shape[0]
     if kind == "time":
         shift = int(rng.integers(0, x.shape[-1]))
@@ -151,6 +180,16 @@ def _augment(x: torch.Tensor, kind: str, rng: np.random.Generator) -> torch.Tens
         noise = torch.randn_like(x) * torch.from_numpy(10 ** (-snr_db / 20))
         x = sign * x + noise
         return (x - x.mean(-1, keepdim=True)) / (x.std(-1, keepdim=True) + 1e-6)
+    # spectra: make the line *positions* the cue, not their heights (which differ between
+    # rigs and sensors): random gain on the log-envelope, a shift of up to one order bin
+    gain = torch.from_numpy(rng.uniform(0.5, 1.5, size=(n, 1, 1)).astype(np.float32))
+    x = torch.roll(x * gain, int(rng.integers(-1, 2)), dims=-1)
+    # nuisance shaft lines: real machines show 1x-3x (unbalance, misalignment, looseness)
+    # whatever the bearing's condition, so they must not decide the class
+    if orders is not None:
+        heights = torch.from_numpy(rng.uniform(0, 2.0, size=(n, 1, 3)).astype(np.float32))
+        heights = heights * torch.from_numpy((rng.random((n, 1, 3)) < 0.7).astype(np.float32))
+        x = x + heights @ orders
     return x + 0.05 * torch.randn_like(x)
 
 

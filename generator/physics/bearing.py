@@ -12,7 +12,7 @@ Balls that carry no defect see only the smooth ring, so the varying compliance
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -80,6 +80,8 @@ class BearingArrays:
     defect: np.ndarray  # (nd, 14) float, see DEFECT_* columns
     rough: np.ndarray  # concatenated roughness profiles (m)
     max_balls: int
+    slip: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (nb, n) cage slip angle (rad)
+    slip_dt: float = 0.0  # s between slip samples
 
 
 # bearing columns
@@ -145,21 +147,22 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
     for b in range(nb):
         cage = bearing[b, 3] * omega * t + bearing[b, 5]
         cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
-    ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_cos, defect, rough,
-                        cos_t, sin_t, gap, cos_a)
+    ball_states_rotated(t, omega, cage_c, cage_s, np.zeros(nb), bearing, tilt_clearance, tilt_cos, defect,
+                        rough, cos_t, sin_t, gap, cos_a)
 
 
 @njit(cache=True)
-def ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_cos, defect, rough,
-                        cos_t, sin_t, gap, cos_a):
+def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
+                        rough, cos_t, sin_t, gap, cos_a):
     """``ball_states`` given cos/sin of each bearing's cage angle at t (the solver
-    advances them by an exact rotation per step instead of evaluating trig)."""
+    advances them by an exact rotation per step instead of evaluating trig), and the
+    cage's slip angle (rad) behind its kinematic position."""
     nb = bearing.shape[0]
     ntab = tilt_clearance.shape[1]
     two_pi = 2.0 * math.pi
     for b in range(nb):
         n = int(bearing[b, 0])
-        cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        cage = bearing[b, 3] * omega * t + bearing[b, 5] + cage_slip[b]
         cc, sc = cage_c[b], cage_s[b]
         cp, sp = bearing[b, 8], bearing[b, 9]  # cos, sin of the ball pitch angle
         for j in range(n):
@@ -185,7 +188,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_
         b = int(defect[k, 1])
         n = int(bearing[b, 0])
         kind = int(defect[k, 0])
-        cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        cage = bearing[b, 3] * omega * t + bearing[b, 5] + cage_slip[b]
         rs, rc = int(defect[k, 11]), int(defect[k, 12])
         if kind == 2:  # ball defect: spot on one ball, spinning at the BSF relative to the cage
             j = int(defect[k, 8])
@@ -256,3 +259,23 @@ def allocate_ball_states(arrays: BearingArrays):
     """Per-ball work arrays (cos, sin, gap, cos alpha) sized for ``arrays``."""
     nb, nmax = len(arrays.bearing), arrays.max_balls
     return (np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.zeros((nb, nmax)), np.ones((nb, nmax)))
+
+
+def cage_slip_table(n_bearings: int, duration: float, cage_hz: float, slip_rms: float,
+                    bandwidth_hz: float, rng: np.random.Generator, dt: float = 2.5e-4):
+    """Random cage slip: angle (rad) by which each cage lags/leads its kinematic position.
+
+    Real rolling elements slip (1-2 % speed fluctuation, Randall & Antoni 2011), which
+    jitters impact times and smears the defect harmonics. The cage speed deviation is
+    band-limited Gaussian noise (RMS ``slip_rms`` of the cage speed, below
+    ``bandwidth_hz``); the slip angle is its integral.
+    """
+    n = int(np.ceil(duration / dt)) + 2
+    white = rng.standard_normal((n_bearings, n))
+    spec = np.fft.rfft(white, axis=1)
+    f = np.fft.rfftfreq(n, dt)
+    spec[:, f > bandwidth_hz] = 0.0
+    spec[:, 0] = 0.0
+    eps = np.fft.irfft(spec, n, axis=1)
+    eps *= slip_rms / (eps.std(axis=1, keepdims=True) + 1e-300)
+    return np.cumsum(eps, axis=1) * (2 * np.pi * cage_hz * dt), dt

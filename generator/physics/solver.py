@@ -152,7 +152,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
                   np.ascontiguousarray(P.T), bearings.bearing, bearings.tilt_clearance,
                   bearings.tilt_cos, bearings.defect, bearings.rough, bearings.max_balls,
                   acc_dofs, disp_dofs, acc, disp, qm, a0, a2, a3, newton_tol, max_newton,
-                  runaway, status)
+                  runaway, status, np.ascontiguousarray(bearings.slip), bearings.slip_dt)
     if status[0] != 0:
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
@@ -213,7 +213,7 @@ def _solve_small(A, b):
 def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
                   bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
-                  a0, a2, a3, tol, max_newton, runaway, status):
+                  a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt):
     n = q.shape[0]
     m = Pt.shape[0]
     nb = bearing.shape[0]
@@ -244,6 +244,8 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
     # cage angles advance by a constant rotation per step; re-anchored on trig every
     # 1024 steps so that rounding never accumulates beyond ~1e-13 rad
     cage_c, cage_s = np.empty(nb), np.empty(nb)
+    cage_slip = np.zeros(nb)
+    has_slip = slip.shape[0] == nb and slip.shape[1] > 1
     rot_c, rot_s = np.empty(nb), np.empty(nb)
     for b in range(nb):
         rot_c[b] = math.cos(bearing[b, 3] * omega * dt)
@@ -257,7 +259,14 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
     for step in range(n_steps):
         t = (step + 1) * dt
         for b in range(nb):
-            if (step + 1) % 1024 == 0:
+            if has_slip:
+                x = t / slip_dt
+                i0 = min(int(x), slip.shape[1] - 2)
+                w = x - i0
+                cage_slip[b] = (1.0 - w) * slip[b, i0] + w * slip[b, i0 + 1]
+                cage = bearing[b, 3] * omega * t + bearing[b, 5] + cage_slip[b]
+                cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
+            elif (step + 1) % 1024 == 0:
                 cage = bearing[b, 3] * omega * t + bearing[b, 5]
                 cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
             else:
@@ -295,8 +304,8 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
             for k in range(m):
                 s += S[i, k] * f[k]  # predictor: the previous step's force
             r[i] = s
-        ball_states_rotated(t, omega, cage_c, cage_s, bearing, tilt_clearance, tilt_cos, defect, rough,
-                            cos_t, sin_t, gap, cos_a)
+        ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
+                            rough, cos_t, sin_t, gap, cos_a)
         converged = False
         for it in range(max_newton):
             contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)

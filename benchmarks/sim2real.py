@@ -1,0 +1,107 @@
+"""Sim-to-real, measured: generate -> train (synthetic only) -> evaluate on real recordings.
+
+For each target rig in ``ROTORFAULT_RIGDATA`` (default ``../shared/rigdata``): generate
+the corpus of its config from a clean state, import the real recordings with the
+published-layout recipe, train the CNN on the synthetic corpus (model selection on
+held-out synthetic runs only), evaluate on the real data, and write a Markdown table
+(rig, classes, input, balanced accuracy, macro-F1, per-recording majority vote) to
+``benchmarks/results/sim2real.md``. No real label is used before scoring.
+
+Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
+     [--windows N] [--inputs time,order_envelope] [--epochs 15] [--work DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+
+# name: (config, overrides, real-data recipe, recipe kwargs, import kwargs, label mapping, real folder)
+TARGETS = {
+    "cwru12k": ("cwru_6205_12k.toml", {}, "cwru", {}, {}, "location", "CWRU"),
+    "cwru48k": ("cwru_6205_48k.toml", {}, "cwru", {"rate_khz": 48}, {}, "location", "CWRU"),
+    "femto": ("femto_25k6.toml", {}, "femto", {}, {"window": 2560}, "binary", "FEMTO"),
+    "mfpt": ("mfpt_48k8.toml", {}, "mfpt", {}, {}, "location", "MFPT"),
+    "general": ("rig_25k6.toml", {"rig": "femto", "window_length": 2560, "rpm": "1400:1900"},
+                "femto", {}, {"window": 2560}, "binary", "FEMTO"),
+}
+
+
+def main() -> None:
+    from rotorfault.datasets.importers import import_rig
+    from rotorfault.datasets.recipes import make_manifest
+    from rotorfault.datasets.rigdata import rigdata_root
+    from rotorfault.generator.config import load_toml
+    from rotorfault.generator.corpus import generate
+    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
+    from rotorfault.models.evaluate import evaluate
+    from rotorfault.models.train import train
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--targets", default=",".join(TARGETS))
+    ap.add_argument("--inputs", default="time,order_envelope")
+    ap.add_argument("--windows", type=int, help="override every config's window count")
+    ap.add_argument("--epochs", type=int, default=15)
+    ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
+    ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
+    args = ap.parse_args()
+    root = rigdata_root()
+    if not (root / "MANIFEST.json").is_file():
+        raise SystemExit(f"real rig data not found at {root}; set ROTORFAULT_RIGDATA")
+    work = Path(args.work)
+    rows = []
+    for name in args.targets.split(","):
+        config, over, recipe, rkw, ikw, labels, folder = TARGETS[name]
+        d = work / name
+        t0 = time.perf_counter()
+        real = d / "real"
+        if not (args.keep and (real / "manifest.json").exists()):
+            d.mkdir(parents=True, exist_ok=True)
+            (d / "rig.toml").write_text(make_manifest(recipe, root / folder, **rkw))
+            import_rig(d / "rig.toml", real, overwrite=True, **ikw)
+        corpus = d / "corpus"
+        if not (args.keep and (corpus / "manifest.json").exists()):
+            if corpus.exists():
+                shutil.rmtree(corpus)
+            cfg = apply_cli_overrides(load_toml(REPO / "configs" / config), windows=args.windows, **over)
+            generate(plan_corpus(cfg, REPO / "configs"), corpus, progress=False)
+        gen_s = time.perf_counter() - t0
+        for inp in args.inputs.split(","):
+            t1 = time.perf_counter()
+            cfg = train(corpus, d / f"run_{inp}", input_kind=inp, labels=labels, epochs=args.epochs, log=None)
+            r = evaluate(d / f"run_{inp}", real, d / f"report_{inp}.json")
+            rows.append({"target": name, "config": config, "classes": cfg["classes"], "input": inp,
+                         "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
+                         "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
+                         "recording_accuracy": r["per_recording"].get("accuracy"),
+                         "recordings": r["per_recording"].get("recordings"),
+                         "heldout_synthetic": cfg["heldout_balanced_accuracy"],
+                         "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1})
+            print(json.dumps(rows[-1]))
+    table = _markdown(rows)
+    out = HERE / "results"
+    out.mkdir(exist_ok=True)
+    (out / "sim2real.md").write_text(table + "\n")
+    (out / "sim2real.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print(table)
+
+
+def _markdown(rows) -> str:
+    lines = ["| rig (real data) | corpus config | classes | input | real windows | balanced accuracy | macro-F1 "
+             "| per-recording vote accuracy | held-out synthetic bal. acc. |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['target']} | {r['config']} | {', '.join(r['classes'])} | {r['input']} | "
+                     f"{r['real_windows']} | {r['balanced_accuracy']:.3f} | {r['macro_f1']:.3f} | "
+                     f"{r['recording_accuracy']:.3f} ({r['recordings']}) | {r['heldout_synthetic']:.3f} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()
