@@ -42,7 +42,10 @@ def _parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("generate", help="generate a labelled corpus of windows (Parquet shards)")
     g.add_argument("config", help="corpus config (TOML), e.g. configs/quickstart.toml")
-    g.add_argument("--out", required=True, help="output directory")
+    g.add_argument("--out", required=True, help="output directory or fsspec URL")
+    g.add_argument("--backend", choices=("local", "dask"), default="local",
+                   help="local process pool, or Dask distributed workers")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (default: start a local cluster)")
     g.add_argument("--workers", type=_positive_int, help="worker processes (default: all cores)")
     g.add_argument("--resume", action="store_true", help="finish an interrupted corpus of the same config")
     g.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
@@ -170,7 +173,8 @@ def _generate(args) -> int:
                                  window_length=args.window_length, seed=args.seed)
     plan = plan_corpus(config, Path(args.config).parent)  # validates everything before any output
     summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
-                       overwrite=args.overwrite, progress=not args.no_progress)
+                       overwrite=args.overwrite, progress=not args.no_progress, backend=args.backend,
+                       scheduler=args.scheduler)
     print(summary.text())
     return 0
 

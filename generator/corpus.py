@@ -2,7 +2,8 @@
 
 Determinism: every run is simulated in a worker process with single-threaded BLAS, from
 seeds fixed by the plan, so the corpus is bit-identical for any number of workers.
-Crash safety: shard j holds the windows of runs [j k, (j + 1) k); it is written to a
+Backends: a local process pool, or Dask distributed workers (``backend="dask"``); the
+output may be a folder or an fsspec URL. Crash safety: shard j holds the windows of runs [j k, (j + 1) k); it is written to a
 temporary name and renamed when complete; the manifest is written last. ``resume``
 keeps the complete shards and simulates the rest, giving the same corpus as an
 uninterrupted run. Divergence policy: a run whose integration diverges is retried once
@@ -12,6 +13,9 @@ kept, the failing run named with its parameters and seed).
 
 from __future__ import annotations
 
+import fnmatch
+import hashlib
+import json
 import multiprocessing as mp
 import os
 import time
@@ -20,14 +24,15 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .physics.solver import SimulationDiverged
 from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .simulate import describe, parameter_columns, simulate
-from .storage import (MANIFEST, PLAN_FILE, SCHEMA_VERSION, SHARD_GLOB, read_manifest, sha256_file,
-                      shard_name, window_table, write_atomic, write_json_atomic, WINDOW_ROW_GROUP)
+from .storage import (MANIFEST, PLAN_FILE, SCHEMA_VERSION, SHARD_GLOB, WINDOW_ROW_GROUP, Store, json_bytes,
+                      read_manifest, shard_name, table_bytes, window_table)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -38,7 +43,7 @@ class CorpusError(RuntimeError):
 
 @dataclass
 class Summary:
-    out: Path
+    out: Store
     runs: int
     windows: int
     shards: int
@@ -48,7 +53,7 @@ class Summary:
     retried: list
 
     def text(self) -> str:
-        size = sum(f.stat().st_size for f in self.out.glob(SHARD_GLOB)) / 1e6
+        size = sum(self.out.size(n) for n in self.out.names() if fnmatch.fnmatch(n, SHARD_GLOB)) / 1e6
         lines = [f"corpus {self.out}: {self.windows} windows from {self.runs} runs in {self.shards} shards "
                  f"({size:.1f} MB), {self.wall_s:.1f} s"
                  + (f", {self.reused_shards} shards kept from an earlier run" if self.reused_shards else "")]
@@ -92,14 +97,25 @@ def simulate_run(plan: RunPlan) -> dict:
 
 
 def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, resume: bool = False,
-             overwrite: bool = False, progress: bool = True) -> Summary:
-    """Write ``plan`` as a corpus in ``out_dir`` (see the module doc for the guarantees)."""
+             overwrite: bool = False, progress: bool = True, backend: str = "local",
+             scheduler: str | None = None, say=print) -> Summary:
+    """Write ``plan`` as a corpus at ``out_dir`` (a folder or an fsspec URL).
+
+    ``backend = "local"`` runs the runs in a pool of processes on this machine; ``"dask"``
+    on Dask distributed workers (``scheduler`` address, or a local cluster when None).
+    Both give the same bytes. From a script, call this under ``if __name__ == "__main__":``
+    (worker processes are spawned).
+    """
+    if backend not in ("local", "dask"):
+        raise CorpusError(f"--backend must be local or dask, got {backend!r}")
+    if scheduler and backend != "dask":
+        raise CorpusError("--scheduler needs --backend dask")
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    _prepare_output(out, plan, resume, overwrite)
+    store = Store(out_dir)
+    _prepare_output(store, plan, resume, overwrite)
     k = plan.runs_per_shard
     shards = [plan.runs[j * k:(j + 1) * k] for j in range(plan.n_shards)]
-    done = {j for j, runs in enumerate(shards) if _shard_complete(out / shard_name(j), runs)}
+    done = {j for j, runs in enumerate(shards) if _shard_complete(store, shard_name(j), runs)}
     todo = [r for j, runs in enumerate(shards) if j not in done for r in runs]
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     retried, pending = [], {}
@@ -108,40 +124,73 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
         saved = {v: os.environ.get(v) for v in _THREAD_VARS}
         os.environ.update({v: "1" for v in _THREAD_VARS})  # deterministic, one core per worker
         try:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(workers) as pool:
-                bar = _progress(len(todo), progress)
-                windows_done = 0
-                for plan_run, res in zip(todo, pool.imap(simulate_run, todo, chunksize=1)):
-                    if "error" in res:
-                        pool.terminate()
-                        raise CorpusError(f"{res['error']}; configuration: {describe(plan_run.spec)}, "
-                                          f"seed {plan_run.seed}. Complete shards are kept; fix the "
-                                          f"config and rerun, or --resume after a transient failure.")
-                    if res["retried"]:
-                        retried.append(res["retried"])
-                    j = plan_run.index // k
-                    pending.setdefault(j, []).append(res)
-                    if len(pending[j]) == len(shards[j]):
-                        _write_shard(out / shard_name(j), pending.pop(j), keys)
-                    windows_done += plan_run.n_windows
-                    if bar is not None:
-                        bar.update(1)
-                        bar.set_postfix(windows_per_s=f"{windows_done / (time.perf_counter() - t0):.1f}")
+            runner = _run_local if backend == "local" else _run_dask
+            bar = _progress(len(todo), progress)
+            windows_done = 0
+            for plan_run, res in runner(todo, workers, scheduler, plan.config_hash, say):
+                if "error" in res:
+                    raise CorpusError(f"{res['error']}; configuration: {describe(plan_run.spec)}, "
+                                      f"seed {plan_run.seed}. Complete shards are kept; fix the "
+                                      f"config and rerun, or --resume after a transient failure.")
+                if res["retried"]:
+                    retried.append(res["retried"])
+                j = plan_run.index // k
+                pending.setdefault(j, []).append(res)
+                if len(pending[j]) == len(shards[j]):
+                    _write_shard(store, shard_name(j), pending.pop(j), keys)
+                windows_done += plan_run.n_windows
                 if bar is not None:
-                    bar.close()
+                    bar.update(1)
+                    bar.set_postfix(windows_per_s=f"{windows_done / (time.perf_counter() - t0):.1f}")
+            if bar is not None:
+                bar.close()
         finally:
             for v, old in saved.items():
                 if old is None:
                     os.environ.pop(v, None)
                 else:
                     os.environ[v] = old
-    _write_manifest(out, plan, shards)
+    _write_manifest(store, plan, shards)  # last: a reader never sees a half corpus as complete
     labels = Counter()
     for r in plan.runs:
         labels[r.label] += r.n_windows
-    return Summary(out, len(plan.runs), plan.n_windows, plan.n_shards, len(done), dict(labels),
+    return Summary(store, len(plan.runs), plan.n_windows, plan.n_shards, len(done), dict(labels),
                    time.perf_counter() - t0, retried)
+
+
+def _run_local(todo, workers, scheduler, tag, say):
+    """Runs in order from a pool of spawned processes on this machine."""
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers) as pool:
+        yield from zip(todo, pool.imap(simulate_run, todo, chunksize=1))
+
+
+def _run_dask(todo, workers, scheduler, tag, say):
+    """Runs in order from Dask distributed workers; a worker that dies has its runs
+    rescheduled by Dask (and a failing task is retried), the results are the same."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise CorpusError("--backend dask needs Dask: pip install 'rotorfault[dask]'") from None
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")
+        client = Client(cluster)
+    try:
+        if client.dashboard_link:
+            say(f"Dask dashboard: {client.dashboard_link}")
+        futures = [client.submit(simulate_run, r, key=f"rotorfault-{tag[:12]}-run-{r.index}", pure=False,
+                                 retries=3) for r in todo]
+        for r, fut in zip(todo, futures):
+            yield r, fut.result()
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _version() -> str:
@@ -161,52 +210,53 @@ def _progress(total, enabled):
     return tqdm(total=total, unit="run", desc="generate", dynamic_ncols=True)
 
 
-def _prepare_output(out: Path, plan: CorpusPlan, resume: bool, overwrite: bool) -> None:
-    ours = lambda p: p.name in (MANIFEST, PLAN_FILE) or p.match(SHARD_GLOB) or ".tmp-" in p.name  # noqa: E731
-    if out.exists() and not out.is_dir():
-        raise CorpusError(f"--out {out} exists and is not a directory")
-    entries = list(out.iterdir()) if out.exists() else []
+def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: bool) -> None:
+    def ours(name):
+        return name in (MANIFEST, PLAN_FILE) or fnmatch.fnmatch(name, SHARD_GLOB) or ".tmp-" in name
+
+    if store.is_file_location():
+        raise CorpusError(f"--out {store} exists and is not a directory")
+    entries = store.names()
     if entries:
-        foreign = [p.name for p in entries if not ours(p)]
-        same = _plan_hash(out) == plan.config_hash
+        foreign = [n for n in entries if not ours(n)]
+        same = _plan_hash(store) == plan.config_hash
         if overwrite:
             if foreign:
-                raise CorpusError(f"--out {out} holds files that are not part of a rotorfault corpus "
+                raise CorpusError(f"--out {store} holds files that are not part of a rotorfault corpus "
                                   f"({', '.join(sorted(foreign)[:5])}); refusing to overwrite: choose a new directory")
-            for p in entries:
-                p.unlink()
+            for n in entries:
+                store.remove(n)
         elif resume:
             if not same:
-                raise CorpusError(f"--resume: {out} holds a corpus of another config (or none); "
+                raise CorpusError(f"--resume: {store} holds a corpus of another config (or none); "
                                   "use the same config and seed, or --overwrite")
-            for p in entries:
-                if ".tmp-" in p.name:
-                    p.unlink()  # leftovers of a killed writer
+            for n in entries:
+                if ".tmp-" in n:
+                    store.remove(n)  # leftovers of a killed writer
         else:
-            what = "an unfinished corpus of this config: add --resume" if same and not (out / MANIFEST).exists() \
+            what = "an unfinished corpus of this config: add --resume" if same and MANIFEST not in entries \
                 else "a corpus of this config: add --overwrite to redo it" if same \
                 else "other files or another config's corpus: use --overwrite or a new directory"
-            raise CorpusError(f"--out {out} is not empty ({what})")
-    out.mkdir(parents=True, exist_ok=True)
-    if not (out / PLAN_FILE).exists():
-        write_json_atomic({"config_hash": plan.config_hash, "runs": len(plan.runs),
-                           "runs_per_shard": plan.runs_per_shard, "config": plan.config}, out / PLAN_FILE)
+            raise CorpusError(f"--out {store} is not empty ({what})")
+    store.makedirs()
+    if not store.exists(PLAN_FILE):
+        store.write_atomic(PLAN_FILE, json_bytes({"config_hash": plan.config_hash, "runs": len(plan.runs),
+                                                  "runs_per_shard": plan.runs_per_shard, "config": plan.config}))
 
 
-def _plan_hash(out: Path):
-    import json
-
+def _plan_hash(store: Store):
     try:
-        return json.loads((out / PLAN_FILE).read_text())["config_hash"]
-    except (OSError, ValueError, KeyError):
+        return json.loads(store.read_bytes(PLAN_FILE))["config_hash"]
+    except (OSError, ValueError, KeyError, FileNotFoundError):
         return None
 
 
-def _shard_complete(path: Path, runs) -> bool:
-    if not path.exists():
+def _shard_complete(store: Store, name: str, runs) -> bool:
+    if not store.exists(name):
         return False
     try:
-        return pq.ParquetFile(path).metadata.num_rows == sum(r.n_windows for r in runs)
+        meta = pq.ParquetFile(pa.BufferReader(store.read_bytes(name))).metadata
+        return meta.num_rows == sum(r.n_windows for r in runs)
     except Exception:  # unreadable: rewrite it
         return False
 
@@ -223,7 +273,7 @@ def _column_order(plan: CorpusPlan) -> list[str]:
     return first + sorted((params | spec_cols | peaks) - set(first))
 
 
-def _write_shard(path: Path, results: list[dict], keys: list[str]) -> None:
+def _write_shard(store: Store, name: str, results: list[dict], keys: list[str]) -> None:
     scalars = {k: [] for k in keys}
     channels = {}
     for res in results:
@@ -238,26 +288,26 @@ def _write_shard(path: Path, results: list[dict], keys: list[str]) -> None:
         for ch, x in res["channels"].items():
             channels.setdefault(ch, []).append(x)
     table = window_table(scalars, {ch: np.concatenate(xs) for ch, xs in channels.items()})
-    write_atomic(table, path, row_group_size=WINDOW_ROW_GROUP)
+    store.write_atomic(name, table_bytes(table, WINDOW_ROW_GROUP))
 
 
-def _write_manifest(out: Path, plan: CorpusPlan, shards) -> None:
+def _write_manifest(store: Store, plan: CorpusPlan, shards) -> None:
     labels = Counter()
     for r in plan.runs:
         labels[r.label] += r.n_windows
     entries = []
     for j, runs in enumerate(shards):
-        p = out / shard_name(j)
-        entries.append({"file": p.name, "rows": sum(r.n_windows for r in runs), "runs": len(runs),
-                        "sha256": sha256_file(p)})
+        name = shard_name(j)
+        entries.append({"file": name, "rows": sum(r.n_windows for r in runs), "runs": len(runs),
+                        "sha256": hashlib.sha256(store.read_bytes(name)).hexdigest()})
     first = plan.runs[0]
-    write_json_atomic({
+    store.write_atomic(MANIFEST, json_bytes({
         "schema_version": SCHEMA_VERSION, "rotorfault_version": _version(), "origin": "synthetic",
         "config": plan.config, "config_hash": plan.config_hash,
         "windows": plan.n_windows, "runs": len(plan.runs), "window_length": first.window_length,
         "hop": first.hop, "fs_hz": first.measurement.fs, "channels": list(first.channels),
         "units": first.measurement.units, "labels": dict(sorted(labels.items())), "shards": entries,
-    }, out / MANIFEST)
+    }))
 
 
 __all__ = ["generate", "simulate_run", "CorpusError", "Summary", "read_manifest"]

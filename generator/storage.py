@@ -114,3 +114,83 @@ def read_manifest(corpus_dir: str | Path) -> dict:
         return json.loads(p.read_text())
     except json.JSONDecodeError as exc:
         raise ValueError(f"{p}: not valid JSON: {exc}") from None
+
+
+class Store:
+    """Where a corpus lives: a local folder, or any fsspec URL (``s3://``, ``gs://``,
+    ``memory://``...; the matching fsspec package must be installed). Every write goes
+    to a temporary name and is moved into place, so readers never see half a file."""
+
+    def __init__(self, location: str | Path):
+        text = str(location)
+        if "://" in text and not text.startswith("file://"):
+            import fsspec
+
+            self.fs, self.root = fsspec.core.url_to_fs(text)
+            self.local = None
+        else:
+            self.fs, self.root = None, text[len("file://"):] if text.startswith("file://") else text
+            self.local = Path(self.root)
+        self.url = text
+
+    def __str__(self) -> str:
+        return self.url
+
+    def _p(self, name: str) -> str:
+        return f"{self.root.rstrip('/')}/{name}"
+
+    def is_file_location(self) -> bool:
+        return self.local is not None and self.local.exists() and not self.local.is_dir()
+
+    def names(self) -> list[str]:
+        if self.local is not None:
+            return sorted(p.name for p in self.local.iterdir()) if self.local.is_dir() else []
+        if not self.fs.exists(self.root):
+            return []
+        return sorted(p.rstrip("/").rsplit("/", 1)[-1] for p in self.fs.ls(self.root, detail=False))
+
+    def exists(self, name: str) -> bool:
+        return (self.local / name).exists() if self.local is not None else self.fs.exists(self._p(name))
+
+    def read_bytes(self, name: str) -> bytes:
+        return (self.local / name).read_bytes() if self.local is not None else self.fs.cat_file(self._p(name))
+
+    def size(self, name: str) -> int:
+        return (self.local / name).stat().st_size if self.local is not None else self.fs.size(self._p(name))
+
+    def makedirs(self) -> None:
+        if self.local is not None:
+            self.local.mkdir(parents=True, exist_ok=True)
+        else:
+            self.fs.makedirs(self.root, exist_ok=True)
+
+    def remove(self, name: str) -> None:
+        if self.local is not None:
+            (self.local / name).unlink()
+        else:
+            self.fs.rm(self._p(name))
+
+    def write_atomic(self, name: str, data: bytes) -> None:
+        tmp = f".{name}.tmp-{os.getpid()}"
+        if self.local is not None:
+            p = self.local / tmp
+            try:
+                p.write_bytes(data)
+                os.replace(p, self.local / name)
+            finally:
+                if p.exists():
+                    p.unlink()
+        else:
+            self.fs.pipe_file(self._p(tmp), data)
+            self.fs.mv(self._p(tmp), self._p(name))
+
+
+def table_bytes(table: pa.Table, row_group_size: int | None = None) -> bytes:
+    """A table as zstd Parquet bytes."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, compression="zstd", row_group_size=row_group_size)
+    return sink.getvalue().to_pybytes()
+
+
+def json_bytes(obj) -> bytes:
+    return (json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n").encode()
