@@ -89,7 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train a diagnoser on a synthetic corpus")
     t.add_argument("corpus", help="synthetic corpus directory")
     t.add_argument("--out", required=True, help="run directory (model.pt, config.json, curves, log)")
-    t.add_argument("--input", choices=("time", "order_envelope"), default="order_envelope")
+    t.add_argument("--input", choices=("time", "order_envelope"), default="time")
     t.add_argument("--labels", default="location", help="label mapping: full, location, binary or a=b,c=d")
     t.add_argument("--channel", help="channel to train on (default: the corpus's first)")
     t.add_argument("--epochs", type=_positive_int, default=15)

@@ -28,7 +28,8 @@ from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, r
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.storage import (MANIFEST, SCHEMA_VERSION, WINDOW_ROW_GROUP, sha256_file,
-                                          shard_name, window_table, write_atomic, write_json_atomic)
+                                          package_version, shard_name, window_table, write_atomic,
+                                          write_json_atomic)
 
 FORMATS = ("mat", "csv", "npy", "parquet")
 LABEL_PARTS = ("inner", "outer", "ball", "misalignment")
@@ -194,7 +195,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                 buf = []
         if buf:
             shards.append(_write(tmp, len(shards), buf, units))
-        man = {"schema_version": SCHEMA_VERSION, "rotorfault_version": _version(), "origin": "real",
+        man = {"schema_version": SCHEMA_VERSION, "rotorfault_version": package_version(), "origin": "real",
                "config": {"manifest": str(Path(manifest).resolve()), **raw}, "windows": sum(s["rows"] for s in shards),
                "runs": len(plans), "window_length": window, "hop": hop,
                "fs_hz": _rate_of(plans, fs), "channels": [recs[0].channel], "units": units,
@@ -210,15 +211,6 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
 
 
 # --- helpers ----------------------------------------------------------------------------
-def _version():
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("rotorfault")
-    except PackageNotFoundError:
-        return "unknown"
-
-
 def _rate_of(plans, fs):
     rates = {_load_rate(m[0], fs) for _, m, _ in plans}
     return rates.pop() if len(rates) == 1 else sorted(rates)

@@ -32,7 +32,7 @@ from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .simulate import describe, parameter_columns, simulate
 from .storage import (MANIFEST, PLAN_FILE, SCHEMA_VERSION, SHARD_GLOB, WINDOW_ROW_GROUP, Store, json_bytes,
-                      read_manifest, shard_name, table_bytes, window_table)
+                      package_version, read_manifest, shard_name, table_bytes, window_table)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -193,15 +193,6 @@ def _run_dask(todo, workers, scheduler, tag, say):
             cluster.close()
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("rotorfault")
-    except PackageNotFoundError:
-        return "unknown"
-
-
 def _progress(total, enabled):
     if not enabled:
         return None
@@ -302,7 +293,7 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards) -> None:
                         "sha256": hashlib.sha256(store.read_bytes(name)).hexdigest()})
     first = plan.runs[0]
     store.write_atomic(MANIFEST, json_bytes({
-        "schema_version": SCHEMA_VERSION, "rotorfault_version": _version(), "origin": "synthetic",
+        "schema_version": SCHEMA_VERSION, "rotorfault_version": package_version(), "origin": "synthetic",
         "config": plan.config, "config_hash": plan.config_hash,
         "windows": plan.n_windows, "runs": len(plan.runs), "window_length": first.window_length,
         "hop": first.hop, "fs_hz": first.measurement.fs, "channels": list(first.channels),

@@ -18,6 +18,16 @@ import pyarrow.parquet as pq
 SCHEMA_VERSION = "1"
 
 
+def package_version() -> str:
+    """The installed rotorfault version, recorded in every manifest."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("rotorfault")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def record_table(channels: dict[str, np.ndarray], scalars: dict, metadata: dict | None = None) -> pa.Table:
     """One-row table: a list<float32> column per channel, then the scalar columns."""
     cols, names = [], []
