@@ -241,6 +241,7 @@ def _parse_bearing(b: "_Section", path: str) -> BearingGeometry:
         hertz_exponent={"ball": HERTZ_BALL, "roller": HERTZ_ROLLER}[
             b.string("element", "ball", choices=("ball", "roller"))],
         hertz_constant_override=b.num("hertz_constant", None, lambda v: v > 0, "> 0 N/m^n"),
+        race_roughness=b.num("race_roughness_um", 0.0, lambda v: 0 <= v <= 5, "0-5 um") * UM,
     )
     n_balls = b.integer("n_balls", check=lambda v: v >= 3, accepted=">= 3")
     clearance = b.num("radial_clearance_um", 5.0) * UM

@@ -34,6 +34,7 @@ class BearingGeometry:
     poisson_ratio: float = 0.3
     hertz_exponent: float = HERTZ_BALL
     hertz_constant_override: float | None = None  # N/m^n; computed when None
+    race_roughness: float = 0.0  # m RMS, distributed roughness of both raceways (surface finish)
 
     def __post_init__(self) -> None:
         if self.n_balls < 3:
@@ -56,6 +57,8 @@ class BearingGeometry:
             )
         if self.hertz_exponent not in (HERTZ_BALL, HERTZ_ROLLER):
             raise ValueError(f"bearing.hertz_exponent must be 1.5 or 10/9, got {self.hertz_exponent}")
+        if not 0 <= self.race_roughness <= 5e-6:
+            raise ValueError(f"bearing.race_roughness must be within 0-5 um, got {self.race_roughness} m")
         if self.hertz_constant_override is not None and self.hertz_constant_override <= 0:
             raise ValueError("bearing.hertz_constant must be positive")
 

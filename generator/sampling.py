@@ -41,7 +41,7 @@ DEFAULT_SEVERITY = {
     "misalignment": {"kinds": list(MISALIGNMENT_KINDS), "tilt_deg": [0.05, 0.3],
                      "angle_deg": [0.05, 0.3], "bearing": 1},
 }
-RIG_RANGES = ("radial_clearance_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
+RIG_RANGES = ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
               "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m")
 
 
@@ -291,7 +291,7 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, tr
     for key, spec in rig_ranges.items():
         v = _draw(rng, spec, f"randomise.{key}")
         drawn[key] = v
-        if key in ("radial_clearance_um", "inner_conformity", "outer_conformity"):
+        if key in ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity"):
             b[key] = v
         elif key == "housing_mass_kg":
             h["mass_kg"] = v

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.signal
 
 from .physics.assembly import RotorModel, assemble, craig_bampton
-from .physics.bearing import RingTilt, build_bearing_arrays, cage_slip_table
+from .physics.bearing import RingTilt, build_bearing_arrays, cage_slip_table, race_roughness_table
 from .physics.faults import LocalDefect
 from .physics.loads import ShaftMisalignment, Unbalance, build_loads
 from .physics.solver import SimulationDiverged, integrate
@@ -189,6 +189,9 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
     n_steps = (n_skip + n_out + tail) * m
     nodes = list(rig.rotor.bearing_nodes)
     bearings = model.bearings
+    if any(g.race_roughness > 0 for g in rig.bearings):
+        race = race_roughness_table(rig.bearings, np.random.default_rng([seed, 0xACE]))
+        bearings = dataclasses.replace(bearings, race=race)
     if op.cage_slip > 0:
         slip_rng = np.random.default_rng([seed, 0x511B])  # its own stream: roughness draws stay put
         table, sdt = cage_slip_table(len(nodes), (n_steps + 1) * dt, rig.bearings[0].cage_ratio() * op.rpm / 60,
@@ -247,7 +250,8 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
         "load_n": op.radial_load, "load_bearing": op.radial_load_bearing + 1,
         "torque_nm": op.torque, "cage_slip": op.cage_slip, "n_balls": g.n_balls, "ball_diameter_m": g.ball_diameter,
         "pitch_diameter_m": g.pitch_diameter, "contact_angle_rad": g.contact_angle,
-        "radial_clearance_m": g.radial_clearance, "inner_conformity": g.inner_conformity,
+        "radial_clearance_m": g.radial_clearance, "race_roughness_m": g.race_roughness,
+        "inner_conformity": g.inner_conformity,
         "outer_conformity": g.outer_conformity, "hertz_constant": g.hertz_constant,
         "housing_mass_kg": h.mass, "housing_stiffness_n_m": h.stiffness,
         "housing_damping_n_s_m": h.damping, "housing_resonance_hz": h.natural_frequency_hz,

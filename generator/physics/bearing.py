@@ -81,6 +81,7 @@ class BearingArrays:
     rough: np.ndarray  # concatenated roughness profiles (m)
     max_balls: int
     slip: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (nb, n) cage slip angle (rad)
+    race: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 0)))  # (nb, 2, n) race roughness (m)
     slip_dt: float = 0.0  # s between slip samples
 
 
@@ -148,12 +149,12 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
         cage = bearing[b, 3] * omega * t + bearing[b, 5]
         cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
     ball_states_rotated(t, omega, cage_c, cage_s, np.zeros(nb), bearing, tilt_clearance, tilt_cos, defect,
-                        rough, cos_t, sin_t, gap, cos_a)
+                        rough, cos_t, sin_t, gap, cos_a, np.zeros((0, 2, 0)))
 
 
 @njit(cache=True)
 def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
-                        rough, cos_t, sin_t, gap, cos_a):
+                        rough, cos_t, sin_t, gap, cos_a, race):
     """``ball_states`` given cos/sin of each bearing's cage angle at t (the solver
     advances them by an exact rotation per step instead of evaluating trig), and the
     cage's slip angle (rad) behind its kinematic position."""
@@ -184,6 +185,12 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
             else:
                 gap[b, j] = bearing[b, 4]
                 cos_a[b, j] = 1.0
+            if race.shape[0] == nb and race.shape[2] > 1:
+                # distributed roughness: outer race fixed, inner race turning with the shaft
+                nr = race.shape[2]
+                th = cage + two_pi * j / n
+                gap[b, j] += _race_height(race, b, 0, th % two_pi, nr) + _race_height(
+                    race, b, 1, (th - omega * t) % two_pi, nr)
     for k in range(defect.shape[0]):
         b = int(defect[k, 1])
         n = int(bearing[b, 0])
@@ -215,6 +222,16 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
                 psi -= two_pi
             gap[b, j] += ring_defect_drop(psi, defect[k, 3], defect[k, 4], defect[k, 13],
                                           defect[k, 5], defect[k, 6], kind == 0, rough, rs, rc)
+
+
+@njit(cache=True)
+def _race_height(race, b, ring, angle, nr):
+    """Roughness height (m) of ``ring`` (0 outer, 1 inner) of bearing b at ``angle`` rad;
+    positive heights are valleys (they open the gap)."""
+    x = angle * (nr / (2.0 * math.pi))
+    i0 = int(x) % nr
+    w = x - int(x)
+    return (1.0 - w) * race[b, ring, i0] + w * race[b, ring, (i0 + 1) % nr]
 
 
 @njit(cache=True)
@@ -279,3 +296,25 @@ def cage_slip_table(n_bearings: int, duration: float, cage_hz: float, slip_rms: 
     eps = np.fft.irfft(spec, n, axis=1)
     eps *= slip_rms / (eps.std(axis=1, keepdims=True) + 1e-300)
     return np.cumsum(eps, axis=1) * (2 * np.pi * cage_hz * dt), dt
+
+
+def race_roughness_table(geoms, rng: np.random.Generator, n: int = 8192, correlation: float = 0.2e-3):
+    """Seeded Gaussian-filtered random profiles of both raceways of each bearing (m).
+
+    The same Gaussian-filter construction as the defect roughness (eqs. 40-43), around
+    the whole race: correlation length ``correlation`` (m), RMS ``race_roughness``.
+    Healthy bearings are excited by it all the time, through the same structure as faults.
+    """
+    table = np.zeros((len(geoms), 2, n))
+    for b, g in enumerate(geoms):
+        for ring, radius in ((0, g.outer_raceway_radius), (1, g.inner_raceway_radius)):
+            if g.race_roughness == 0:
+                continue
+            sigma = max(correlation / (2 * math.pi * radius / n), 0.5)
+            spec = np.fft.rfft(rng.standard_normal(n))
+            k = np.arange(len(spec))
+            spec *= np.exp(-0.5 * (2 * np.pi * k * sigma / n) ** 2)  # periodic Gaussian filter
+            spec[0] = 0
+            prof = np.fft.irfft(spec, n)
+            table[b, ring] = prof * (g.race_roughness / (prof.std() + 1e-300))
+    return table

@@ -58,7 +58,7 @@ def _rhs(t, y, n, omega, A, B, MP, Pt, f0, fc, fs, bearing, tilt_clearance, tilt
     r = Pt @ np.ascontiguousarray(q)
     ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
     contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
-    acc = A @ q + B @ v + MP @ f + f0
+    acc = A @ np.ascontiguousarray(q) + B @ np.ascontiguousarray(v) + MP @ f + f0
     for h in range(fc.shape[0]):
         acc += np.cos((h + 1) * omega * t) * fc[h] + np.sin((h + 1) * omega * t) * fs[h]
     out = np.empty(2 * n)

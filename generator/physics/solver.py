@@ -152,7 +152,8 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
                   np.ascontiguousarray(P.T), bearings.bearing, bearings.tilt_clearance,
                   bearings.tilt_cos, bearings.defect, bearings.rough, bearings.max_balls,
                   acc_dofs, disp_dofs, acc, disp, qm, a0, a2, a3, newton_tol, max_newton,
-                  runaway, status, np.ascontiguousarray(bearings.slip), bearings.slip_dt)
+                  runaway, status, np.ascontiguousarray(bearings.slip), bearings.slip_dt,
+                  np.ascontiguousarray(bearings.race))
     if status[0] != 0:
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
@@ -213,7 +214,7 @@ def _solve_small(A, b):
 def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
                   bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
-                  a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt):
+                  a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race):
     n = q.shape[0]
     m = Pt.shape[0]
     nb = bearing.shape[0]
@@ -305,7 +306,7 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
                 s += S[i, k] * f[k]  # predictor: the previous step's force
             r[i] = s
         ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
-                            rough, cos_t, sin_t, gap, cos_a)
+                            rough, cos_t, sin_t, gap, cos_a, race)
         converged = False
         for it in range(max_newton):
             contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
