@@ -1,0 +1,50 @@
+"""Cage slip and distributed race roughness: statistics and linear-response properties."""
+
+import numpy as np
+import pytest
+
+from rotorfault.generator.config import parse_simulation, resolve_config
+from rotorfault.generator.physics.bearing import cage_slip_table, race_roughness_table
+from rotorfault.generator.rig import BearingGeometry
+from rotorfault.generator.simulate import simulate
+
+
+def test_cage_slip_table_has_the_requested_speed_fluctuation():
+    cage_hz, slip = 12.0, 0.015
+    table, dt = cage_slip_table(2, 4.0, cage_hz, slip, 20.0, np.random.default_rng(0))
+    speed_dev = np.diff(table, axis=1) / dt / (2 * np.pi * cage_hz)  # fraction of the cage speed
+    assert speed_dev.std(axis=1) == pytest.approx([slip, slip], rel=0.02)
+    spec = np.abs(np.fft.rfft(speed_dev[0]))
+    f = np.fft.rfftfreq(speed_dev.shape[1], dt)
+    assert spec[f > 25].max() < 1e-3 * spec.max()  # band-limited to 20 Hz (60 dB down)
+
+
+def test_race_roughness_profiles_have_the_requested_rms_and_are_seeded():
+    g = BearingGeometry(9, 7.94e-3, 39.04e-3, race_roughness=0.05e-6)
+    a = race_roughness_table([g], np.random.default_rng(1))
+    b = race_roughness_table([g], np.random.default_rng(1))
+    np.testing.assert_array_equal(a, b)
+    assert a[0].std(axis=1) == pytest.approx([0.05e-6, 0.05e-6], rel=1e-9)
+    assert np.corrcoef(a[0, 0, :-1], a[0, 0, 1:])[0, 1] > 0.9  # correlated, not white
+
+
+def _healthy(rr, slip=0.0):
+    spec, seed = parse_simulation(resolve_config("configs/examples/healthy.toml", [
+        f"rig.bearing.race_roughness_um={rr}", f"operating.cage_slip={slip}", "measurement.duration_s=0.25"]))
+    return simulate(spec, seed).channels["b1_housing_y"]
+
+
+def test_small_roughness_response_is_linear_and_gaussian():
+    # sub-micrometre roughness perturbs loaded Hertz contacts linearly: doubling it
+    # doubles the housing response, which is then close to Gaussian (kurtosis ~ 0)
+    from scipy.stats import kurtosis
+
+    x1, x2 = _healthy(0.01), _healthy(0.02)
+    assert x2.std() / x1.std() == pytest.approx(2.0, rel=0.1)
+    assert abs(kurtosis(x2)) < 1.0
+    assert x1.std() > 10 * _healthy(0.0).std()
+
+
+def test_zero_slip_and_zero_roughness_change_nothing():
+    np.testing.assert_array_equal(_healthy(0.0, 0.0), _healthy(0.0, 0.0))
+    assert not np.array_equal(_healthy(0.0, 0.0), _healthy(0.0, 0.01))
