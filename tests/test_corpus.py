@@ -158,3 +158,20 @@ def test_info_and_plot(reference, tmp_path):
     pngs = sorted(p.name for p in (tmp_path / "png").glob("*.png"))
     assert pngs == ["inner_misalignment.png", "normal.png", "outer.png"]
     assert (tmp_path / "png" / "outer.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_diverging_run_is_retried_then_reported_with_its_configuration(tmp_path):
+    import tomllib
+    from dataclasses import replace
+    from rotorfault.generator.corpus import simulate_run
+
+    plan = plan_corpus(tomllib.loads(TINY.read_text()))
+    run = plan.runs[1]
+    # an unreachable Newton tolerance makes every integration fail, at both steps
+    bad = replace(run, spec=replace(run.spec, solver=replace(run.spec.solver, newton_tol=1e-40)))
+    res = simulate_run(bad)
+    assert "error" in res and run.run_id in res["error"] and "diverged twice" in res["error"]
+    bad_plan = replace(plan, runs=(bad,) + plan.runs[1:])
+    with pytest.raises(CorpusError, match=r"diverged twice.*configuration: rig=cwru_6205.*seed"):
+        generate(bad_plan, tmp_path / "c", workers=1, progress=False)
+    assert not (tmp_path / "c" / "manifest.json").exists()
