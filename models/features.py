@@ -85,7 +85,7 @@ def time_features(x: np.ndarray) -> np.ndarray:
 
 
 def envelope_features(x: np.ndarray, meta: dict) -> np.ndarray:
-    fs, shaft = float(meta["fs_hz"]), float(meta["shaft_hz"])
+    fs = float(meta["fs_hz"])
     f, a = envelope_spectrum(x, fs, (min(500.0, 0.05 * fs), 0.45 * fs))
     a = a / (np.median(a[1:]) + 1e-30)
     out = []
@@ -106,7 +106,6 @@ def envelope_features(x: np.ndarray, meta: dict) -> np.ndarray:
         if sk[i] > sk_best:
             sk_best, f_best = float(sk[i]), i * fs / nper
     out += [math.log1p(max(sk_best, 0.0)), f_best / fs]
-    _ = shaft
     return np.array(out)
 
 
