@@ -27,9 +27,8 @@ import scipy.signal
 from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, resolve_rig
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
-from rotorfault.generator.storage import (MANIFEST, SCHEMA_VERSION, WINDOW_ROW_GROUP, sha256_file,
-                                          package_version, shard_name, window_table, write_atomic,
-                                          write_json_atomic)
+from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, sha256_file,
+                                          shard_name, window_table, write_atomic, write_json_atomic)
 
 FORMATS = ("mat", "csv", "npy", "parquet")
 LABEL_PARTS = ("inner", "outer", "ball", "misalignment")
@@ -195,11 +194,9 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                 buf = []
         if buf:
             shards.append(_write(tmp, len(shards), buf, units))
-        man = {"schema_version": SCHEMA_VERSION, "rotorfault_version": package_version(), "origin": "real",
-               "config": {"manifest": str(Path(manifest).resolve()), **raw}, "windows": sum(s["rows"] for s in shards),
-               "runs": len(plans), "window_length": window, "hop": hop,
-               "fs_hz": _rate_of(plans, fs), "channels": [recs[0].channel], "units": units,
-               "labels": dict(sorted(labels.items())), "shards": shards}
+        man = corpus_manifest("real", {"manifest": str(Path(manifest).resolve()), **raw},
+                              sum(s["rows"] for s in shards), len(plans), window, hop, _rate_of(plans, fs),
+                              [recs[0].channel], units, labels, shards)
         write_json_atomic(man, tmp / MANIFEST)
         if out.exists():
             shutil.rmtree(out)

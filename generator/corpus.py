@@ -31,8 +31,8 @@ from .physics.solver import SimulationDiverged
 from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .simulate import describe, parameter_columns, simulate
-from .storage import (MANIFEST, PLAN_FILE, SCHEMA_VERSION, SHARD_GLOB, WINDOW_ROW_GROUP, Store, json_bytes,
-                      package_version, read_manifest, shard_name, table_bytes, window_table)
+from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_manifest, json_bytes,
+                      read_manifest, shard_name, table_bytes, window_table)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -292,13 +292,10 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards) -> None:
         entries.append({"file": name, "rows": sum(r.n_windows for r in runs), "runs": len(runs),
                         "sha256": hashlib.sha256(store.read_bytes(name)).hexdigest()})
     first = plan.runs[0]
-    store.write_atomic(MANIFEST, json_bytes({
-        "schema_version": SCHEMA_VERSION, "rotorfault_version": package_version(), "origin": "synthetic",
-        "config": plan.config, "config_hash": plan.config_hash,
-        "windows": plan.n_windows, "runs": len(plan.runs), "window_length": first.window_length,
-        "hop": first.hop, "fs_hz": first.measurement.fs, "channels": list(first.channels),
-        "units": first.measurement.units, "labels": dict(sorted(labels.items())), "shards": entries,
-    }))
+    store.write_atomic(MANIFEST, json_bytes(corpus_manifest(
+        "synthetic", plan.config, plan.n_windows, len(plan.runs), first.window_length, first.hop,
+        first.measurement.fs, first.channels, first.measurement.units, labels, entries,
+        config_hash=plan.config_hash)))
 
 
 __all__ = ["generate", "simulate_run", "CorpusError", "Summary", "read_manifest"]

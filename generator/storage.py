@@ -54,14 +54,19 @@ def write_atomic(table: pa.Table, path: str | Path, row_group_size: int | None =
         raise ValueError(f"output must end in .parquet, got {path}")
     if not path.parent.is_dir():
         raise ValueError(f"output folder does not exist: {path.parent}")
+    replace_atomic(path, table_bytes(table, row_group_size))
+    return path
+
+
+def replace_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary name beside ``path`` and rename it into place."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        pq.write_table(table, tmp, compression="zstd", row_group_size=row_group_size)
+        tmp.write_bytes(data)
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
-    return path
 
 
 MANIFEST = "manifest.json"
@@ -104,14 +109,16 @@ def sha256_file(path: str | Path) -> str:
 
 
 def write_json_atomic(obj, path: str | Path) -> None:
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    replace_atomic(Path(path), json_bytes(obj))
+
+
+def corpus_manifest(origin: str, config: dict, windows: int, runs: int, window_length: int, hop: int,
+                    fs_hz, channels: list[str], units: str, labels: dict, shards: list[dict], **extra) -> dict:
+    """The manifest of a corpus, the same contract for synthetic and imported real data."""
+    return {"schema_version": SCHEMA_VERSION, "rotorfault_version": package_version(), "origin": origin,
+            "config": config, **extra, "windows": windows, "runs": runs, "window_length": window_length,
+            "hop": hop, "fs_hz": fs_hz, "channels": list(channels), "units": units,
+            "labels": dict(sorted(labels.items())), "shards": shards}
 
 
 def read_manifest(corpus_dir: str | Path) -> dict:
@@ -181,16 +188,10 @@ class Store:
             self.fs.rm(self._p(name))
 
     def write_atomic(self, name: str, data: bytes) -> None:
-        tmp = f".{name}.tmp-{os.getpid()}"
         if self.local is not None:
-            p = self.local / tmp
-            try:
-                p.write_bytes(data)
-                os.replace(p, self.local / name)
-            finally:
-                if p.exists():
-                    p.unlink()
+            replace_atomic(self.local / name, data)
         else:
+            tmp = f".{name}.tmp-{os.getpid()}"
             self.fs.pipe_file(self._p(tmp), data)
             self.fs.mv(self._p(tmp), self._p(name))
 
