@@ -84,12 +84,17 @@ class CorpusDataset(Dataset):
 
     def __getitem__(self, i: int):
         k = int(self.indices[i])
-        x = self._memory[k] if self._memory is not None else self._read(k)
+        x = self.window(k)
         meta = self.row_meta(k)
         if self.transform is not None:
             x = self.transform(x, meta)
         out = (torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)), int(self.targets[k]))
         return (*out, meta) if self.with_meta else out
+
+    def window(self, k: int) -> np.ndarray:
+        """The raw selected channels of window ``k`` (position in the full corpus), (C, L)."""
+        k = int(k)
+        return self._memory[k] if self._memory is not None else self._read(k)
 
     def row_meta(self, k: int) -> dict:
         return {c: _py(self.meta[c][k]) for c in self.scalar_columns}

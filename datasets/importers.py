@@ -27,6 +27,7 @@ import scipy.signal
 from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, resolve_rig
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
+from rotorfault.generator.signal import frames
 from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, sha256_file,
                                           shard_name, window_table, write_atomic, write_json_atomic)
 
@@ -186,8 +187,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                 x = x * G0
             elif members[0].units == "m/s2" and units == "g":
                 x = x / G0
-            idx = np.arange(n)[:, None] * hop + np.arange(window)[None, :]
-            buf.append((gname, members, x[idx].astype(np.float32), rate))
+            buf.append((gname, members, frames(x, n, window, hop).astype(np.float32), rate))
             labels[members[0].label] = labels.get(members[0].label, 0) + n
             if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
                 shards.append(_write(tmp, len(shards), buf, units))

@@ -30,6 +30,7 @@ import pyarrow.parquet as pq
 from .physics.solver import SimulationDiverged
 from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
+from .signal import frames
 from .simulate import describe, parameter_columns, simulate
 from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_manifest, json_bytes,
                       read_manifest, shard_name, table_bytes, window_table)
@@ -82,8 +83,7 @@ def simulate_run(plan: RunPlan) -> dict:
     for ch in plan.channels:
         x, snr = measure(record.channels[ch], plan.measurement, rng)
         snrs.append(snr)
-        idx = np.arange(plan.n_windows)[:, None] * plan.hop + np.arange(plan.window_length)[None, :]
-        channels[ch] = x[idx].astype(np.float32)
+        channels[ch] = frames(x, plan.n_windows, plan.window_length, plan.hop).astype(np.float32)
     meta = record.meta
     scalars = {
         "run_id": plan.run_id, "label": plan.label, "origin": "synthetic",

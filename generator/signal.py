@@ -9,6 +9,12 @@ import numpy as np
 import scipy.signal
 
 
+def frames(x: np.ndarray, n_windows: int, length: int, hop: int) -> np.ndarray:
+    """Windows k = 0..n_windows-1 of ``length`` samples starting at k * hop, (n, length)."""
+    idx = np.arange(n_windows)[:, None] * hop + np.arange(length)[None, :]
+    return x[idx]
+
+
 def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
     """Single-sided amplitude spectrum (signal units) with a Hann window; (f Hz, A)."""
     x = np.asarray(x, dtype=float) - np.mean(x)

@@ -120,7 +120,7 @@ def extract(ds: CorpusDataset, which: str) -> tuple[np.ndarray, float]:
     t0 = time.perf_counter()
     rows = []
     for k in ds.indices:
-        x = (ds._memory[k] if ds._memory is not None else ds._read(int(k)))[0].astype(np.float64)
+        x = ds.window(k)[0].astype(np.float64)
         meta = ds.row_meta(int(k))
         parts = []
         if which in ("time", "all"):

@@ -33,7 +33,7 @@ def prepare_inputs(ds: CorpusDataset, input_kind: str) -> np.ndarray:
     tr = make_transform(input_kind)
     out = None
     for j, k in enumerate(ds.indices):
-        x = tr(ds._memory[k] if ds._memory is not None else ds._read(int(k)), ds.row_meta(int(k)))
+        x = tr(ds.window(k), ds.row_meta(int(k)))
         if out is None:
             out = np.empty((len(ds.indices),) + x.shape, dtype=np.float32)
         out[j] = x
