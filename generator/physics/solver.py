@@ -130,14 +130,13 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     S = P.T @ W
     q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
     v = np.zeros_like(q)
-    # initial acceleration from the equations of motion at t = 0
-    states = allocate_ball_states(bearings)
-    ball_states(0.0, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
-                bearings.defect, bearings.rough, *states)
-    m = P.shape[1]
-    f, jac, qmax = np.zeros(m), np.zeros((m, m)), np.zeros(len(bearings.bearing))
-    contact_forces(P.T @ q, bearings.bearing, *states, f, jac, qmax)
-    a = np.linalg.solve(M, system.dof_vector(loads.at(0.0, omega)) + P @ f - K @ q - Ct @ v)
+
+    def eom_acceleration(t):
+        """qddot from the equations of motion at the current (q, v), and the max ball loads."""
+        f, qmax = _journal_forces(q, P, bearings, omega, t)
+        return np.linalg.solve(M, system.dof_vector(loads.at(t, omega)) + P @ f - K @ q - Ct @ v), qmax
+
+    a, qmax = eom_acceleration(0.0)
 
     acc_dofs = np.asarray(acc_dofs, np.int64)
     disp_dofs = np.asarray(disp_dofs, np.int64)
@@ -158,20 +157,19 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
-    a_final = np.linalg.solve(M, system.dof_vector(loads.at(n_steps * dt, omega)) + P @ f_last(
-        q, P, bearings, omega, n_steps * dt) - K @ q - Ct @ v)
+    a_final, _ = eom_acceleration(n_steps * dt)  # q, v now hold the last step (updated in place)
     return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a_final))
 
 
-def f_last(q, P, bearings, omega, t):
-    """Contact force on the journals at state q and time t (N)."""
+def _journal_forces(q, P, bearings, omega, t):
+    """Contact force on the journals (N) at state q and time t, and each bearing's max ball load."""
     states = allocate_ball_states(bearings)
     ball_states(t, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
                 bearings.defect, bearings.rough, *states)
     m = P.shape[1]
-    f = np.zeros(m)
-    contact_forces(P.T @ q, bearings.bearing, *states, f, np.zeros((m, m)), np.zeros(len(bearings.bearing)))
-    return f
+    f, qmax = np.zeros(m), np.zeros(len(bearings.bearing))
+    contact_forces(P.T @ q, bearings.bearing, *states, f, np.zeros((m, m)), qmax)
+    return f, qmax
 
 
 @njit(cache=True, fastmath={"reassoc", "contract"})
