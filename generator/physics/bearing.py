@@ -146,7 +146,7 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
     cage_c = np.empty(nb)
     cage_s = np.empty(nb)
     for b in range(nb):
-        cage = bearing[b, 3] * omega * t + bearing[b, 5]
+        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE]
         cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
     ball_states_rotated(t, omega, cage_c, cage_s, np.zeros(nb), bearing, tilt_clearance, tilt_cos, defect,
                         rough, cos_t, sin_t, gap, cos_a, np.zeros((0, 2, 0)))
@@ -162,10 +162,10 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
     ntab = tilt_clearance.shape[1]
     two_pi = 2.0 * math.pi
     for b in range(nb):
-        n = int(bearing[b, 0])
-        cage = bearing[b, 3] * omega * t + bearing[b, 5] + cage_slip[b]
+        n = int(bearing[b, B_NBALLS])
+        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
         cc, sc = cage_c[b], cage_s[b]
-        cp, sp = bearing[b, 8], bearing[b, 9]  # cos, sin of the ball pitch angle
+        cp, sp = bearing[b, B_COS_PITCH], bearing[b, B_SIN_PITCH]  # cos, sin of the ball pitch angle
         for j in range(n):
             # ball j at cage + 2 pi j / n (eq. 16): rotate ball j-1 by the pitch angle
             if j == 0:
@@ -173,7 +173,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
             else:
                 cos_t[b, j] = cos_t[b, j - 1] * cp - sin_t[b, j - 1] * sp
                 sin_t[b, j] = sin_t[b, j - 1] * cp + cos_t[b, j - 1] * sp
-            if bearing[b, 6] != 0.0:
+            if bearing[b, B_TILT] != 0.0:
                 th = cage + two_pi * j / n
                 x = (th % two_pi) * (ntab / two_pi)
                 i0 = int(x)
@@ -183,7 +183,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
                 gap[b, j] = (1 - w) * tilt_clearance[b, i0] + w * tilt_clearance[b, i1]
                 cos_a[b, j] = (1 - w) * tilt_cos[b, i0] + w * tilt_cos[b, i1]
             else:
-                gap[b, j] = bearing[b, 4]
+                gap[b, j] = bearing[b, B_C0]
                 cos_a[b, j] = 1.0
             if race.shape[0] == nb and race.shape[2] > 1:
                 # distributed roughness: outer race fixed, inner race turning with the shaft
@@ -192,36 +192,36 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
                 gap[b, j] += _race_height(race, b, 0, th % two_pi, nr) + _race_height(
                     race, b, 1, (th - omega * t) % two_pi, nr)
     for k in range(defect.shape[0]):
-        b = int(defect[k, 1])
-        n = int(bearing[b, 0])
-        kind = int(defect[k, 0])
-        cage = bearing[b, 3] * omega * t + bearing[b, 5] + cage_slip[b]
-        rs, rc = int(defect[k, 11]), int(defect[k, 12])
+        b = int(defect[k, D_BEARING])
+        n = int(bearing[b, B_NBALLS])
+        kind = int(defect[k, D_KIND])
+        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
+        rs, rc = int(defect[k, D_RSTART]), int(defect[k, D_RCOUNT])
         if kind == 2:  # ball defect: spot on one ball, spinning at the BSF relative to the cage
-            j = int(defect[k, 8])
-            spot = defect[k, 2] + defect[k, 7] * t
-            rball = defect[k, 13]
-            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot), defect[k, 3], defect[k, 9],
-                                          defect[k, 5], defect[k, 6], rough, rs, rc)
-            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot - math.pi), defect[k, 3],
-                                          defect[k, 10], defect[k, 5], defect[k, 6], rough, rs, rc)
+            j = int(defect[k, D_BALL])
+            spot = defect[k, D_ANGLE] + defect[k, D_RATE] * t
+            rball = defect[k, D_RBALL]
+            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot), defect[k, D_HALF], defect[k, D_REQ_OUT],
+                                          defect[k, D_EDGE], defect[k, D_DEPTH], rough, rs, rc)
+            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot - math.pi), defect[k, D_HALF],
+                                          defect[k, D_REQ_IN], defect[k, D_EDGE], defect[k, D_DEPTH], rough, rs, rc)
             continue
-        centre = defect[k, 2] + defect[k, 7] * t  # fixed (outer) or rotating (inner, eq. 31)
+        centre = defect[k, D_ANGLE] + defect[k, D_RATE] * t  # fixed (outer) or rotating (inner, eq. 31)
         psi0 = wrap_angle(cage - centre)
         pitch = two_pi / n
-        if defect[k, 3] < 0.5 * pitch:
+        if defect[k, D_HALF] < 0.5 * pitch:
             # shorter than the ball spacing: only the ball nearest the defect can be in it
             j = int(round(-psi0 / pitch)) % n
             psi = wrap_angle(psi0 + pitch * j)
-            gap[b, j] += ring_defect_drop(psi, defect[k, 3], defect[k, 4], defect[k, 13],
-                                          defect[k, 5], defect[k, 6], kind == 0, rough, rs, rc)
+            gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
+                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == 0, rough, rs, rc)
             continue
         for j in range(n):
             psi = psi0 + pitch * j
             if psi >= math.pi:
                 psi -= two_pi
-            gap[b, j] += ring_defect_drop(psi, defect[k, 3], defect[k, 4], defect[k, 13],
-                                          defect[k, 5], defect[k, 6], kind == 0, rough, rs, rc)
+            gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
+                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == 0, rough, rs, rc)
 
 
 @njit(cache=True)
@@ -242,8 +242,8 @@ def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
     """
     nb = bearing.shape[0]
     for b in range(nb):
-        n = int(bearing[b, 0])
-        cb, ex = bearing[b, 1], bearing[b, 2]
+        n = int(bearing[b, B_NBALLS])
+        cb, ex = bearing[b, B_CB], bearing[b, B_EXP]
         dx, dy = r[2 * b], r[2 * b + 1]
         fx = fy = jxx = jxy = jyy = 0.0
         qm = 0.0

@@ -16,7 +16,8 @@ import numpy as np
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import BearingArrays, allocate_ball_states, ball_states, ball_states_rotated, contact_forces
+from .bearing import (B_CAGE, B_PHASE, BearingArrays, allocate_ball_states, ball_states, ball_states_rotated,
+                      contact_forces)
 
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
 N_HARMONICS = 4
@@ -247,10 +248,10 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
     has_slip = slip.shape[0] == nb and slip.shape[1] > 1
     rot_c, rot_s = np.empty(nb), np.empty(nb)
     for b in range(nb):
-        rot_c[b] = math.cos(bearing[b, 3] * omega * dt)
-        rot_s[b] = math.sin(bearing[b, 3] * omega * dt)
-        cage_c[b] = math.cos(bearing[b, 5])
-        cage_s[b] = math.sin(bearing[b, 5])
+        rot_c[b] = math.cos(bearing[b, B_CAGE] * omega * dt)
+        rot_s[b] = math.sin(bearing[b, B_CAGE] * omega * dt)
+        cage_c[b] = math.cos(bearing[b, B_PHASE])
+        cage_s[b] = math.sin(bearing[b, B_PHASE])
     hc, hs = np.ones(nh), np.zeros(nh)  # cos, sin of (h+1) omega t at t = 0
     hrc, hrs = np.empty(nh), np.empty(nh)
     for h in range(nh):
@@ -263,10 +264,10 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
                 i0 = min(int(x), slip.shape[1] - 2)
                 w = x - i0
                 cage_slip[b] = (1.0 - w) * slip[b, i0] + w * slip[b, i0 + 1]
-                cage = bearing[b, 3] * omega * t + bearing[b, 5] + cage_slip[b]
+                cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
                 cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
             elif (step + 1) % 1024 == 0:
-                cage = bearing[b, 3] * omega * t + bearing[b, 5]
+                cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE]
                 cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
             else:
                 c, s_ = cage_c[b], cage_s[b]
