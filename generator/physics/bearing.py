@@ -152,7 +152,7 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
                         rough, cos_t, sin_t, gap, cos_a, np.zeros((0, 2, 0)))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
                         rough, cos_t, sin_t, gap, cos_a, race):
     """``ball_states`` given cos/sin of each bearing's cage angle at t (the solver
@@ -161,36 +161,37 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
     nb = bearing.shape[0]
     ntab = tilt_clearance.shape[1]
     two_pi = 2.0 * math.pi
+    has_race = race.shape[0] == nb and race.shape[2] > 1
+    # branches are per bearing, outside the ball loops: this kernel runs at every step
     for b in range(nb):
         n = int(bearing[b, B_NBALLS])
-        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
-        cc, sc = cage_c[b], cage_s[b]
+        c, s = cage_c[b], cage_s[b]
         cp, sp = bearing[b, B_COS_PITCH], bearing[b, B_SIN_PITCH]  # cos, sin of the ball pitch angle
+        c0 = bearing[b, B_C0]
         for j in range(n):
             # ball j at cage + 2 pi j / n (eq. 16): rotate ball j-1 by the pitch angle
-            if j == 0:
-                cos_t[b, j], sin_t[b, j] = cc, sc
-            else:
-                cos_t[b, j] = cos_t[b, j - 1] * cp - sin_t[b, j - 1] * sp
-                sin_t[b, j] = sin_t[b, j - 1] * cp + cos_t[b, j - 1] * sp
+            cos_t[b, j] = c
+            sin_t[b, j] = s
+            c, s = c * cp - s * sp, s * cp + c * sp
+            gap[b, j] = c0
+            cos_a[b, j] = 1.0
+        if bearing[b, B_TILT] == 0.0 and not has_race:
+            continue
+        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
+        for j in range(n):
+            th = _turn_fraction(cage + two_pi * j / n)  # ball angle as a fraction of a turn
             if bearing[b, B_TILT] != 0.0:
-                th = cage + two_pi * j / n
-                x = (th % two_pi) * (ntab / two_pi)
-                i0 = int(x)
+                x = th * ntab
+                i0 = min(int(x), ntab - 1)
                 w = x - i0
-                i0 = i0 % ntab
-                i1 = (i0 + 1) % ntab
+                i1 = i0 + 1 if i0 + 1 < ntab else 0
                 gap[b, j] = (1 - w) * tilt_clearance[b, i0] + w * tilt_clearance[b, i1]
                 cos_a[b, j] = (1 - w) * tilt_cos[b, i0] + w * tilt_cos[b, i1]
-            else:
-                gap[b, j] = bearing[b, B_C0]
-                cos_a[b, j] = 1.0
-            if race.shape[0] == nb and race.shape[2] > 1:
+            if has_race:
                 # distributed roughness: outer race fixed, inner race turning with the shaft
                 nr = race.shape[2]
-                th = cage + two_pi * j / n
-                gap[b, j] += _race_height(race, b, 0, th % two_pi, nr) + _race_height(
-                    race, b, 1, (th - omega * t) % two_pi, nr)
+                gap[b, j] += _race_height(race, b, 0, th, nr) + _race_height(
+                    race, b, 1, _turn_fraction(two_pi * th - omega * t), nr)
     for k in range(defect.shape[0]):
         b = int(defect[k, D_BEARING])
         n = int(bearing[b, B_NBALLS])
@@ -211,7 +212,8 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
         pitch = two_pi / n
         if defect[k, D_HALF] < 0.5 * pitch:
             # shorter than the ball spacing: only the ball nearest the defect can be in it
-            j = int(round(-psi0 / pitch)) % n
+            j = int(math.floor(0.5 - psi0 / pitch))  # in [-n/2, n/2]: one wrap, no integer modulo
+            j = j + n if j < 0 else (j - n if j >= n else j)
             psi = wrap_angle(psi0 + pitch * j)
             gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
                                           defect[k, D_EDGE], defect[k, D_DEPTH], kind == 0, rough, rs, rc)
@@ -224,17 +226,25 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
                                           defect[k, D_EDGE], defect[k, D_DEPTH], kind == 0, rough, rs, rc)
 
 
-@njit(cache=True)
-def _race_height(race, b, ring, angle, nr):
-    """Roughness height (m) of ``ring`` (0 outer, 1 inner) of bearing b at ``angle`` rad;
-    positive heights are valleys (they open the gap)."""
-    x = angle * (nr / (2.0 * math.pi))
-    i0 = int(x) % nr
-    w = x - int(x)
-    return (1.0 - w) * race[b, ring, i0] + w * race[b, ring, (i0 + 1) % nr]
+@njit(cache=True, _nrt=False)
+def _turn_fraction(angle):
+    """angle (rad) as a fraction of a turn in [0, 1) (floor, cheaper than float %)."""
+    x = angle * (0.5 / math.pi)
+    x -= math.floor(x)
+    return x if x < 1.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
+def _race_height(race, b, ring, turn, nr):
+    """Roughness height (m) of ``ring`` (0 outer, 1 inner) of bearing b at ``turn``
+    (fraction of a turn in [0, 1)); positive heights are valleys (they open the gap)."""
+    x = turn * nr
+    i0 = min(int(x), nr - 1)
+    w = x - i0
+    return (1.0 - w) * race[b, ring, i0] + w * race[b, ring, i0 + 1 if i0 + 1 < nr else 0]
+
+
+@njit(cache=True, _nrt=False)
 def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
     """Contact force on each journal f (N), its exact Jacobian df/dr, and max ball load.
 

@@ -78,11 +78,12 @@ def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: i
 
 @njit(cache=True)
 def wrap_angle(a):
-    """Wrap to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """Wrap to [-pi, pi) (floor, cheaper than float %; runs per step in the solver)."""
+    w = a - 2.0 * math.pi * math.floor((a + math.pi) * (0.5 / math.pi))
+    return w if w < math.pi else -math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _edge_outer(phi, ro, rb, re):
     """Outer-race edge, ``phi`` rad inside the defect end: triangle O-O'-O_b (eq. 24),
     |OO'| = r_o + r, |O'O_b| = r + r_b, ball centre at l = B - A (the printed A + B is a
@@ -94,7 +95,7 @@ def _edge_outer(phi, ro, rb, re):
     return (ro + re) * math.cos(phi) - math.sqrt(s) - (ro - rb)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _edge_inner(phi, ri, rb, re):
     """Inner-race edge: ball centre at l = C + D (eqs. 32-34), drop = (r_i + r_b) - l."""
     a = (ri - re) * math.sin(phi)
@@ -104,7 +105,7 @@ def _edge_inner(phi, ri, rb, re):
     return (ri + rb) - (ri - re) * math.cos(phi) - math.sqrt(s)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _edge_flat(d, r_eq, re):
     """Drop of a sphere of radius r_eq, d m past a rounded edge of a pit in a plane."""
     rr = r_eq + re
@@ -113,7 +114,7 @@ def _edge_flat(d, r_eq, re):
     return rr - math.sqrt(rr * rr - d * d)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _bottom(u, depth, rough, start, count):
     """Depth (m) of the bottom at normalised position u in [0, 1], roughness included."""
     if count == 0:
@@ -125,7 +126,7 @@ def _bottom(u, depth, rough, start, count):
     return max(depth - h, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def ring_defect_drop(psi, half_angle, ring_radius, ball_radius, edge_radius, depth,
                      is_outer, rough, start, count):
     """Drop (m) of a ball at angle ``psi`` (rad) from a raceway defect's centre."""
@@ -143,7 +144,7 @@ def ring_defect_drop(psi, half_angle, ring_radius, ball_radius, edge_radius, dep
     return max(0.0, min(e, bottom))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def flat_defect_drop(x, half_length, r_eq, edge_radius, depth, rough, start, count):
     """Drop (m) at arc position ``x`` (m) from the centre of a pit, flat-equivalent contact.
 

@@ -173,7 +173,7 @@ def _journal_forces(q, P, bearings, omega, t):
     return f, qmax
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"})
+@njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
 def _matvec_add(A, x, out):
     """out += A @ x; reassociation lets the compiler vectorise this hot product (~5x)."""
     for i in range(A.shape[0]):
@@ -183,7 +183,7 @@ def _matvec_add(A, x, out):
         out[i] += s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _solve_small(A, b):
     """Gaussian elimination with partial pivoting for the few bearing DOFs (in place)."""
     n = b.shape[0]
@@ -209,53 +209,63 @@ def _solve_small(A, b):
     return b
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"})
+@njit(cache=True)
 def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
                   bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                   a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race):
+    """Allocate the work arrays, then run the steps in ``_newmark_steps``."""
+    n, m, nb, nh = q.shape[0], Pt.shape[0], bearing.shape[0], gc.shape[0]
+    _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
+                   bearing, tilt_clearance, tilt_cos, defect, rough,
+                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
+                   a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
+                   np.zeros((4, nb, max_balls)), np.zeros((7, max(m, 2 * n))), np.zeros((2, m, m)),
+                   np.zeros((6, nb)), np.zeros((4, nh)))
+
+
+# Compiled without reference counting (numba's internal ``_nrt`` option): with it, every
+# call of a kernel that takes arrays costs an atomic incref/decref pair per array, which
+# was ~60 % of the step time. Nothing here allocates; all work arrays come from the caller.
+@njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
+def _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
+                   bearing, tilt_clearance, tilt_cos, defect, rough,
+                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
+                   a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
+                   work_ball, work_vec, work_mat, work_bearing, work_harm):
     n = q.shape[0]
     m = Pt.shape[0]
     nb = bearing.shape[0]
     nh = gc.shape[0]
-    cos_t = np.zeros((nb, max_balls))
-    sin_t = np.zeros((nb, max_balls))
-    gap = np.zeros((nb, max_balls))
-    cos_a = np.ones((nb, max_balls))
-    f = np.zeros(m)
-    f_prev = np.zeros(m)
-    jac = np.zeros((m, m))
-    qmax = np.zeros(nb)
-    qlin = np.zeros(n)
-    z = np.zeros(2 * n)
-    rlin = np.zeros(m)
-    r = np.zeros(m)
-    A = np.zeros((m, m))
-    g = np.zeros(m)
+    cos_t, sin_t, gap, cos_a = work_ball[0], work_ball[1], work_ball[2], work_ball[3]
+    f, f_prev, rlin, r, g = work_vec[0, :m], work_vec[1, :m], work_vec[2, :m], work_vec[3, :m], work_vec[4, :m]
+    qlin, z = work_vec[5, :n], work_vec[6, :2 * n]
+    jac, A = work_mat[0], work_mat[1]
+    qmax, cage_c, cage_s, cage_slip, rot_c, rot_s = (work_bearing[0], work_bearing[1], work_bearing[2],
+                                                     work_bearing[3], work_bearing[4], work_bearing[5])
+    hc, hs, hrc, hrs = work_harm[0], work_harm[1], work_harm[2], work_harm[3]
     for i in range(m):
         s = 0.0
         for k in range(n):
             s += Pt[i, k] * q[k]
         r[i] = s
-    ball_states(0.0, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
-    contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
     worst = 0
     two_dt = 2.0 / dt
     # cage angles advance by a constant rotation per step; re-anchored on trig every
     # 1024 steps so that rounding never accumulates beyond ~1e-13 rad
-    cage_c, cage_s = np.empty(nb), np.empty(nb)
-    cage_slip = np.zeros(nb)
     has_slip = slip.shape[0] == nb and slip.shape[1] > 1
-    rot_c, rot_s = np.empty(nb), np.empty(nb)
     for b in range(nb):
         rot_c[b] = math.cos(bearing[b, B_CAGE] * omega * dt)
         rot_s[b] = math.sin(bearing[b, B_CAGE] * omega * dt)
-        cage_c[b] = math.cos(bearing[b, B_PHASE])
-        cage_s[b] = math.sin(bearing[b, B_PHASE])
-    hc, hs = np.ones(nh), np.zeros(nh)  # cos, sin of (h+1) omega t at t = 0
-    hrc, hrs = np.empty(nh), np.empty(nh)
+        cage_c[b], cage_s[b] = math.cos(bearing[b, B_PHASE]), math.sin(bearing[b, B_PHASE])
+        cage_slip[b] = 0.0
     for h in range(nh):
+        hc[h], hs[h] = 1.0, 0.0  # cos, sin of (h+1) omega t at t = 0
         hrc[h], hrs[h] = math.cos((h + 1) * omega * dt), math.sin((h + 1) * omega * dt)
+    # the initial state is the static equilibrium's: kinematic cage, smooth races
+    ball_states_rotated(0.0, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
+                        rough, cos_t, sin_t, gap, cos_a, race[:0])
+    contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
     for step in range(n_steps):
         t = (step + 1) * dt
         for b in range(nb):
@@ -324,10 +334,8 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
                 break
             for i in range(m):
                 for k in range(m):
-                    s = 0.0
-                    for l in range(m):
-                        s += S[i, l] * jac[l, k]
-                    A[i, k] = (1.0 if i == k else 0.0) - s
+                    k0 = k - (k & 1)  # jac is 2x2 block-diagonal (one block per bearing)
+                    A[i, k] = (1.0 if i == k else 0.0) - S[i, k0] * jac[k0, k] - S[i, k0 + 1] * jac[k0 + 1, k]
             _solve_small(A, g)
             for i in range(m):
                 r[i] += g[i]
