@@ -1,7 +1,7 @@
 """Convergence study that sets the internal step (docs/MODEL.md).
 
 For healthy, outer, inner and ball cases on cwru_6205 at 25.6 kHz output, simulates
-0.3 s (after 0.1 s transient) at internal rates 25.6 kHz x {2, 4, 8, 16} and compares
+0.3 s (after 0.1 s transient) at internal rates 25.6 kHz x {2, 4, 5, 6, 8, 16} and compares
 the decimated housing acceleration with x 32: relative error of RMS, of peak, and
 the waveform RMS difference. Prints one table.
 """
@@ -24,12 +24,12 @@ def main() -> None:
     for case in ("healthy", "outer", "inner", "ball"):
         path = os.path.join(HERE, "..", "configs", "examples", f"{case}.toml")
         runs = {}
-        for k in (2, 4, 8, 16, 32):
+        for k in (2, 4, 5, 6, 8, 16, 32):
             spec, seed = parse_simulation(resolve_config(path, [
                 "measurement.duration_s=0.3", f"solver.internal_rate_hz={25600 * k}"]))
             runs[k] = simulate(spec, seed).channels["b1_housing_y"]
         ref = runs[32]
-        for k in (2, 4, 8, 16):
+        for k in (2, 4, 5, 6, 8, 16):
             x = runs[k]
             rms = abs(x.std() / ref.std() - 1)
             peak = abs(np.abs(x).max() / np.abs(ref).max() - 1)

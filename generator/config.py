@@ -126,7 +126,7 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
                     fs=ms.num("fs_hz", 25600.0, lambda v: 1000 <= v <= 1e6, "1 kHz - 1 MHz"),
                     duration=ms.num("duration_s", 1.0, lambda v: v > 0, "> 0 s"),
                     transient=ms.num("transient_s", 0.1, lambda v: v >= 0, ">= 0 s"),
-                    min_internal_rate=sv.num("internal_rate_hz", 204800.0, lambda v: v > 0, "> 0 Hz"),
+                    min_internal_rate=sv.num("internal_rate_hz", 153600.0, lambda v: v > 0, "> 0 Hz"),
                     modal_cutoff=sv.num("modal_cutoff_hz", None),
                     newton_tol=sv.num("newton_tol_m", 1e-12, lambda v: v > 0, "> 0 m"))
     ms.done()

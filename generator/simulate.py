@@ -91,7 +91,7 @@ class SolverSettings:
     fs: float = 25600.0
     duration: float = 1.0
     transient: float = 0.1
-    min_internal_rate: float = 204800.0  # Hz; chosen by the convergence study (docs/MODEL.md)
+    min_internal_rate: float = 153600.0  # Hz; chosen by the convergence study (docs/MODEL.md)
     modal_cutoff: float | None = None  # Hz; None: 1.5 x output Nyquist; <= 0: full FE model
     newton_tol: float = 1e-12  # m
 

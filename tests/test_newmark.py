@@ -49,3 +49,14 @@ def test_undamped_free_vibration_conserves_energy_and_period():
     # trapezoidal rule: period elongation (omega dt)^2 / 12 = 8e-5 here
     assert measured == pytest.approx(period * (1 + (omega * dt) ** 2 / 12), rel=2e-5)
     assert measured == pytest.approx(period, rel=2e-4)
+
+
+def test_small_pivoting_solver_matches_lapack():
+    from rotorfault.generator.physics.solver import _solve_small
+
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        A = rng.standard_normal((4, 4))
+        A[0, 0] = 1e-14  # forces a row swap: without pivoting this system is ill-conditioned
+        b = rng.standard_normal(4)
+        assert np.allclose(_solve_small(A.copy(), b.copy()), np.linalg.solve(A, b), rtol=1e-9, atol=1e-9)

@@ -45,9 +45,9 @@ def test_newmark_matches_solve_ivp_within_1_percent(outer_case):
     acc = _newmark(m, q0, 16)
     ch = 1  # bearing 1 housing, vertical
     assert _rel_rms(acc[:, ch], ref[:, ch]) < 0.01
-    # at the production step (x8) the RMS level (what a diagnoser sees) agrees to 1 %
-    acc8 = _newmark(m, q0, 8)
-    assert acc8[:, ch].std() == pytest.approx(ref[:, ch].std(), rel=0.01)
+    # at the production step (x6, 153.6 kHz) the RMS level (what a diagnoser sees) agrees to 1 %
+    acc6 = _newmark(m, q0, 6)
+    assert acc6[:, ch].std() == pytest.approx(ref[:, ch].std(), rel=0.01)
 
 
 def test_time_step_convergence_is_second_order(outer_case):

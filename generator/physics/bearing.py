@@ -74,7 +74,7 @@ def tilt_contact_geometry(geom: BearingGeometry, tilt: RingTilt, theta: np.ndarr
 class BearingArrays:
     """Flat numeric description of all bearings and defects for the compiled kernel."""
 
-    bearing: np.ndarray  # (nb, 10) float, see B_* columns
+    bearing: np.ndarray  # (nb, B_OFFSETS + 2 max_balls) float, see B_* columns
     tilt_clearance: np.ndarray  # (nb, TILT_TABLE_SIZE) m
     tilt_cos: np.ndarray  # (nb, TILT_TABLE_SIZE)
     defect: np.ndarray  # (nd, 14) float, see DEFECT_* columns
@@ -86,7 +86,8 @@ class BearingArrays:
 
 
 # bearing columns
-B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL, B_COS_PITCH, B_SIN_PITCH = range(10)
+B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL = range(8)
+B_OFFSETS = 8  # then cos(2 pi j / n) for j < max_balls, then the sines: ball j's place in the cage
 # defect columns
 (D_KIND, D_BEARING, D_ANGLE, D_HALF, D_RING, D_EDGE, D_DEPTH, D_RATE, D_BALL,
  D_REQ_OUT, D_REQ_IN, D_RSTART, D_RCOUNT, D_RBALL) = range(14)
@@ -95,14 +96,17 @@ B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL, B_COS_PITCH, B_SI
 def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
     """Pack bearings (geometry, tilt) and defects at shaft speed ``omega`` (rad/s)."""
     nb = len(geoms)
-    bearing = np.zeros((nb, 10))
+    max_balls = int(max(g.n_balls for g in geoms))
+    bearing = np.zeros((nb, B_OFFSETS + 2 * max_balls))
     tc = np.zeros((nb, TILT_TABLE_SIZE))
     tcos = np.ones((nb, TILT_TABLE_SIZE))
     grid = np.arange(TILT_TABLE_SIZE) * (2 * math.pi / TILT_TABLE_SIZE)
     for b, (g, t) in enumerate(zip(geoms, tilts)):
-        bearing[b] = [g.n_balls, g.hertz_constant, g.hertz_exponent, g.cage_ratio(),
-                      g.radial_clearance, 0.0, float(t.any), g.ball_radius,
-                      math.cos(2 * math.pi / g.n_balls), math.sin(2 * math.pi / g.n_balls)]
+        bearing[b, :B_OFFSETS] = [g.n_balls, g.hertz_constant, g.hertz_exponent, g.cage_ratio(),
+                                  g.radial_clearance, 0.0, float(t.any), g.ball_radius]
+        place = 2 * math.pi * np.arange(g.n_balls) / g.n_balls
+        bearing[b, B_OFFSETS:B_OFFSETS + g.n_balls] = np.cos(place)
+        bearing[b, B_OFFSETS + max_balls:B_OFFSETS + max_balls + g.n_balls] = np.sin(place)
         alpha, clr = tilt_contact_geometry(g, t, grid)
         tc[b], tcos[b] = clr, np.cos(alpha)
     rows, rough = [], [np.zeros(0)]
@@ -134,8 +138,7 @@ def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
         rough.append(prof)
         start += len(prof)
     defect = np.array(rows, dtype=float).reshape(len(rows), 14)
-    return BearingArrays(bearing, tc, tcos, defect, np.concatenate(rough),
-                         int(max(g.n_balls for g in geoms)))
+    return BearingArrays(bearing, tc, tcos, defect, np.concatenate(rough), max_balls)
 
 
 @njit(cache=True)
@@ -163,16 +166,16 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
     two_pi = 2.0 * math.pi
     has_race = race.shape[0] == nb and race.shape[2] > 1
     # branches are per bearing, outside the ball loops: this kernel runs at every step
+    nmax = (bearing.shape[1] - B_OFFSETS) // 2
     for b in range(nb):
         n = int(bearing[b, B_NBALLS])
         c, s = cage_c[b], cage_s[b]
-        cp, sp = bearing[b, B_COS_PITCH], bearing[b, B_SIN_PITCH]  # cos, sin of the ball pitch angle
         c0 = bearing[b, B_C0]
         for j in range(n):
-            # ball j at cage + 2 pi j / n (eq. 16): rotate ball j-1 by the pitch angle
-            cos_t[b, j] = c
-            sin_t[b, j] = s
-            c, s = c * cp - s * sp, s * cp + c * sp
+            # ball j at cage + 2 pi j / n (eq. 16): the cage angle rotated by ball j's place
+            cj, sj = bearing[b, B_OFFSETS + j], bearing[b, B_OFFSETS + nmax + j]
+            cos_t[b, j] = c * cj - s * sj
+            sin_t[b, j] = s * cj + c * sj
             gap[b, j] = c0
             cos_a[b, j] = 1.0
         if bearing[b, B_TILT] == 0.0 and not has_race:

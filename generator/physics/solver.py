@@ -100,7 +100,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     with u = F + P f, and the recursion needs only (q, v):
     q_{n+1} = K_eff^-1 (u_{n+1} + A_a M^-1 u_n) + B_q q_n + B_v v_n, and for gamma = 1/2,
     beta = 1/4, v_{n+1} = 2 (q_{n+1} - q_n)/dt - v_n. Accelerations are carried only at
-    the recorded DOFs. Exactly the standard algorithm, with an n x 2n product per step.
+    the recorded DOFs. Exactly the standard algorithm, with one n x (2n + m) product per step.
     """
     assert GAMMA == 0.5 and BETA == 0.25  # the velocity update below is specific to them
     M, K = system.M, system.K
@@ -127,7 +127,9 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     g0 = (Keff_inv + E) @ f0
     gc, gs = proj(Keff_inv, loads.cosine[:n_active]), proj(Keff_inv, loads.sine[:n_active])
     ec, es = proj(E, loads.cosine[:n_active]), proj(E, loads.sine[:n_active])
-    W, W_prev = Keff_inv @ P, E @ P
+    W = Keff_inv @ P
+    # one product per step: q_{n+1} (linear part) = B (q_n, v_n, f_n), f_n entering through E P
+    B = np.hstack([Bqv, E @ P])
     S = P.T @ W
     q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
     v = np.zeros_like(q)
@@ -148,7 +150,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     acc[0], disp[0], qm[0] = a[acc_dofs], q[disp_dofs], qmax
     status = np.zeros(3)
     a_rec = a[acc_dofs].copy()
-    _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S,
+    _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
                   np.ascontiguousarray(P.T), bearings.bearing, bearings.tilt_clearance,
                   bearings.tilt_cos, bearings.defect, bearings.rough, bearings.max_balls,
                   acc_dofs, disp_dofs, acc, disp, qm, a0, a2, a3, newton_tol, max_newton,
@@ -175,17 +177,35 @@ def _journal_forces(q, P, bearings, omega, t):
 
 @njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
 def _matvec_add(A, x, out):
-    """out += A @ x; reassociation lets the compiler vectorise this hot product (~5x)."""
-    for i in range(A.shape[0]):
+    """out += A @ x, four rows at a time: four independent accumulator chains keep both
+    FMA pipes busy, and reassociation lets the compiler vectorise along the rows."""
+    nr, nc = A.shape
+    i = 0
+    while i + 4 <= nr:
+        s0 = s1 = s2 = s3 = 0.0
+        for k in range(nc):
+            xk = x[k]
+            s0 += A[i, k] * xk
+            s1 += A[i + 1, k] * xk
+            s2 += A[i + 2, k] * xk
+            s3 += A[i + 3, k] * xk
+        out[i] += s0
+        out[i + 1] += s1
+        out[i + 2] += s2
+        out[i + 3] += s3
+        i += 4
+    while i < nr:
         s = 0.0
-        for k in range(A.shape[1]):
+        for k in range(nc):
             s += A[i, k] * x[k]
         out[i] += s
+        i += 1
 
 
 @njit(cache=True, _nrt=False)
 def _solve_small(A, b):
-    """Gaussian elimination with partial pivoting for the few bearing DOFs (in place)."""
+    """Gaussian elimination with partial pivoting for the few bearing DOFs (in place);
+    one division per pivot (divisions are the slow part at this size)."""
     n = b.shape[0]
     for k in range(n):
         p = k
@@ -196,31 +216,33 @@ def _solve_small(A, b):
             for j in range(n):
                 A[k, j], A[p, j] = A[p, j], A[k, j]
             b[k], b[p] = b[p], b[k]
+        inv = 1.0 / A[k, k]
+        A[k, k] = inv  # kept for the back substitution
         for i in range(k + 1, n):
-            fct = A[i, k] / A[k, k]
-            for j in range(k, n):
+            fct = A[i, k] * inv
+            for j in range(k + 1, n):
                 A[i, j] -= fct * A[k, j]
             b[i] -= fct * b[k]
     for k in range(n - 1, -1, -1):
         s = b[k]
         for j in range(k + 1, n):
             s -= A[k, j] * b[j]
-        b[k] = s / A[k, k]
+        b[k] = s * A[k, k]
     return b
 
 
 @njit(cache=True)
-def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
+def _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
                   bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                   a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race):
     """Allocate the work arrays, then run the steps in ``_newmark_steps``."""
     n, m, nb, nh = q.shape[0], Pt.shape[0], bearing.shape[0], gc.shape[0]
-    _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
+    _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
                    bearing, tilt_clearance, tilt_cos, defect, rough,
                    acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                    a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
-                   np.zeros((4, nb, max_balls)), np.zeros((7, max(m, 2 * n))), np.zeros((2, m, m)),
+                   np.zeros((4, nb, max_balls)), np.zeros((7, 2 * n + m)), np.zeros((2, m, m)),
                    np.zeros((6, nb)), np.zeros((4, nh)))
 
 
@@ -228,7 +250,7 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W
 # call of a kernel that takes arrays costs an atomic incref/decref pair per array, which
 # was ~60 % of the step time. Nothing here allocates; all work arrays come from the caller.
 @njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
-def _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, W_prev, S, Pt,
+def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
                    bearing, tilt_clearance, tilt_cos, defect, rough,
                    acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                    a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
@@ -238,8 +260,8 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, 
     nb = bearing.shape[0]
     nh = gc.shape[0]
     cos_t, sin_t, gap, cos_a = work_ball[0], work_ball[1], work_ball[2], work_ball[3]
-    f, f_prev, rlin, r, g = work_vec[0, :m], work_vec[1, :m], work_vec[2, :m], work_vec[3, :m], work_vec[4, :m]
-    qlin, z = work_vec[5, :n], work_vec[6, :2 * n]
+    f, rlin, r, g = work_vec[0, :m], work_vec[2, :m], work_vec[3, :m], work_vec[4, :m]
+    qlin, z = work_vec[5, :n], work_vec[6, :2 * n + m]
     jac, A = work_mat[0], work_mat[1]
     qmax, cage_c, cage_s, cage_slip, rot_c, rot_s = (work_bearing[0], work_bearing[1], work_bearing[2],
                                                      work_bearing[3], work_bearing[4], work_bearing[5])
@@ -283,8 +305,6 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, 
                 c, s_ = cage_c[b], cage_s[b]
                 cage_c[b] = c * rot_c[b] - s_ * rot_s[b]
                 cage_s[b] = s_ * rot_c[b] + c * rot_s[b]
-        for k in range(m):
-            f_prev[k] = f[k]
         for i in range(n):
             qlin[i] = g0[i]
         for h in range(nh):
@@ -298,17 +318,12 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, 
                 qlin[i] += c1 * gc[h, i] + s1 * gs[h, i] + c0 * ec[h, i] + s0 * es[h, i]
         for k in range(n):
             z[k], z[n + k] = q[k], v[k]
-        _matvec_add(Bqv, z, qlin)
-        for i in range(n):
-            s = qlin[i]
-            for k in range(m):
-                s += W_prev[i, k] * f_prev[k]
-            qlin[i] = s
+        for k in range(m):
+            z[2 * n + k] = f[k]  # the previous step's contact force
+        _matvec_add(B, z, qlin)
         for i in range(m):
-            s = 0.0
-            for k in range(n):
-                s += Pt[i, k] * qlin[k]
-            rlin[i] = s
+            rlin[i] = 0.0
+        _matvec_add(Pt, qlin, rlin)
         for i in range(m):
             s = rlin[i]
             for k in range(m):
@@ -344,15 +359,16 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, Bqv, g0, gc, gs, ec, es, W, 
             return
         for j in range(acc_dofs.shape[0]):
             a_rec[j] = -a2 * v[acc_dofs[j]] - a3 * a_rec[j] - a0 * q[acc_dofs[j]]
+        _matvec_add(W, f, qlin)  # q_{n+1} = q_lin + W f_{n+1}
+        total = 0.0
         for i in range(n):
-            s = qlin[i]
-            for k in range(m):
-                s += W[i, k] * f[k]
-            if not math.isfinite(s):
-                status[0], status[1] = 2, step
-                return
-            v[i] = two_dt * (s - q[i]) - v[i]  # trapezoidal rule (gamma 1/2, beta 1/4)
-            q[i] = s
+            total += qlin[i]  # a NaN or inf anywhere makes the sum non-finite
+        if not math.isfinite(total):
+            status[0], status[1] = 2, step
+            return
+        for i in range(n):
+            v[i] = two_dt * (qlin[i] - q[i]) - v[i]  # trapezoidal rule (gamma 1/2, beta 1/4)
+            q[i] = qlin[i]
         big = 0.0
         for i in range(m):
             if abs(r[i]) > big:
