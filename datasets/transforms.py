@@ -8,7 +8,27 @@ grid, so that BPFO of a 6205 sits at order 3.58 whatever the speed or sampling r
 from __future__ import annotations
 
 import numpy as np
+import scipy.ndimage
 import scipy.signal
+
+
+def prewhiten(x: np.ndarray, fs: float | None = None, smooth_hz: float = 0.0) -> np.ndarray:
+    """Pre-whitening along the last axis: the spectrum divided by its own magnitude.
+
+    ``smooth_hz = 0``: cepstral pre-whitening (Sawalhi & Randall 2011; Borghesani et al.
+    2013), phase only. ``smooth_hz > 0``: divide by the magnitude smoothed over that band
+    (needs ``fs``), which flattens the rig's transfer path and resonances (broad) but keeps
+    the fine line structure of a periodic impact train. Output RMS = input RMS.
+    """
+    spec = np.fft.rfft(x, axis=-1)
+    mag = np.abs(spec)
+    if smooth_hz > 0:
+        if fs is None:
+            raise ValueError("prewhiten: smooth_hz needs the sampling rate fs")
+        k = max(1, int(round(smooth_hz * x.shape[-1] / fs)))
+        mag = scipy.ndimage.uniform_filter1d(mag, 2 * k + 1, axis=-1, mode="nearest")
+    y = np.fft.irfft(spec / (mag + 1e-12 * mag.max(axis=-1, keepdims=True) + 1e-300), x.shape[-1], axis=-1)
+    return y * (x.std(axis=-1, keepdims=True) / (y.std(axis=-1, keepdims=True) + 1e-300))
 
 
 class Compose:
@@ -22,10 +42,18 @@ class Compose:
 
 
 class Standardize:
-    """Per-window, per-channel zero mean and unit variance."""
+    """Per-window, per-channel zero mean and unit variance, optionally pre-whitened
+    (``smooth_hz`` as in ``prewhiten``; needs ``fs_hz`` in the metadata when > 0)."""
+
+    def __init__(self, whiten: bool = False, smooth_hz: float = 0.0):
+        self.whiten = whiten
+        self.smooth_hz = smooth_hz
 
     def __call__(self, x, meta):
         x = x - x.mean(axis=-1, keepdims=True)
+        if self.whiten:
+            x = prewhiten(np.asarray(x, dtype=np.float64), float(meta["fs_hz"]) if self.smooth_hz else None,
+                          self.smooth_hz)
         return (x / (x.std(axis=-1, keepdims=True) + 1e-12)).astype(np.float32)
 
 
@@ -51,15 +79,20 @@ class OrderEnvelope:
     """
 
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
-                 band_hz: tuple[float, float] = (500.0, 10000.0)):
+                 band_hz: tuple[float, float] = (500.0, 10000.0), whiten: bool = False,
+                 smooth_hz: float = 0.0):
         self.orders = np.linspace(max_order / n_orders, max_order, n_orders)
         self.band_hz = band_hz
+        self.whiten = whiten
+        self.smooth_hz = smooth_hz
 
     def __call__(self, x, meta):
         fs, shaft = float(meta["fs_hz"]), float(meta["shaft_hz"])
         lo, hi = self.band_hz[0], min(self.band_hz[1], 0.45 * fs)
         y = np.asarray(x, dtype=np.float64)
         y = y - y.mean(axis=-1, keepdims=True)
+        if self.whiten:
+            y = prewhiten(y, fs, self.smooth_hz)
         if lo < hi:
             sos = scipy.signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
             y = scipy.signal.sosfiltfilt(sos, y, axis=-1)
@@ -76,9 +109,9 @@ class OrderEnvelope:
 def make_transform(name: str):
     """The transform for a model input kind: ``time`` or ``order_envelope``."""
     if name == "time":
-        return Standardize()
+        return Standardize(whiten=True)
     if name == "order_envelope":
-        return OrderEnvelope()
+        return OrderEnvelope(whiten=True, smooth_hz=500.0)
     if name == "spectrum":
         return MagnitudeSpectrum()
     raise ValueError(f"unknown input {name!r} (accepted: time, order_envelope, spectrum)")

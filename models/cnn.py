@@ -25,9 +25,18 @@ class WDCNN(nn.Module):
         for a, b in zip(chans[:-1], chans[1:]):
             layers += [nn.Conv1d(a, b, 3, padding=1), nn.BatchNorm1d(b), nn.ReLU(), nn.MaxPool1d(2)]
         self.features = nn.Sequential(*layers)
-        self.head = nn.Sequential(nn.Dropout(dropout), nn.Linear(chans[-1], 64), nn.ReLU(),
+        # time windows: global average pooling (a fault is a fault wherever it sits in the
+        # window); spectra: *where* a line sits is the diagnosis (BPFO vs BPFI orders), so
+        # the head keeps POSITIONS coarse positions instead of averaging them away
+        self.positional = input_kind != "time"
+        pooled = chans[-1] * (self.POSITIONS if self.positional else 1)
+        self.pool = nn.AdaptiveAvgPool1d(self.POSITIONS) if self.positional else None
+        self.head = nn.Sequential(nn.Dropout(dropout), nn.Linear(pooled, 64), nn.ReLU(),
                                   nn.Linear(64, n_classes))
+
+    POSITIONS = 32
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = self.features(x)
-        return self.head(h.mean(dim=-1))
+        h = self.pool(h).flatten(1) if self.positional else h.mean(dim=-1)
+        return self.head(h)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import scipy.signal
 import torch
 from torch.utils.data import DataLoader
 
@@ -14,7 +15,7 @@ from rotorfault.datasets.importers import import_rig, resample
 from rotorfault.datasets.labels import binary, location
 from rotorfault.datasets.recipes import make_manifest
 from rotorfault.datasets.splits import group_split
-from rotorfault.datasets.transforms import OrderEnvelope, Standardize
+from rotorfault.datasets.transforms import OrderEnvelope, Standardize, prewhiten
 from rotorfault.generator.config import ConfigError
 from rotorfault.generator.signal import envelope_spectrum
 
@@ -193,3 +194,47 @@ def test_order_envelope_puts_a_defect_line_at_its_order():
     out = tr(x[None, :], {"fs_hz": fs, "shaft_hz": shaft})[0]
     assert tr.orders[np.argmax(out)] == pytest.approx(3.585, abs=0.1)
     assert not math.isnan(out.sum())
+
+
+def test_prewhitening_recovers_impacts_behind_a_resonance():
+    # impacts every 1/107 s through a 3 kHz resonance, under a strong 50 Hz tone and noise:
+    # after full pre-whitening the magnitude spectrum is flat, the RMS kept and the tone no
+    # longer dominates; after the smoothed whitening of the order-envelope input (transfer
+    # path flattened, line structure kept) the impact rate is still the top envelope line
+    fs = 25600.0
+    n = 8192
+    imp = np.zeros(n)
+    times = np.arange(0.004, n / fs, 1 / 107.0)
+    imp[(times * fs).astype(int)] = 1.0
+    b, a = scipy.signal.iirpeak(3000.0, 5.0, fs)
+    rng = np.random.default_rng(0)
+    tone = 5.0 * np.sin(2 * np.pi * 50 * np.arange(n) / fs)
+    x = scipy.signal.lfilter(b, a, imp) + tone + 1e-3 * rng.standard_normal(n)
+    w = prewhiten(x)
+    mag = np.abs(np.fft.rfft(w))[1:-1]
+    assert mag.std() / mag.mean() < 1e-6  # flat magnitude: exactly what whitening promises
+    assert w.std() == pytest.approx(x.std(), rel=1e-9)
+    assert abs(np.dot(w, tone)) / (np.linalg.norm(w) * np.linalg.norm(tone)) < 0.1  # was ~1 before
+    # and through the whitened order envelope the impact rate is still the top line
+    shaft = 107.0 / 3.585
+    tr = OrderEnvelope(max_order=12, n_orders=1200, whiten=True, smooth_hz=500.0)
+    out = tr(x[None, :], {"fs_hz": fs, "shaft_hz": shaft})[0]
+    assert tr.orders[np.argmax(out)] == pytest.approx(3.585, abs=0.1)
+
+
+def test_spectral_cnn_sees_where_a_line_is_time_cnn_does_not_care():
+    import torch
+
+    from rotorfault.models.cnn import WDCNN
+
+    torch.manual_seed(0)
+    x = torch.zeros(1, 1, 512)
+    x[0, 0, 100] = 1.0
+    moved = torch.roll(x, 200, dims=-1)
+    spec = WDCNN(1, 3, "order_envelope").eval()
+    assert not torch.allclose(spec(x), spec(moved), atol=1e-4)  # BPFO and BPFI orders differ
+    timem = WDCNN(1, 3, "time").eval()
+    xt = torch.zeros(1, 1, 4096)
+    xt[0, 0, 1024] = 1.0
+    # a circular shift by a multiple of the total stride moves features without changing their mean
+    assert torch.allclose(timem(xt), timem(torch.roll(xt, 512, dims=-1)), atol=1e-5)
