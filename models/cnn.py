@@ -1,9 +1,9 @@
 """A small WDCNN-style 1-D CNN: a wide first kernel, then narrow convolutions.
 
 The same backbone serves time windows (wide, strided first layer as in Zhang et al.
-2017, "WDCNN") and order-domain envelope spectra (shorter, unstrided first layer).
-Global average pooling makes it independent of the input length. CPU-friendly:
-about 60 k parameters.
+2017, "WDCNN"; global average pooling, so any window length) and order-domain envelope
+spectra (shorter, unstrided first layer; a head that keeps 32 coarse positions, because
+the order of a line is the diagnosis). CPU-friendly: 26 k / 152 k parameters.
 """
 
 from __future__ import annotations

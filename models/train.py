@@ -1,8 +1,8 @@
 """Training a diagnoser on a synthetic corpus; model selection on held-out synthetic runs only.
 
 The corpus is split by ``run_id`` (no run on both sides), stratified by label. Inputs are
-computed once (``time``: standardised windows; ``order_envelope``: envelope spectrum on a
-fixed order grid); the time input is augmented on the fly (noise at a random SNR,
+computed once (``time``: pre-whitened, standardised windows; ``order_envelope``: envelope
+spectrum of the pre-whitened signal on a fixed order grid); the time input is augmented on the fly (noise at a random SNR,
 circular shift, polarity). The state with the best balanced accuracy on the held-out
 runs is kept (early stopping); real data is never seen.
 """
