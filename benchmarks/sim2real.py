@@ -8,7 +8,9 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 ``benchmarks/results/sim2real.md``. No real label is used before scoring.
 
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
-     [--windows N] [--inputs time,order_envelope] [--epochs 15] [--work DIR]
+     [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
+With several seeds, each (target, input) is trained once per seed on the same corpus and
+the table gives the mean with the [min, max] over seeds: the spread is part of the result.
 """
 
 from __future__ import annotations
@@ -40,17 +42,20 @@ def main() -> None:
     from rotorfault.generator.config import load_toml
     from rotorfault.generator.corpus import generate
     from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
-    from rotorfault.models.evaluate import evaluate
-    from rotorfault.models.train import train
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--targets", default=",".join(TARGETS))
     ap.add_argument("--inputs", default="time,order_envelope")
     ap.add_argument("--windows", type=int, help="override every config's window count")
     ap.add_argument("--epochs", type=int, default=15)
+    ap.add_argument("--seeds", default="0", help="training seeds, comma-separated")
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
     args = ap.parse_args()
+    try:
+        seeds = [int(x) for x in args.seeds.split(",")]
+    except ValueError:
+        raise SystemExit(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
     root = rigdata_root()
     if not (root / "MANIFEST.json").is_file():
         raise SystemExit(f"real rig data not found at {root}; set ROTORFAULT_RIGDATA")
@@ -73,17 +78,9 @@ def main() -> None:
             generate(plan_corpus(cfg, REPO / "configs"), corpus, progress=False)
         gen_s = time.perf_counter() - t0
         for inp in args.inputs.split(","):
-            t1 = time.perf_counter()
-            cfg = train(corpus, d / f"run_{inp}", input_kind=inp, labels=labels, epochs=args.epochs, log=None)
-            r = evaluate(d / f"run_{inp}", real, d / f"report_{inp}.json")
-            rows.append({"target": name, "config": config, "classes": cfg["classes"], "input": inp,
-                         "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
-                         "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
-                         "recording_accuracy": r["per_recording"].get("accuracy"),
-                         "recordings": r["per_recording"].get("recordings"),
-                         "heldout_synthetic": cfg["heldout_balanced_accuracy"],
-                         "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1})
-            print(json.dumps(rows[-1]))
+            for seed in seeds:
+                rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s))
+                print(json.dumps(rows[-1]))
     table = _markdown(rows)
     out = HERE / "results"
     out.mkdir(exist_ok=True)
@@ -92,14 +89,43 @@ def main() -> None:
     print(table)
 
 
+def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s) -> dict:
+    """Train one model (synthetic only), then score it on the real corpus."""
+    from rotorfault.models.evaluate import evaluate
+    from rotorfault.models.train import train
+
+    t1 = time.perf_counter()
+    tag = inp if seed == 0 else f"{inp}_seed{seed}"
+    cfg = train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None)
+    r = evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
+    return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
+            "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
+            "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
+            "recording_accuracy": r["per_recording"].get("accuracy"),
+            "recordings": r["per_recording"].get("recordings"),
+            "heldout_synthetic": cfg["heldout_balanced_accuracy"],
+            "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1}
+
+
 def _markdown(rows) -> str:
-    lines = ["| rig (real data) | corpus config | classes | input | real windows | balanced accuracy | macro-F1 "
-             "| per-recording vote accuracy | held-out synthetic bal. acc. |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    """One line per (target, input); with several seeds, mean [min, max] over them."""
+    lines = ["| rig (real data) | corpus config | classes | input | seeds | real windows | balanced accuracy "
+             "| macro-F1 | per-recording vote accuracy | held-out synthetic bal. acc. |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    groups: dict = {}
     for r in rows:
-        lines.append(f"| {r['target']} | {r['config']} | {', '.join(r['classes'])} | {r['input']} | "
-                     f"{r['real_windows']} | {r['balanced_accuracy']:.3f} | {r['macro_f1']:.3f} | "
-                     f"{r['recording_accuracy']:.3f} ({r['recordings']}) | {r['heldout_synthetic']:.3f} |")
+        groups.setdefault((r["target"], r["input"]), []).append(r)
+
+    def stat(rs, key):
+        v = [x[key] for x in rs]
+        mean = sum(v) / len(v)
+        return f"{mean:.3f}" if len(v) == 1 else f"{mean:.3f} [{min(v):.3f}, {max(v):.3f}]"
+
+    for rs in groups.values():
+        r = rs[0]
+        lines.append(f"| {r['target']} | {r['config']} | {', '.join(r['classes'])} | {r['input']} | {len(rs)} | "
+                     f"{r['real_windows']} | {stat(rs, 'balanced_accuracy')} | {stat(rs, 'macro_f1')} | "
+                     f"{stat(rs, 'recording_accuracy')} ({r['recordings']}) | {stat(rs, 'heldout_synthetic')} |")
     return "\n".join(lines)
 
 
