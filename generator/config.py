@@ -145,6 +145,7 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
             roughness_rms=s.num("roughness_um", 0.0, lambda v: v >= 0, ">= 0 um") * UM,
             roughness_correlation=s.num("roughness_correlation_mm", 0.0, lambda v: v >= 0, ">= 0 mm") * MM,
             ball_index=s.integer("ball", 0, lambda v: v >= 0, ">= 0"),
+            track_fraction=s.num("track_fraction", 1.0, lambda v: 0 < v <= 1, "in (0, 1]"),
         ))
         s.done()
     tilts = [RingTilt() for _ in range(nb)]

@@ -37,7 +37,7 @@ DEFAULT_SEVERITY = {
     "inner": {"length_mm": [0.2, 2.5], "depth_mm": [0.05, 0.5], "edge_radius_mm": [0.0, 0.1],
               "roughness_um": [0.0, 2.0], "angle_deg": [0.0, 360.0], "bearing": 1},
     "ball": {"length_mm": [0.2, 1.5], "depth_mm": [0.05, 0.3], "edge_radius_mm": [0.0, 0.05],
-             "roughness_um": [0.0, 1.0], "angle_deg": [0.0, 360.0], "bearing": 1},
+             "roughness_um": [0.0, 1.0], "angle_deg": [0.0, 360.0], "bearing": 1, "track_fraction": 1.0},
     "misalignment": {"kinds": list(MISALIGNMENT_KINDS), "tilt_deg": [0.05, 0.3],
                      "angle_deg": [0.05, 0.3], "bearing": 1},
 }
@@ -322,6 +322,7 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, tr
                 d[k] = _draw(rng, s[k], f"{key}.{k}")
             if kind == "ball":
                 d["ball"] = int(rng.integers(0, 3))
+                d["track_fraction"] = _draw(rng, s["track_fraction"], f"{key}.track_fraction")
             defects.append(d)
     if defects:
         sim["defects"] = defects

@@ -15,7 +15,8 @@ import numpy as np
 import scipy.signal
 
 from .physics.assembly import RotorModel, assemble, craig_bampton
-from .physics.bearing import RingTilt, build_bearing_arrays, cage_slip_table, race_roughness_table
+from .physics.bearing import (RingTilt, build_bearing_arrays, cage_slip_table, race_roughness_table,
+                              with_track_gates)
 from .physics.faults import LocalDefect
 from .physics.loads import ShaftMisalignment, Unbalance, build_loads
 from .physics.solver import SimulationDiverged, integrate
@@ -192,6 +193,9 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
     if any(g.race_roughness > 0 for g in rig.bearings):
         race = race_roughness_table(rig.bearings, np.random.default_rng([seed, 0xACE]))
         bearings = dataclasses.replace(bearings, race=race)
+    if any(d.track_fraction < 1.0 for d in spec.faults.defects):
+        bearings = with_track_gates(bearings, spec.faults.defects, (n_steps + 1) * dt,
+                                    np.random.default_rng([seed, 0xBA11]))  # own stream, like the slip
     if op.cage_slip > 0:
         slip_rng = np.random.default_rng([seed, 0x511B])  # its own stream: roughness draws stay put
         table, sdt = cage_slip_table(len(nodes), (n_steps + 1) * dt, rig.bearings[0].cage_ratio() * op.rpm / 60,
@@ -265,6 +269,8 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
         cols[f"{kind}_defect_depth_m"] = d.depth if d else 0.0
         cols[f"{kind}_defect_edge_radius_m"] = d.edge_radius if d else 0.0
         cols[f"{kind}_defect_roughness_m"] = d.roughness_rms if d else 0.0
+    ball = next((d for d in f.defects if d.kind == "ball"), None)
+    cols["ball_defect_track_fraction"] = ball.track_fraction if ball else 0.0
     tilt = max(f.tilts, key=lambda t: max(abs(t.inner_x), abs(t.inner_y), abs(t.outer_x), abs(t.outer_y)),
                default=RingTilt())
     for k in ("inner_x", "inner_y", "outer_x", "outer_y"):

@@ -85,3 +85,49 @@ def test_roughness_is_seeded_zero_mean_and_has_the_requested_rms():
     assert abs(a.mean()) < 1e-12
     # Gaussian filtering correlates neighbours: lag-1 autocorrelation close to 1
     assert np.corrcoef(a[:-1], a[1:])[0, 1] > 0.9
+
+
+def test_track_gate_is_on_the_requested_share_of_the_time_and_smooth():
+    from rotorfault.generator.physics.bearing import track_gate
+
+    dt = 2.5e-4
+    for fraction in (0.2, 0.5, 0.8):
+        g = track_gate(400_000, dt, fraction, 5.0, np.random.default_rng(3))
+        assert g.min() >= 0.0 and g.max() <= 1.0
+        assert np.mean(g > 0.5) == pytest.approx(fraction, abs=0.05)
+        # band-limited to 5 Hz and smoothstepped: no jump, a switch takes several samples
+        assert np.abs(np.diff(g)).max() < 0.25
+
+
+def test_ball_spot_out_of_the_track_leaves_a_healthy_bearing():
+    import dataclasses
+
+    from rotorfault.generator.physics.bearing import (D_GSTART, D_RATE, RingTilt, allocate_ball_states,
+                                                      ball_states, build_bearing_arrays, with_track_gates)
+
+    geoms = [PAPER, PAPER]
+    ball = LocalDefect("ball", 0, length=1e-3, depth=1e-4, track_fraction=0.5)
+    arrays = build_bearing_arrays(geoms, [RingTilt(), RingTilt()], [ball], 157.0, np.random.default_rng(0))
+    gated = with_track_gates(arrays, [ball], 1.0, np.random.default_rng(1))
+    healthy = build_bearing_arrays(geoms, [RingTilt(), RingTilt()], [], 157.0, np.random.default_rng(0))
+    off = gated.rough.copy()
+    off[int(gated.defect[0, D_GSTART]):] = 0.0  # gate closed: the spot never reaches the track
+    closed = dataclasses.replace(gated, rough=off)
+    spot_rate = arrays.defect[0, D_RATE]
+    hits = 0
+    for t in np.linspace(0.0, 0.9, 4000):
+        out = {}
+        for name, a in (("closed", closed), ("healthy", healthy), ("always", arrays)):
+            st = allocate_ball_states(a)
+            ball_states(t, 157.0, a.bearing, a.tilt_clearance, a.tilt_cos, a.defect, a.rough, *st)
+            out[name] = st[2]
+        np.testing.assert_array_equal(out["closed"], out["healthy"])
+        hits += np.any(out["always"] != out["healthy"])
+    assert hits > 0 and spot_rate > 0  # the ungated spot does strike in the same times
+
+
+def test_track_fraction_is_a_ball_defect_property():
+    with pytest.raises(ValueError, match="ball defects only"):
+        LocalDefect("outer", 0, length=1e-3, depth=1e-4, track_fraction=0.5)
+    with pytest.raises(ValueError, match="track_fraction"):
+        LocalDefect("ball", 0, length=1e-3, depth=1e-4, track_fraction=0.0)

@@ -12,7 +12,8 @@ Balls that carry no defect see only the smooth ring, so the varying compliance
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import statistics
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numba import njit
@@ -77,7 +78,7 @@ class BearingArrays:
     bearing: np.ndarray  # (nb, B_OFFSETS + 2 max_balls) float, see B_* columns
     tilt_clearance: np.ndarray  # (nb, TILT_TABLE_SIZE) m
     tilt_cos: np.ndarray  # (nb, TILT_TABLE_SIZE)
-    defect: np.ndarray  # (nd, 14) float, see DEFECT_* columns
+    defect: np.ndarray  # (nd, N_DEFECT_COLUMNS) float, see D_* columns
     rough: np.ndarray  # concatenated roughness profiles (m)
     max_balls: int
     slip: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (nb, n) cage slip angle (rad)
@@ -90,7 +91,10 @@ B_NBALLS, B_CB, B_EXP, B_CAGE, B_C0, B_PHASE, B_TILT, B_RBALL = range(8)
 B_OFFSETS = 8  # then cos(2 pi j / n) for j < max_balls, then the sines: ball j's place in the cage
 # defect columns
 (D_KIND, D_BEARING, D_ANGLE, D_HALF, D_RING, D_EDGE, D_DEPTH, D_RATE, D_BALL,
- D_REQ_OUT, D_REQ_IN, D_RSTART, D_RCOUNT, D_RBALL) = range(14)
+ D_REQ_OUT, D_REQ_IN, D_RSTART, D_RCOUNT, D_RBALL, D_GSTART, D_GCOUNT, D_GDT) = range(17)
+N_DEFECT_COLUMNS = 17
+# ``rough`` holds, concatenated, each defect's bottom profile (D_RSTART, D_RCOUNT) and, for a
+# ball defect with intermittent contact, its track gate in time (D_GSTART, D_GCOUNT, D_GDT s)
 
 
 def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
@@ -134,10 +138,10 @@ def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
         req_out = 1.0 / (1.0 / rb - 1.0 / g.outer_raceway_radius)
         req_in = 1.0 / (1.0 / rb + 1.0 / g.inner_raceway_radius)
         rows.append([KIND_CODE[d.kind], d.bearing, d.angle, half, ring, d.edge_radius, d.depth,
-                     rate, d.ball_index, req_out, req_in, start, len(prof), rb])
+                     rate, d.ball_index, req_out, req_in, start, len(prof), rb, 0, 0, 0.0])
         rough.append(prof)
         start += len(prof)
-    defect = np.array(rows, dtype=float).reshape(len(rows), 14)
+    defect = np.array(rows, dtype=float).reshape(len(rows), N_DEFECT_COLUMNS)
     return BearingArrays(bearing, tc, tcos, defect, np.concatenate(rough), max_balls)
 
 
@@ -205,10 +209,19 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
             j = int(defect[k, D_BALL])
             spot = defect[k, D_ANGLE] + defect[k, D_RATE] * t
             rball = defect[k, D_RBALL]
-            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot), defect[k, D_HALF], defect[k, D_REQ_OUT],
-                                          defect[k, D_EDGE], defect[k, D_DEPTH], rough, rs, rc)
-            gap[b, j] += flat_defect_drop(rball * wrap_angle(spot - math.pi), defect[k, D_HALF],
-                                          defect[k, D_REQ_IN], defect[k, D_EDGE], defect[k, D_DEPTH], rough, rs, rc)
+            track = 1.0  # how far the spot lies inside the contact track (spin-axis wander)
+            gc = int(defect[k, D_GCOUNT])
+            if gc > 1:
+                x = t / defect[k, D_GDT]
+                i0 = min(int(x), gc - 2)
+                w = x - i0
+                g0 = int(defect[k, D_GSTART]) + i0
+                track = (1.0 - w) * rough[g0] + w * rough[g0 + 1]
+            gap[b, j] += track * flat_defect_drop(rball * wrap_angle(spot), defect[k, D_HALF], defect[k, D_REQ_OUT],
+                                                  defect[k, D_EDGE], defect[k, D_DEPTH], rough, rs, rc)
+            gap[b, j] += track * flat_defect_drop(rball * wrap_angle(spot - math.pi), defect[k, D_HALF],
+                                                  defect[k, D_REQ_IN], defect[k, D_EDGE], defect[k, D_DEPTH],
+                                                  rough, rs, rc)
             continue
         centre = defect[k, D_ANGLE] + defect[k, D_RATE] * t  # fixed (outer) or rotating (inner, eq. 31)
         psi0 = wrap_angle(cage - centre)
@@ -283,6 +296,45 @@ def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
         i = 2 * b
         jac[i, i], jac[i, i + 1], jac[i + 1, i], jac[i + 1, i + 1] = jxx, jxy, jxy, jyy
         qmax[b] = qm
+
+
+def with_track_gates(arrays: BearingArrays, defects, duration: float, rng: np.random.Generator,
+                     dt: float = 2.5e-4) -> BearingArrays:
+    """``arrays`` with a track gate for every ball defect whose ``track_fraction`` < 1.
+
+    A real ball's spin axis wanders, so a spot on it enters the contact track only part of
+    the time and its strikes come and go (Harsha 2005; why ball faults are the hardest in
+    every data set). The gate is 1 in the track and 0 outside: a smoothed threshold of
+    Gaussian noise band-limited to a tenth of the ball spin frequency (the axis wanders over
+    several spin turns), above its threshold ``track_fraction`` of the time.
+    """
+    rows = arrays.defect.copy()
+    parts = [arrays.rough]
+    start = len(arrays.rough)
+    n = int(np.ceil(duration / dt)) + 2
+    for k, d in enumerate(defects):
+        if d.kind != "ball" or d.track_fraction >= 1.0:
+            continue
+        gate = track_gate(n, dt, d.track_fraction, 0.1 * rows[k, D_RATE] / (2 * math.pi), rng)
+        rows[k, D_GSTART], rows[k, D_GCOUNT], rows[k, D_GDT] = start, n, dt
+        parts.append(gate)
+        start += n
+    return replace(arrays, defect=rows, rough=np.concatenate(parts))
+
+
+def track_gate(n: int, dt: float, fraction: float, bandwidth_hz: float, rng: np.random.Generator,
+               softness: float = 0.15) -> np.ndarray:
+    """n samples (dt s apart) in [0, 1], near 1 a ``fraction`` of the time, varying below
+    ``bandwidth_hz``: a smoothstep of band-limited unit Gaussian noise around its
+    (1 - fraction) quantile, ``softness`` wide (no step, so no numerical impact)."""
+    white = rng.standard_normal(n)
+    spec = np.fft.rfft(white)
+    spec[np.fft.rfftfreq(n, dt) > bandwidth_hz] = 0.0
+    spec[0] = 0.0
+    xi = np.fft.irfft(spec, n)
+    xi /= xi.std() + 1e-300
+    u = np.clip((xi - statistics.NormalDist().inv_cdf(1.0 - fraction)) / softness + 0.5, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
 
 
 def allocate_ball_states(arrays: BearingArrays):

@@ -29,7 +29,8 @@ class LocalDefect:
     ``angle`` is the defect centre's angular position: fixed in space for the outer
     race, the initial position on the rotating inner ring (eq. 31), the initial spot
     phase on the ball. Roughness (eqs. 40-43) is an RMS height and a correlation
-    length of the Gaussian-filtered random bottom.
+    length of the Gaussian-filtered random bottom. ``track_fraction`` < 1 makes a ball
+    defect's strikes intermittent (the ball's spin axis wanders; ``bearing.with_track_gates``).
     """
 
     kind: str
@@ -41,6 +42,7 @@ class LocalDefect:
     roughness_rms: float = 0.0  # m
     roughness_correlation: float = 0.0  # m; 0 picks length / 20
     ball_index: int = 0  # which ball carries a ball defect
+    track_fraction: float = 1.0  # ball defect: share of the time the spot is in the contact track
 
     def __post_init__(self) -> None:
         if self.kind not in DEFECT_KINDS:
@@ -51,6 +53,10 @@ class LocalDefect:
             raise ValueError(f"defect depth must be > 0 m, got {self.depth}")
         if self.edge_radius < 0 or self.roughness_rms < 0 or self.roughness_correlation < 0:
             raise ValueError("defect edge radius and roughness must be >= 0")
+        if not 0.0 < self.track_fraction <= 1.0:
+            raise ValueError(f"defect track_fraction must be in (0, 1], got {self.track_fraction}")
+        if self.kind != "ball" and self.track_fraction != 1.0:
+            raise ValueError("track_fraction applies to ball defects only (a race defect is always in the track)")
 
 
 def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: int = 256) -> np.ndarray:
