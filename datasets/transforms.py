@@ -106,12 +106,19 @@ class OrderEnvelope:
         return np.log1p(out).astype(np.float32)
 
 
-def make_transform(name: str):
-    """The transform for a model input kind: ``time`` or ``order_envelope``."""
-    if name == "time":
-        return Standardize(whiten=True)
-    if name == "order_envelope":
-        return OrderEnvelope(whiten=True, smooth_hz=500.0)
-    if name == "spectrum":
-        return MagnitudeSpectrum()
-    raise ValueError(f"unknown input {name!r} (accepted: time, order_envelope, spectrum)")
+# the input transform of each model kind, as saved with a trained model (config.json
+# "transform"): a model is always fed exactly what it was trained on
+TRANSFORM_DEFAULTS = {
+    "time": {"whiten": True},
+    "order_envelope": {"whiten": True, "smooth_hz": 500.0},
+    "spectrum": {},
+}
+_CLASSES = {"time": Standardize, "order_envelope": OrderEnvelope, "spectrum": MagnitudeSpectrum}
+
+
+def make_transform(name: str, params: dict | None = None):
+    """The transform for a model input kind (``time``, ``order_envelope``, ``spectrum``),
+    with its current defaults or the ``params`` saved with a trained model."""
+    if name not in _CLASSES:
+        raise ValueError(f"unknown input {name!r} (accepted: {', '.join(_CLASSES)})")
+    return _CLASSES[name](**(TRANSFORM_DEFAULTS[name] if params is None else params))

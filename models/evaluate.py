@@ -32,7 +32,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
         raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
                          f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
-    X = prepare_inputs(ds, cfg["input"])
+    X = prepare_inputs(ds, cfg["input"], cfg["transform"])
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])

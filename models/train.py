@@ -20,7 +20,7 @@ from torch import nn
 
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
-from rotorfault.datasets.transforms import make_transform
+from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
 
 from .cnn import WDCNN
 from .metrics import confusion_matrix, summary
@@ -28,9 +28,13 @@ from .metrics import confusion_matrix, summary
 INPUTS = ("time", "order_envelope")
 
 
-def prepare_inputs(ds: CorpusDataset, input_kind: str) -> np.ndarray:
-    """All windows of ``ds`` through the input transform: (n, channels, length) float32."""
-    tr = make_transform(input_kind)
+ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
+
+
+def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None) -> np.ndarray:
+    """All windows of ``ds`` through the input transform (the kind's defaults, or the
+    parameters saved with a model): (n, channels, length) float32."""
+    tr = make_transform(input_kind, transform)
     out = None
     for j, k in enumerate(ds.indices):
         x = tr(ds.window(k), ds.row_meta(int(k)))
@@ -123,7 +127,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
             best, best_state = m["balanced_accuracy"], {k: v.clone() for k, v in model.state_dict().items()}
     model.load_state_dict(best_state)
     torch.save(model.state_dict(), out / "model.pt")
-    config = {"input": input_kind, "labels": labels, "classes": classes, "channel": ch,
+    config = {"architecture": ARCHITECTURE, "input": input_kind, "transform": TRANSFORM_DEFAULTS[input_kind],
+              "labels": labels, "classes": classes, "channel": ch,
               "in_channels": int(X.shape[1]), "input_shape": list(X.shape[1:]),
               "window_length": int(ds.manifest["window_length"]), "fs_hz": ds.manifest["fs_hz"],
               "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
@@ -143,6 +148,9 @@ def load_model(run: str | Path) -> tuple[WDCNN, dict]:
         if not (run / f).is_file():
             raise ValueError(f"{run}: no {f} (not a training run directory)")
     config = json.loads((run / "config.json").read_text())
+    if config.get("architecture") != ARCHITECTURE:
+        raise ValueError(f"{run}: trained by another rotorfault version (network architecture "
+                         f"{config.get('architecture', 1)}, this one reads {ARCHITECTURE}); retrain it")
     model = WDCNN(config["in_channels"], len(config["classes"]), config["input"])
     model.load_state_dict(torch.load(run / "model.pt", weights_only=True))
     model.eval()

@@ -88,3 +88,12 @@ def test_bench_features_prints_one_table(trained):
     assert len(lines) == 2 + 4 + 1  # header, rule, 4 extractor sets, the CNN
     assert "fuzzy" not in lines[0]
     assert all(float(ln.split("|")[2]) >= 0 for ln in lines[2:])
+
+
+def test_a_run_of_another_architecture_is_refused_by_name(tmp_path):
+    from rotorfault.models.train import load_model
+
+    (tmp_path / "model.pt").write_bytes(b"")
+    (tmp_path / "config.json").write_text(json.dumps({"input": "time", "classes": ["a", "b"], "in_channels": 1}))
+    with pytest.raises(ValueError, match="another rotorfault version.*retrain"):
+        load_model(tmp_path)
