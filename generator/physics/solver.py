@@ -242,13 +242,14 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, 
                    bearing, tilt_clearance, tilt_cos, defect, rough,
                    acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                    a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
-                   np.zeros((4, nb, max_balls)), np.zeros((7, 2 * n + m)), np.zeros((2, m, m)),
+                   np.zeros((4, nb, max_balls)), np.zeros((6, 2 * n + m)), np.zeros((2, m, m)),
                    np.zeros((6, nb)), np.zeros((4, nh)))
 
 
 # Compiled without reference counting (numba's internal ``_nrt`` option): with it, every
-# call of a kernel that takes arrays costs an atomic incref/decref pair per array, which
-# was ~60 % of the step time. Nothing here allocates; all work arrays come from the caller.
+# call of a kernel that takes arrays costs an atomic incref/decref pair per array (the two
+# hottest instructions under perf, ~20 % of the step). Nothing here allocates; all work
+# arrays come from the caller.
 @njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
 def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
                    bearing, tilt_clearance, tilt_cos, defect, rough,
@@ -260,8 +261,8 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
     nb = bearing.shape[0]
     nh = gc.shape[0]
     cos_t, sin_t, gap, cos_a = work_ball[0], work_ball[1], work_ball[2], work_ball[3]
-    f, rlin, r, g = work_vec[0, :m], work_vec[2, :m], work_vec[3, :m], work_vec[4, :m]
-    qlin, z = work_vec[5, :n], work_vec[6, :2 * n + m]
+    f, rlin, r, g = work_vec[0, :m], work_vec[1, :m], work_vec[2, :m], work_vec[3, :m]
+    qlin, z = work_vec[4, :n], work_vec[5, :2 * n + m]
     jac, A = work_mat[0], work_mat[1]
     qmax, cage_c, cage_s, cage_slip, rot_c, rot_s = (work_bearing[0], work_bearing[1], work_bearing[2],
                                                      work_bearing[3], work_bearing[4], work_bearing[5])
