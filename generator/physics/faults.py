@@ -18,6 +18,8 @@ import numpy as np
 import scipy.signal
 from numba import njit
 
+from .jit import NO_REFCOUNT
+
 DEFECT_KINDS = ("outer", "inner", "ball")
 KIND_CODE = {k: i for i, k in enumerate(DEFECT_KINDS)}
 
@@ -89,7 +91,7 @@ def wrap_angle(a):
     return w if w < math.pi else -math.pi
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _edge_outer(phi, ro, rb, re):
     """Outer-race edge, ``phi`` rad inside the defect end: triangle O-O'-O_b (eq. 24),
     |OO'| = r_o + r, |O'O_b| = r + r_b, ball centre at l = B - A (the printed A + B is a
@@ -101,7 +103,7 @@ def _edge_outer(phi, ro, rb, re):
     return (ro + re) * math.cos(phi) - math.sqrt(s) - (ro - rb)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _edge_inner(phi, ri, rb, re):
     """Inner-race edge: ball centre at l = C + D (eqs. 32-34), drop = (r_i + r_b) - l."""
     a = (ri - re) * math.sin(phi)
@@ -111,7 +113,7 @@ def _edge_inner(phi, ri, rb, re):
     return (ri + rb) - (ri - re) * math.cos(phi) - math.sqrt(s)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _edge_flat(d, r_eq, re):
     """Drop of a sphere of radius r_eq, d m past a rounded edge of a pit in a plane."""
     rr = r_eq + re
@@ -120,7 +122,7 @@ def _edge_flat(d, r_eq, re):
     return rr - math.sqrt(rr * rr - d * d)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _bottom(u, depth, rough, start, count):
     """Depth (m) of the bottom at normalised position u in [0, 1], roughness included."""
     if count == 0:
@@ -132,7 +134,7 @@ def _bottom(u, depth, rough, start, count):
     return max(depth - h, 0.0)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def ring_defect_drop(psi, half_angle, ring_radius, ball_radius, edge_radius, depth,
                      is_outer, rough, start, count):
     """Drop (m) of a ball at angle ``psi`` (rad) from a raceway defect's centre."""
@@ -150,7 +152,7 @@ def ring_defect_drop(psi, half_angle, ring_radius, ball_radius, edge_radius, dep
     return max(0.0, min(e, bottom))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def flat_defect_drop(x, half_length, r_eq, edge_radius, depth, rough, start, count):
     """Drop (m) at arc position ``x`` (m) from the centre of a pit, flat-equivalent contact.
 

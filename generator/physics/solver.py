@@ -18,6 +18,7 @@ from numba import njit
 from .assembly import LinearSystem
 from .bearing import (B_CAGE, B_PHASE, BearingArrays, allocate_ball_states, ball_states, ball_states_rotated,
                       contact_forces)
+from .jit import NO_REFCOUNT
 
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
 N_HARMONICS = 4
@@ -175,7 +176,7 @@ def _journal_forces(q, P, bearings, omega, t):
     return f, qmax
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
+@njit(cache=True, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
 def _matvec_add(A, x, out):
     """out += A @ x, four rows at a time: four independent accumulator chains keep both
     FMA pipes busy, and reassociation lets the compiler vectorise along the rows."""
@@ -202,7 +203,7 @@ def _matvec_add(A, x, out):
         i += 1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **NO_REFCOUNT)
 def _solve_small(A, b):
     """Gaussian elimination with partial pivoting for the few bearing DOFs (in place);
     one division per pivot (divisions are the slow part at this size)."""
@@ -246,11 +247,9 @@ def _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, 
                    np.zeros((6, nb)), np.zeros((4, nh)))
 
 
-# Compiled without reference counting (numba's internal ``_nrt`` option): with it, every
-# call of a kernel that takes arrays costs an atomic incref/decref pair per array (the two
-# hottest instructions under perf, ~20 % of the step). Nothing here allocates; all work
+# Compiled without reference counting (jit.NO_REFCOUNT): nothing here allocates, all work
 # arrays come from the caller.
-@njit(cache=True, fastmath={"reassoc", "contract"}, _nrt=False)
+@njit(cache=True, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
 def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
                    bearing, tilt_clearance, tilt_cos, defect, rough,
                    acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
