@@ -269,8 +269,8 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
         cols[f"{kind}_defect_depth_m"] = d.depth if d else 0.0
         cols[f"{kind}_defect_edge_radius_m"] = d.edge_radius if d else 0.0
         cols[f"{kind}_defect_roughness_m"] = d.roughness_rms if d else 0.0
-    ball = next((d for d in f.defects if d.kind == "ball"), None)
-    cols["ball_defect_track_fraction"] = ball.track_fraction if ball else 0.0
+        if kind == "ball":
+            cols["ball_defect_track_fraction"] = d.track_fraction if d else 0.0
     tilt = max(f.tilts, key=lambda t: max(abs(t.inner_x), abs(t.inner_y), abs(t.outer_x), abs(t.outer_y)),
                default=RingTilt())
     for k in ("inner_x", "inner_y", "outer_x", "outer_y"):

@@ -13,6 +13,8 @@ from torch import nn
 
 
 class WDCNN(nn.Module):
+    POSITIONS = 32  # coarse positions the spectral head keeps along the order axis
+
     def __init__(self, in_channels: int, n_classes: int, input_kind: str = "time", width: int = 32,
                  dropout: float = 0.3):
         super().__init__()
@@ -28,15 +30,12 @@ class WDCNN(nn.Module):
         # time windows: global average pooling (a fault is a fault wherever it sits in the
         # window); spectra: *where* a line sits is the diagnosis (BPFO vs BPFI orders), so
         # the head keeps POSITIONS coarse positions instead of averaging them away
-        self.positional = input_kind != "time"
-        pooled = chans[-1] * (self.POSITIONS if self.positional else 1)
-        self.pool = nn.AdaptiveAvgPool1d(self.POSITIONS) if self.positional else None
+        self.pool = None if input_kind == "time" else nn.AdaptiveAvgPool1d(self.POSITIONS)
+        pooled = chans[-1] * (1 if self.pool is None else self.POSITIONS)
         self.head = nn.Sequential(nn.Dropout(dropout), nn.Linear(pooled, 64), nn.ReLU(),
                                   nn.Linear(64, n_classes))
 
-    POSITIONS = 32
-
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h = self.features(x)
-        h = self.pool(h).flatten(1) if self.positional else h.mean(dim=-1)
+        h = h.mean(dim=-1) if self.pool is None else self.pool(h).flatten(1)
         return self.head(h)

@@ -2,9 +2,9 @@
 
 The corpus is split by ``run_id`` (no run on both sides), stratified by label. Inputs are
 computed once (``time``: pre-whitened, standardised windows; ``order_envelope``: envelope
-spectrum of the pre-whitened signal on a fixed order grid); the time input is augmented on the fly (noise at a random SNR,
-circular shift, polarity). The state with the best balanced accuracy on the held-out
-runs is kept (early stopping); real data is never seen.
+spectrum of the pre-whitened signal on a fixed order grid); the time input is augmented on
+the fly (noise at a random SNR, circular shift, polarity). The state with the best balanced
+accuracy on the held-out runs is kept (early stopping); real data is never seen.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from ..rig import BearingGeometry
-from .faults import KIND_CODE, flat_defect_drop, ring_defect_drop, roughness_profile, wrap_angle
+from .faults import KIND_CODE, flat_defect_drop, profile_at, ring_defect_drop, roughness_profile, wrap_angle
 from .jit import NO_REFCOUNT
 
 TILT_TABLE_SIZE = 4096  # samples of c'(theta), cos(alpha(theta)) over one turn
@@ -213,11 +213,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
             track = 1.0  # how far the spot lies inside the contact track (spin-axis wander)
             gc = int(defect[k, D_GCOUNT])
             if gc > 1:
-                x = t / defect[k, D_GDT]
-                i0 = min(int(x), gc - 2)
-                w = x - i0
-                g0 = int(defect[k, D_GSTART]) + i0
-                track = (1.0 - w) * rough[g0] + w * rough[g0 + 1]
+                track = profile_at(rough, int(defect[k, D_GSTART]), gc, t / defect[k, D_GDT])
             gap[b, j] += track * flat_defect_drop(rball * wrap_angle(spot), defect[k, D_HALF], defect[k, D_REQ_OUT],
                                                   defect[k, D_EDGE], defect[k, D_DEPTH], rough, rs, rc)
             gap[b, j] += track * flat_defect_drop(rball * wrap_angle(spot - math.pi), defect[k, D_HALF],
@@ -328,12 +324,7 @@ def track_gate(n: int, dt: float, fraction: float, bandwidth_hz: float, rng: np.
     """n samples (dt s apart) in [0, 1], near 1 a ``fraction`` of the time, varying below
     ``bandwidth_hz``: a smoothstep of band-limited unit Gaussian noise around its
     (1 - fraction) quantile, ``softness`` wide (no step, so no numerical impact)."""
-    white = rng.standard_normal(n)
-    spec = np.fft.rfft(white)
-    spec[np.fft.rfftfreq(n, dt) > bandwidth_hz] = 0.0
-    spec[0] = 0.0
-    xi = np.fft.irfft(spec, n)
-    xi /= xi.std() + 1e-300
+    xi = band_limited_noise((n,), dt, bandwidth_hz, rng)
     u = np.clip((xi - statistics.NormalDist().inv_cdf(1.0 - fraction)) / softness + 0.5, 0.0, 1.0)
     return u * u * (3.0 - 2.0 * u)
 
@@ -354,14 +345,19 @@ def cage_slip_table(n_bearings: int, duration: float, cage_hz: float, slip_rms: 
     ``bandwidth_hz``); the slip angle is its integral.
     """
     n = int(np.ceil(duration / dt)) + 2
-    white = rng.standard_normal((n_bearings, n))
-    spec = np.fft.rfft(white, axis=1)
-    f = np.fft.rfftfreq(n, dt)
-    spec[:, f > bandwidth_hz] = 0.0
-    spec[:, 0] = 0.0
-    eps = np.fft.irfft(spec, n, axis=1)
-    eps *= slip_rms / (eps.std(axis=1, keepdims=True) + 1e-300)
+    eps = slip_rms * band_limited_noise((n_bearings, n), dt, bandwidth_hz, rng)
     return np.cumsum(eps, axis=1) * (2 * np.pi * cage_hz * dt), dt
+
+
+def band_limited_noise(shape, dt: float, bandwidth_hz: float, rng: np.random.Generator) -> np.ndarray:
+    """Gaussian noise of ``shape`` (samples dt s apart along the last axis), zero mean, unit
+    standard deviation per row, with no content above ``bandwidth_hz``."""
+    n = shape[-1]
+    spec = np.fft.rfft(rng.standard_normal(shape), axis=-1)
+    spec[..., np.fft.rfftfreq(n, dt) > bandwidth_hz] = 0.0
+    spec[..., 0] = 0.0
+    x = np.fft.irfft(spec, n, axis=-1)
+    return x / (x.std(axis=-1, keepdims=True) + 1e-300)
 
 
 def race_roughness_table(geoms, rng: np.random.Generator, n: int = 8192, correlation: float = 0.2e-3):

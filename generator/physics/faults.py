@@ -127,11 +127,16 @@ def _bottom(u, depth, rough, start, count):
     """Depth (m) of the bottom at normalised position u in [0, 1], roughness included."""
     if count == 0:
         return depth
-    x = u * (count - 1)
+    return max(depth - profile_at(rough, start, count, u * (count - 1)), 0.0)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def profile_at(values, start, count, x):
+    """Linear interpolation of ``values[start:start + count]`` at fractional index x >= 0
+    (held linear past the last sample); profiles and gates packed in one array use it."""
     i = min(int(x), count - 2)
     w = x - i
-    h = (1.0 - w) * rough[start + i] + w * rough[start + i + 1]
-    return max(depth - h, 0.0)
+    return (1.0 - w) * values[start + i] + w * values[start + i + 1]
 
 
 @njit(cache=True, **NO_REFCOUNT)
