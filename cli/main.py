@@ -118,6 +118,15 @@ def _parser() -> argparse.ArgumentParser:
     bf.add_argument("--run", help="a trained CNN run to put side by side")
     bf.set_defaults(func=_bench_features)
 
+    sg = sub.add_parser("signatures", help="per recording: which fault lines its envelope spectrum shows, vs its label")
+    sg.add_argument("data", help="labelled corpus directory (import-rig or generate)")
+    sg.add_argument("--labels", default="location", help="label mapping (default location)")
+    sg.add_argument("--threshold", type=float, default=3.0,
+                    help="a line counts when it is this many times its neighbourhood (default 3)")
+    sg.add_argument("--channel", help="channel of DATA (default: the first)")
+    sg.add_argument("--out", help="REPORT.json")
+    sg.set_defaults(func=_signatures)
+
     r = sub.add_parser("rigs", help="list the rig presets with their characteristic orders")
     r.set_defaults(func=_rigs)
     return p
@@ -197,9 +206,9 @@ def _evaluate(args) -> int:
 
 def _report_text(r: dict) -> str:
     lines = [f"{r['data']} ({r['origin']}, {r['windows']} windows, channel {r['channel']}, input {r['input']}):",
-             f"  balanced accuracy {r['balanced_accuracy']:.3f}   macro-F1 {r['macro_f1']:.3f}   "
+             (f"  balanced accuracy {r['balanced_accuracy']:.3f}   macro-F1 {r['macro_f1']:.3f}   "
              f"per-recording majority vote: accuracy {r['per_recording'].get('accuracy', float('nan')):.3f} "
-             f"over {r['per_recording']['recordings']} recordings"]
+             f"over {r['per_recording']['recordings']} recordings")]
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
     for lab, u in r["unpredictable_labels"].items():
@@ -208,13 +217,13 @@ def _report_text(r: dict) -> str:
 
 
 def _quickstart(args) -> int:
+    import importlib.resources as ir
+
     from rotorfault.generator.config import load_toml
     from rotorfault.generator.corpus import generate
     from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
     from rotorfault.models.evaluate import evaluate
     from rotorfault.models.train import train
-
-    import importlib.resources as ir
 
     work = Path(args.out)
     work.mkdir(parents=True, exist_ok=True)
@@ -243,6 +252,19 @@ def _bench_features(args) -> int:
     from rotorfault.models.features import bench_features
 
     print(bench_features(args.corpus, args.data, labels=args.labels, run=args.run))
+    return 0
+
+
+def _signatures(args) -> int:
+    from rotorfault.generator.storage import write_json_atomic
+    from rotorfault.models.signatures import audit, markdown
+
+    if args.out and not Path(args.out).resolve().parent.is_dir():
+        raise ValueError(f"--out folder does not exist: {Path(args.out).parent}")
+    report = audit(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel)
+    print(markdown(report))
+    if args.out:
+        write_json_atomic(report, args.out)
     return 0
 
 

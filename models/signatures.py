@@ -1,0 +1,189 @@
+"""What each labelled recording shows: an envelope-analysis reading, per recording.
+
+Before blaming a diagnoser (or the simulator) for a miss, check that the recording
+carries the signature of its label at all. This reads each recording the way an
+analyst reads an envelope spectrum (Randall & Antoni 2011; the CWRU benchmark of Smith
+& Randall 2015): the pre-whitened, band-passed signal's envelope spectrum, averaged
+over the recording's windows, and the prominence of the lines at each fault's
+characteristic frequency and its first harmonics (BPFO: outer race, BPFI: inner race,
+BSF: ball; a ball spot strikes both races, so its lines sit at multiples of BSF).
+
+The verdict is the fault with the most prominent line series, or ``normal`` when no
+line reaches ``threshold`` times its neighbourhood. Training-free and label-blind (the
+labels are compared afterwards), so it is also a classical baseline beside the CNN.
+Where it disagrees with the label, the signature a model reads is not in the data.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.labels import get_mapping
+from rotorfault.datasets.transforms import prewhiten
+from rotorfault.generator.signal import envelope_spectrum, peak_prominence
+
+from .metrics import confusion_matrix, summary
+
+# fault class -> characteristic-frequency column of the corpus (Hz per window)
+FAULT_LINES = {"outer": "bpfo_hz", "inner": "bpfi_hz", "ball": "bsf_hz"}
+HARMONICS = (1, 2, 3)
+BAND_HZ = (500.0, 10000.0)  # demodulation band, clipped to 0.45 fs (as the order-envelope input)
+SMOOTH_HZ = 500.0  # pre-whitening against the 500 Hz-smoothed magnitude (as the order-envelope input)
+SEGMENT_S = 1.0  # spectrum segments of 1 s: 1 Hz lines
+SLIP = 0.02  # real lines sit up to ~2 % off the kinematic frequency (rolling-element slip)
+
+
+def recording_spectra(ds: CorpusDataset, hop: int | None = None, segment_s: float = SEGMENT_S) -> dict:
+    """Per recording (``run_id``): the mean linear envelope spectrum of its segments.
+
+    Consecutive windows of one source (``source_file`` for real data, the run itself for
+    synthetic) are joined back into the continuous signal when the corpus ``hop`` lets
+    them tile it (hop <= window length), and cut into segments of ``segment_s`` seconds,
+    so that the resolution (1 / segment_s Hz) separates fault lines from shaft harmonics
+    even where a window is short (4096 samples at 48 kHz: 11.7 Hz bins). Otherwise each
+    window is one segment. Returns ``{run_id: (f Hz, amplitude, meta, windows)}``.
+    """
+    length = int(ds.manifest["window_length"])
+    hop = int(ds.manifest.get("hop") or length) if hop is None else hop
+    pieces: dict = defaultdict(list)
+    for k in ds.indices:
+        src = ds.meta["source_file"][k] if "source_file" in ds.meta else ds.meta["run_id"][k]
+        pieces[(ds.meta["run_id"][k], src)].append((int(ds.meta["window_index"][k]), int(k)))
+    sums: dict = {}
+    for (run, _), items in pieces.items():
+        items.sort()
+        meta = ds.row_meta(items[0][1])
+        fs = float(meta["fs_hz"])
+        for signal in _continuous(ds, items, hop, length):
+            n_seg = min(len(signal), max(length, round(segment_s * fs)))
+            for s0 in range(0, len(signal) - n_seg + 1, n_seg):
+                x = prewhiten(signal[s0:s0 + n_seg], fs, SMOOTH_HZ)
+                f, a = envelope_spectrum(x, fs, (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
+                if run not in sums:
+                    sums[run] = {"f": f, "a": np.zeros_like(a), "n": 0, "meta": meta, "windows": 0}
+                entry = sums[run]
+                if len(a) != len(entry["a"]):
+                    continue  # a shorter tail segment of another source: other bins
+                entry["a"] += a
+                entry["n"] += 1
+        sums[run]["windows"] += len(items)
+    return {r: (e["f"], e["a"] / max(e["n"], 1), e["meta"], e["windows"]) for r, e in sums.items()}
+
+
+def _continuous(ds: CorpusDataset, items, hop: int, length: int):
+    """The continuous signals behind windows ``items`` [(window_index, position)] of one
+    source: runs of consecutive indices joined (first ``hop`` samples of each, the whole
+    last one) when hop <= length, else each window alone."""
+    if hop > length:
+        for _, k in items:
+            yield np.asarray(ds.window(k)[0], dtype=np.float64)
+        return
+    start = 0
+    for j in range(1, len(items) + 1):
+        if j == len(items) or items[j][0] != items[j - 1][0] + 1:
+            run = items[start:j]
+            parts = [ds.window(k)[0][:hop] for _, k in run[:-1]] + [ds.window(run[-1][1])[0]]
+            yield np.concatenate(parts).astype(np.float64)
+            start = j
+
+
+def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
+    """Per fault: the largest prominence of its lines at 1-3 x its frequency.
+
+    A harmonic that falls on a shaft harmonic (within the slip tolerance) is skipped:
+    real machines show shaft lines whatever the bearing's condition.
+    """
+    df = f[1] - f[0]
+    shaft = float(meta["shaft_hz"])
+    out = {}
+    for fault, col in FAULT_LINES.items():
+        base = float(meta[col])
+        best = 0.0
+        for h in HARMONICS:
+            f0 = h * base
+            tol = max(1, math.ceil(SLIP * f0 / df))
+            if f0 + (tol + 16) * df >= f[-1]:
+                continue
+            if abs(f0 - shaft * round(f0 / shaft)) <= (tol + 1) * df:
+                continue
+            best = max(best, peak_prominence(f, a, f0, tol_bins=tol, guard_bins=tol + 2, span_bins=tol + 17)[1])
+        out[fault] = best
+    return out
+
+
+def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None) -> dict:
+    """Envelope-analysis verdict per recording of ``data``, then compared with the labels.
+
+    Returns a report: per recording (label, verdict, line scores, windows), the verdict's
+    balanced accuracy over recordings and over windows (each window counted with its
+    recording's verdict), and the confusion matrix of labels vs verdicts.
+    """
+    if threshold <= 1:
+        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
+    probe = CorpusDataset(data)
+    ch = channel or probe.channels[0]
+    ds = CorpusDataset(data, channels=[ch], in_memory=True)
+    for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):
+        if col not in ds.meta:
+            raise ValueError(f"{data}: no {col!r} column; the audit needs the speed and bearing metadata")
+    spectra = recording_spectra(ds)  # label-blind: verdicts first
+    verdicts = {}
+    for run, (f, a, meta, n) in spectra.items():
+        scores = line_scores(f, a, meta)
+        fault = max(scores, key=scores.get)
+        verdicts[run] = {"verdict": fault if scores[fault] >= threshold else "normal",
+                         "scores": {k: round(v, 3) for k, v in scores.items()}, "windows": n}
+    mapping = get_mapping(labels)
+    for v in verdicts.values():  # e.g. outer -> fault under the binary mapping
+        v["verdict"] = mapping(v["verdict"])
+    label_of = {}
+    for run, lab in zip(ds.meta["run_id"], ds.stored_labels):
+        label_of.setdefault(run, mapping(lab))
+    classes = sorted(set(label_of.values()) | {v["verdict"] for v in verdicts.values()})
+    lookup = {c: i for i, c in enumerate(classes)}
+    runs = list(verdicts)
+    yt = [lookup[label_of[r]] for r in runs]
+    yp = [lookup[verdicts[r]["verdict"]] for r in runs]
+    weights = [verdicts[r]["windows"] for r in runs]
+    by_rec = summary(confusion_matrix(yt, yp, len(classes)), classes)
+    by_win = summary(confusion_matrix(np.repeat(yt, weights), np.repeat(yp, weights), len(classes)), classes)
+    present = sorted(set(label_of.values()))
+    return {"data": str(Path(data).resolve()), "channel": ch, "labels": labels, "threshold": threshold,
+            "classes": classes, "recordings": len(runs),
+            "recording_balanced_accuracy": _balanced(by_rec, present),
+            "window_balanced_accuracy": _balanced(by_win, present),
+            "recording_confusion_matrix": by_rec["confusion_matrix"],
+            "per_recording": [{"recording": r, "label": label_of[r], **verdicts[r]} for r in runs]}
+
+
+def _balanced(s: dict, present: list[str]) -> float:
+    """Balanced accuracy over the classes that are labels of the data (a verdict class
+    no recording carries, e.g. ``ball`` on an inner/outer set, is not averaged in)."""
+    return float(np.mean([s["per_class_recall"][c] for c in present]))
+
+
+def markdown(report: dict) -> str:
+    lines = [(f"{report['data']} ({report['recordings']} recordings, channel {report['channel']}, "
+             f"threshold {report['threshold']:g}): verdict balanced accuracy "
+             f"{report['recording_balanced_accuracy']:.3f} over recordings, "
+             f"{report['window_balanced_accuracy']:.3f} over windows"), "",
+             "| recording | label | verdict | " + " | ".join(f"{k} lines" for k in FAULT_LINES) + " | windows |",
+             "|---|---|---|" + "---|" * len(FAULT_LINES) + "---|"]
+    for r in report["per_recording"]:
+        mark = "" if r["verdict"] == r["label"] else " (differs)"
+        lines.append(f"| {r['recording']} | {r['label']} | {r['verdict']}{mark} | "
+                     + " | ".join(f"{r['scores'][k]:.2f}" for k in FAULT_LINES) + f" | {r['windows']} |")
+    return "\n".join(lines)
+
+
+def class_counts(report: dict) -> dict[str, dict[str, int]]:
+    """Per label: recordings whose verdict agrees, and all recordings."""
+    out: dict = defaultdict(lambda: {"agree": 0, "recordings": 0})
+    for r in report["per_recording"]:
+        out[r["label"]]["recordings"] += 1
+        out[r["label"]]["agree"] += int(r["verdict"] == r["label"])
+    return dict(out)

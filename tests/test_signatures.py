@@ -1,0 +1,87 @@
+"""The per-recording envelope-analysis audit, on recordings whose content is known by
+construction: impact trains at a 6205's kinematic fault frequencies through a resonance."""
+
+import json
+
+import numpy as np
+import pytest
+from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.importers import import_rig
+from rotorfault.main import main as cli
+from rotorfault.models.signatures import audit, recording_spectra
+
+FS, RPM, SECONDS = 12000.0, 1797.0, 6.0
+SHAFT = RPM / 60
+# SKF 6205 orders (Harris): BPFO 3.585, BPFI 5.415, BSF 2.357; a ball spot strikes both
+# races, i.e. at 2 x BSF, and passes the load zone once per cage turn (FTF 0.398)
+ORDERS = {"outer": 3.585, "inner": 5.415, "ball": 2 * 2.357}
+
+
+def _impacts(rate_hz, rng, amp=1.0, mod_hz=0.0):
+    """Decaying 3 kHz bursts at ``rate_hz`` (1 % jitter, slip), optionally amplitude-
+    modulated at ``mod_hz``, in unit-variance noise."""
+    n = int(SECONDS * FS)
+    t = np.arange(n) / FS
+    x = rng.standard_normal(n)
+    burst_t = np.arange(int(0.004 * FS)) / FS
+    burst = np.exp(-burst_t / 0.0008) * np.sin(2 * np.pi * 3000 * burst_t)
+    times = np.cumsum(rng.normal(1.0, 0.01, int(SECONDS * rate_hz) + 2)) / rate_hz
+    for t0 in times[times < SECONDS - 0.005]:
+        i = int(t0 * FS)
+        gain = 1.0 + (0.8 * np.cos(2 * np.pi * mod_hz * t0) if mod_hz else 0.0)
+        x[i:i + len(burst)] += amp * gain * burst
+    return x + 0.5 * np.sin(2 * np.pi * SHAFT * t)  # a shaft line, whatever the condition
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sig")
+    rng = np.random.default_rng(7)
+    recs = {"outer": _impacts(ORDERS["outer"] * SHAFT, rng, amp=6.0),
+            "inner": _impacts(ORDERS["inner"] * SHAFT, rng, amp=6.0, mod_hz=SHAFT),
+            "ball": _impacts(ORDERS["ball"] * SHAFT, rng, amp=6.0, mod_hz=0.398 * SHAFT),
+            "normal": _impacts(1.0, rng, amp=0.0),
+            "weak_outer": _impacts(ORDERS["outer"] * SHAFT, rng, amp=0.15)}
+    body = [f'[defaults]\nroot = "{d}"\nformat = "npy"\nfs_hz = {FS}\nunits = "m/s2"\nbearing = "cwru_6205"\n']
+    for name, x in recs.items():
+        np.save(d / f"{name}.npy", x)
+        label = "outer" if name == "weak_outer" else name
+        body.append(f'[[recording]]\npath = "{name}.npy"\nlabel = "{label}"\nrpm = {RPM}\n')
+    (d / "m.toml").write_text("\n".join(body))
+    import_rig(d / "m.toml", d / "corpus", window=4096)
+    import_rig(d / "m.toml", d / "overlap", window=4096, hop=1024)
+    return d
+
+
+def test_each_fault_is_read_from_its_line_series_and_a_buried_one_is_not(rig):
+    r = audit(rig / "corpus")
+    verdict = {p["recording"]: p["verdict"] for p in r["per_recording"]}
+    assert verdict == {"outer.npy": "outer", "inner.npy": "inner", "ball.npy": "ball", "normal.npy": "normal",
+                       "weak_outer.npy": "normal"}
+    scores = {p["recording"]: p["scores"] for p in r["per_recording"]}
+    assert scores["outer.npy"]["outer"] > 10 and max(scores["normal.npy"].values()) < 2
+    # 5 recordings, 4 classes; only the buried outer fault is missed: outer recall 1/2
+    assert r["recording_balanced_accuracy"] == pytest.approx((1 + 1 + 1 + 0.5) / 4)
+
+
+def test_windows_are_joined_back_into_one_second_segments_whatever_the_hop(rig):
+    for corpus in ("corpus", "overlap"):
+        ds = CorpusDataset(rig / corpus, in_memory=True)
+        spectra = recording_spectra(ds)
+        f, a, _meta, windows = spectra["outer.npy"]
+        assert f[1] - f[0] == pytest.approx(1.0)  # 1 s segments, not 4096-sample windows (2.9 Hz)
+        assert windows == int(np.sum(np.asarray(ds.meta["run_id"]) == "outer.npy"))
+        band = (f > 50) & (f < 150)
+        assert f[band][np.argmax(a[band])] == pytest.approx(ORDERS["outer"] * SHAFT, abs=1.5)
+
+
+def test_binary_mapping_and_cli_report(rig, tmp_path, capsys):
+    out = tmp_path / "sig.json"
+    assert cli(["signatures", str(rig / "corpus"), "--labels", "binary", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert {p["verdict"] for p in report["per_recording"]} == {"fault", "normal"}
+    assert "weak_outer.npy | fault | normal (differs)" in capsys.readouterr().out
+    assert cli(["signatures", str(rig / "corpus"), "--threshold", "0.5"]) == 2
+    assert "threshold must be > 1" in capsys.readouterr().err
+    assert cli(["signatures", str(rig / "corpus"), "--out", str(tmp_path / "no" / "r.json")]) == 2
+    assert not (tmp_path / "no").exists()
