@@ -70,7 +70,10 @@ def _majority_vote(groups, y, pred, known, classes) -> dict:
     yp = [votes[g].most_common(1)[0][0] for g in votes]
     s = summary(confusion_matrix(yt, yp, len(classes)), classes)
     return {"recordings": len(votes), "accuracy": s["accuracy"], "balanced_accuracy": s["balanced_accuracy"],
-            "confusion_matrix": s["confusion_matrix"]}
+            "confusion_matrix": s["confusion_matrix"],
+            "votes": [{"recording": str(g), "label": classes[truth[g]], "vote": classes[p],
+                       "predicted": {classes[c]: n for c, n in sorted(votes[g].items())}}
+                      for g, p in zip(votes, yp)]}
 
 
 def _plot_confusion(cm, classes, path: Path) -> None:

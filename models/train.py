@@ -28,6 +28,9 @@ from .metrics import confusion_matrix, summary
 INPUTS = ("time", "order_envelope")
 
 
+# below this many shaft revolutions per window, envelope lines (FTF sidebands 0.4 order
+# apart, BPFO / 2 x BSF about 1 order apart on a 6205) are no longer resolved
+MIN_REVOLUTIONS = 8
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
 
 
@@ -94,6 +97,11 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels:
     say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {classes}, "
         f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
         f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
+    if input_kind == "order_envelope":
+        revs = float(ds.manifest["window_length"]) / float(ds.manifest["fs_hz"]) * float(np.median(ds.meta["shaft_hz"]))
+        if revs < MIN_REVOLUTIONS:
+            say(f"warning: windows span {revs:.1f} shaft revolutions (order resolution {1 / revs:.2f}); fault "
+                f"lines 0.4-1 order apart blur together: use windows of >= {MIN_REVOLUTIONS} revolutions")
     model = WDCNN(X.shape[1], len(classes), input_kind)
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-3)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=epochs * max(1, -(-len(tr_idx) // batch_size)))

@@ -33,6 +33,9 @@ def test_tiny_train_evaluate_beats_chance_clearly(trained):
     r = evaluate(trained / "run", trained / "test", trained / "report.json")
     assert r["classes"] == ["inner", "normal", "outer"]
     assert r["balanced_accuracy"] > 0.6  # chance is 1/3
+    votes = r["per_recording"]["votes"]  # per recording: what its windows were called, and the vote
+    assert sum(sum(v["predicted"].values()) for v in votes) == r["windows_scored"]
+    assert all(v["predicted"][v["vote"]] == max(v["predicted"].values()) for v in votes)
     assert (trained / "report.json").is_file() and (trained / "report.png").is_file()
     assert (trained / "run" / "curves.png").is_file() and (trained / "run" / "train.log").is_file()
 
@@ -97,3 +100,11 @@ def test_a_run_of_another_architecture_is_refused_by_name(tmp_path):
     (tmp_path / "config.json").write_text(json.dumps({"input": "time", "classes": ["a", "b"], "in_channels": 1}))
     with pytest.raises(ValueError, match="another rotorfault version.*retrain"):
         load_model(tmp_path)
+
+
+def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(trained, tmp_path):
+    # 2048 samples at 12 kHz and ~29 Hz: about 5 revolutions, 0.2-order bins
+    said = []
+    train(trained / "train", tmp_path / "run", input_kind="order_envelope", labels="full", epochs=1, log=said.append)
+    warning = [m for m in said if m.startswith("warning: windows span")]
+    assert len(warning) == 1 and "use windows of >= 8 revolutions" in warning[0]

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.importers import import_rig
 from rotorfault.main import main as cli
