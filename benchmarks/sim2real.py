@@ -29,7 +29,7 @@ TARGETS = {
     "cwru12k": ("cwru_6205_12k.toml", {}, "cwru", {}, {}, "location", "CWRU"),
     "cwru48k": ("cwru_6205_48k.toml", {}, "cwru", {"rate_khz": 48}, {"window": 16384}, "location", "CWRU"),
     "femto": ("femto_25k6.toml", {}, "femto", {}, {"window": 2560}, "binary", "FEMTO"),
-    "mfpt": ("mfpt_48k8.toml", {}, "mfpt", {}, {}, "location", "MFPT"),
+    "mfpt": ("mfpt_48k8.toml", {}, "mfpt", {}, {"window": 16384}, "location", "MFPT"),
     "general": ("rig_25k6.toml", {"rig": "femto", "window_length": 2560, "rpm": "1400:1900"},
                 "femto", {}, {"window": 2560}, "binary", "FEMTO"),
 }

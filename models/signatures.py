@@ -54,25 +54,28 @@ def recording_spectra(ds: CorpusDataset, hop: int | None = None, segment_s: floa
     for k in ds.indices:
         src = ds.meta["source_file"][k] if "source_file" in ds.meta else ds.meta["run_id"][k]
         pieces[(ds.meta["run_id"][k], src)].append((int(ds.meta["window_index"][k]), int(k)))
-    sums: dict = {}
+    signals: dict = defaultdict(list)
+    counts: dict = defaultdict(int)
+    metas: dict = {}
     for (run, _), items in pieces.items():
         items.sort()
-        meta = ds.row_meta(items[0][1])
-        fs = float(meta["fs_hz"])
-        for signal in _continuous(ds, items, hop, length):
-            n_seg = min(len(signal), max(length, round(segment_s * fs)))
-            for s0 in range(0, len(signal) - n_seg + 1, n_seg):
-                x = prewhiten(signal[s0:s0 + n_seg], fs, SMOOTH_HZ)
-                f, a = envelope_spectrum(x, fs, (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
-                if run not in sums:
-                    sums[run] = {"f": f, "a": np.zeros_like(a), "n": 0, "meta": meta, "windows": 0}
-                entry = sums[run]
-                if len(a) != len(entry["a"]):
-                    continue  # a shorter tail segment of another source: other bins
-                entry["a"] += a
-                entry["n"] += 1
-        sums[run]["windows"] += len(items)
-    return {r: (e["f"], e["a"] / max(e["n"], 1), e["meta"], e["windows"]) for r, e in sums.items()}
+        metas.setdefault(run, ds.row_meta(items[0][1]))
+        signals[run].extend(_continuous(ds, items, hop, length))
+        counts[run] += len(items)
+    out = {}
+    for run, sigs in signals.items():
+        fs = float(metas[run]["fs_hz"])
+        # one segment length per recording (same bins): segment_s, or its longest piece
+        n_seg = min(max(length, round(segment_s * fs)), max(len(x) for x in sigs))
+        total, n = None, 0
+        for x in sigs:
+            for s0 in range(0, len(x) - n_seg + 1, n_seg):
+                f, a = envelope_spectrum(prewhiten(x[s0:s0 + n_seg], fs, SMOOTH_HZ), fs,
+                                         (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
+                total = a if total is None else total + a
+                n += 1
+        out[run] = (f, total / n, metas[run], counts[run])
+    return out
 
 
 def _continuous(ds: CorpusDataset, items, hop: int, length: int):
