@@ -89,7 +89,9 @@ def _parser() -> argparse.ArgumentParser:
     t = sub.add_parser("train", help="train a diagnoser on a synthetic corpus")
     t.add_argument("corpus", help="synthetic corpus directory")
     t.add_argument("--out", required=True, help="run directory (model.pt, config.json, curves, log)")
-    t.add_argument("--input", choices=("time", "order_envelope"), default="time")
+    t.add_argument("--input", choices=("time", "order_envelope"), default="order_envelope",
+                   help="order_envelope (default: speed- and rate-independent, the input that "
+                        "transfers to real rigs) or time (windows at the corpus rate)")
     t.add_argument("--labels", default="location", help="label mapping: full, location, binary or a=b,c=d")
     t.add_argument("--channel", help="channel to train on (default: the corpus's first)")
     t.add_argument("--epochs", type=_positive_int, default=15)
@@ -211,6 +213,7 @@ def _report_text(r: dict) -> str:
              f"over {r['per_recording']['recordings']} recordings")]
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
+    lines += [f"  warning: {w}" for w in r.get("warnings", [])]
     for lab, u in r["unpredictable_labels"].items():
         lines.append(f"  not predictable by this model: {lab} ({u['windows']} windows), predicted as {u['predicted_as']}")
     return "\n".join(lines)
@@ -240,9 +243,13 @@ def _quickstart(args) -> int:
     if args.real:
         real = Path(args.real)
         if real.suffix == ".toml":
-            from rotorfault.datasets.importers import import_rig
+            from rotorfault.datasets.importers import import_rig, read_rig_manifest
 
-            import_rig(real, work / "real", overwrite=True)
+            # windows of the training duration at the rig's own rate: the order envelope's
+            # line width depends on the window's duration, so both sides must match
+            seconds = int(config["window"]["length"]) / float(config["measurement"]["fs_hz"])
+            recs, _ = read_rig_manifest(real)
+            import_rig(real, work / "real", window=max(16, round(seconds * recs[0].fs_hz)), overwrite=True)
             real = work / "real"
         print(_report_text(evaluate(work / "run", real, work / "report_real.json")))
     return 0

@@ -21,6 +21,10 @@ from rotorfault.datasets.labels import get_mapping
 from .metrics import confusion_matrix, summary
 from .train import load_model, predict, prepare_inputs
 
+# order-envelope lines are as wide as 1 / window duration: data windows more than this
+# factor shorter or longer than the training windows get a warning in the report
+WINDOW_RATIO = 1.5
+
 
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
              channel: str | None = None) -> dict:
@@ -32,6 +36,14 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
         raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
                          f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
+    warnings = []
+    if cfg["input"] == "order_envelope":
+        ratio = (float(ds.manifest["window_length"]) / fs) / (float(cfg["window_length"]) / float(cfg["fs_hz"]))
+        if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
+            warnings.append(
+                f"windows of {data} last {ratio:.2f} x the training windows; envelope lines are "
+                f"{'broader' if ratio < 1 else 'sharper'} than the model has seen: re-import with "
+                f"--window {round(float(cfg['window_length']) / float(cfg['fs_hz']) * fs)}")
     X = prepare_inputs(ds, cfg["input"], cfg["transform"])
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
@@ -42,7 +54,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     y = np.array([lookup.get(t, -1) for t in true])
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
-              "label_mapping": cfg["labels"], "windows": int(len(ds)), "windows_scored": int(known.sum())}
+              "label_mapping": cfg["labels"], "windows": int(len(ds)), "windows_scored": int(known.sum()),
+              "warnings": warnings}
     cm = confusion_matrix(y[known], pred[known], len(classes))
     report.update(summary(cm, classes))
     report["unpredictable_labels"] = {

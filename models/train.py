@@ -47,7 +47,7 @@ def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = 
     return out
 
 
-def train(corpus: str | Path, out: str | Path, input_kind: str = "time", labels: str = "location",
+def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope", labels: str = "location",
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
           log=print) -> dict:

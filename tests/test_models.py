@@ -108,3 +108,10 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     train(trained / "train", tmp_path / "run", input_kind="order_envelope", labels="full", epochs=1, log=said.append)
     warning = [m for m in said if m.startswith("warning: windows span")]
     assert len(warning) == 1 and "use windows of >= 8 revolutions" in warning[0]
+    # evaluated on windows 4 x shorter (lines 4 x broader): the report says so, and how to fix it
+    short = apply_cli_overrides(load_toml(SMALL), seed=5, windows=30, window_length=512)
+    generate(plan_corpus(short), tmp_path / "short", workers=1, progress=False)
+    r = evaluate(tmp_path / "run", tmp_path / "short")
+    assert len(r["warnings"]) == 1 and "0.25 x the training windows" in r["warnings"][0]
+    assert "--window 2048" in r["warnings"][0]
+    assert evaluate(tmp_path / "run", trained / "test")["warnings"] == []
