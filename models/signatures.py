@@ -4,7 +4,8 @@ Before blaming a diagnoser (or the simulator) for a miss, check that the recordi
 carries the signature of its label at all. This reads each recording the way an
 analyst reads an envelope spectrum (Randall & Antoni 2011; the CWRU benchmark of Smith
 & Randall 2015): the pre-whitened, band-passed signal's envelope spectrum, averaged
-over the recording's windows, and the prominence of the lines at each fault's
+over 1 s segments of the recording (its windows joined back), and the prominence of
+the lines at each fault's
 characteristic frequency and its first harmonics (BPFO: outer race, BPFI: inner race,
 BSF: ball; a ball spot strikes both races, so its lines sit at multiples of BSF).
 
@@ -12,6 +13,8 @@ The verdict is the fault with the most prominent line series, or ``normal`` when
 line reaches ``threshold`` times its neighbourhood. Training-free and label-blind (the
 labels are compared afterwards), so it is also a classical baseline beside the CNN.
 Where it disagrees with the label, the signature a model reads is not in the data.
+A compound label (``inner+outer``) is read as its most prominent part, so it always
+differs; a label of unknown kind (``fault``) is compared under the ``binary`` mapping.
 """
 
 from __future__ import annotations
@@ -171,6 +174,7 @@ def _balanced(s: dict, present: list[str]) -> float:
 
 
 def markdown(report: dict) -> str:
+    """The report as a headline and one Markdown table row per recording."""
     lines = [(f"{report['data']} ({report['recordings']} recordings, channel {report['channel']}, "
              f"threshold {report['threshold']:g}): verdict balanced accuracy "
              f"{report['recording_balanced_accuracy']:.3f} over recordings, "
