@@ -14,7 +14,7 @@ line reaches ``threshold`` times its neighbourhood. Training-free and label-blin
 labels are compared afterwards), so it is also a classical baseline beside the CNN.
 Where it disagrees with the label, the signature a model reads is not in the data.
 A compound label (``inner+outer``) is read as its most prominent part, so it always
-differs; a label of unknown kind (``fault``) is compared under the ``binary`` mapping.
+differs; a label of unknown kind (``fault``) needs ``labels="binary"`` to be compared.
 """
 
 from __future__ import annotations
