@@ -213,6 +213,8 @@ def _report_text(r: dict) -> str:
              f"over {r['per_recording']['recordings']} recordings")]
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
+    if r.get("reframed_to_samples"):
+        lines.append(f"  windows re-cut to {r['reframed_to_samples']} samples, the training windows' duration")
     lines += [f"  warning: {w}" for w in r.get("warnings", [])]
     for lab, u in r["unpredictable_labels"].items():
         lines.append(f"  not predictable by this model: {lab} ({u['windows']} windows), predicted as {u['predicted_as']}")
@@ -243,13 +245,9 @@ def _quickstart(args) -> int:
     if args.real:
         real = Path(args.real)
         if real.suffix == ".toml":
-            from rotorfault.datasets.importers import import_rig, read_rig_manifest
+            from rotorfault.datasets.importers import import_rig
 
-            # windows of the training duration at the rig's own rate: the order envelope's
-            # line width depends on the window's duration, so both sides must match
-            seconds = int(config["window"]["length"]) / float(config["measurement"]["fs_hz"])
-            recs, _ = read_rig_manifest(real)
-            import_rig(real, work / "real", window=max(16, round(seconds * recs[0].fs_hz)), overwrite=True)
+            import_rig(real, work / "real", overwrite=True)  # evaluate re-cuts to the training duration
             real = work / "real"
         print(_report_text(evaluate(work / "run", real, work / "report_real.json")))
     return 0

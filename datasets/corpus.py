@@ -103,6 +103,31 @@ class CorpusDataset(Dataset):
         """Split groups per window: ``group`` for real data, ``run_id`` for synthetic."""
         return np.asarray(self.meta["group"] if "group" in self.meta else self.meta["run_id"])
 
+    def pieces(self) -> list[tuple[list[int], np.ndarray]]:
+        """The continuous signals behind the selected windows: per recording (``run_id``)
+        and source file, runs of consecutive ``window_index`` joined back (the first
+        ``hop`` samples of each window, the whole last one) when the corpus hop tiles the
+        signal (hop <= window length), else each window alone. Returns
+        ``[(window positions, signal[channels, samples])]`` in corpus order."""
+        length = int(self.manifest["window_length"])
+        hop = int(self.manifest.get("hop") or length)
+        groups: dict = {}
+        for k in self.indices:
+            src = self.meta["source_file"][k] if "source_file" in self.meta else None
+            groups.setdefault((self.meta["run_id"][k], src), []).append((int(self.meta["window_index"][k]), int(k)))
+        out = []
+        for items in groups.values():
+            items.sort()
+            start = 0
+            for j in range(1, len(items) + 1):
+                if j < len(items) and hop <= length and items[j][0] == items[j - 1][0] + 1:
+                    continue
+                ks = [k for _, k in items[start:j]]
+                parts = [self.window(k)[:, :hop] for k in ks[:-1]] + [self.window(ks[-1])]
+                out.append((ks, np.concatenate(parts, axis=1)))
+                start = j
+        return out
+
     def subset(self, indices) -> "CorpusDataset":
         """The same dataset restricted to ``indices`` (positions in the full corpus)."""
         new = object.__new__(CorpusDataset)

@@ -19,10 +19,11 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 
 from .metrics import confusion_matrix, summary
-from .train import load_model, predict, prepare_inputs
+from .train import load_model, predict, transform_windows
 
 # order-envelope lines are as wide as 1 / window duration: data windows more than this
-# factor shorter or longer than the training windows get a warning in the report
+# factor shorter or longer than the training windows are re-cut to the training duration
+# (from the continuous signal behind them), or, where they cannot be, get a warning
 WINDOW_RATIO = 1.5
 
 
@@ -36,39 +37,65 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
         raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
                          f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
-    warnings = []
+    warnings, reframed = [], None
+    windows = [(ds.window(k), ds.row_meta(int(k))) for k in ds.indices]
+    stored, runs = ds.stored_labels, ds.meta["run_id"]
     if cfg["input"] == "order_envelope":
-        ratio = (float(ds.manifest["window_length"]) / fs) / (float(cfg["window_length"]) / float(cfg["fs_hz"]))
+        train_s = float(cfg["window_length"]) / float(cfg["fs_hz"])
+        ratio = float(ds.manifest["window_length"]) / fs / train_s
         if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
-            warnings.append(
-                f"windows of {data} last {ratio:.2f} x the training windows; envelope lines are "
-                f"{'broader' if ratio < 1 else 'sharper'} than the model has seen: re-import with "
-                f"--window {round(float(cfg['window_length']) / float(cfg['fs_hz']) * fs)}")
-    X = prepare_inputs(ds, cfg["input"], cfg["transform"])
+            target = round(train_s * fs)
+            cut = _reframe(ds, target)
+            if cut is None:
+                warnings.append(
+                    f"windows of {data} last {ratio:.2f} x the training windows and are not contiguous "
+                    f"enough to re-cut; envelope lines are {'broader' if ratio < 1 else 'sharper'} than "
+                    f"the model has seen: re-import with --window {target}")
+            else:
+                windows, stored, runs = cut
+                reframed = target
+    X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
-    true = np.array([mapping(x) for x in ds.stored_labels])
+    true = np.array([mapping(x) for x in stored])
     lookup = {c: i for i, c in enumerate(classes)}
     known = np.array([t in lookup for t in true])
     y = np.array([lookup.get(t, -1) for t in true])
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
-              "label_mapping": cfg["labels"], "windows": int(len(ds)), "windows_scored": int(known.sum()),
-              "warnings": warnings}
+              "label_mapping": cfg["labels"], "windows": len(windows), "windows_scored": int(known.sum()),
+              "reframed_to_samples": reframed, "warnings": warnings}
     cm = confusion_matrix(y[known], pred[known], len(classes))
     report.update(summary(cm, classes))
     report["unpredictable_labels"] = {
         lab: {"windows": int(np.sum(true == lab)),
               "predicted_as": dict(Counter(classes[p] for p in pred[true == lab]))}
         for lab in sorted(set(true[~known]))}
-    report["per_recording"] = _majority_vote(ds.meta["run_id"], y, pred, known, classes)
+    report["per_recording"] = _majority_vote(runs, y, pred, known, classes)
     if out is not None:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(report, indent=2) + "\n")
         _plot_confusion(cm, classes, out.with_suffix(".png"))
     return report
+
+
+def _reframe(ds: CorpusDataset, length: int):
+    """Windows of ``length`` samples (no overlap) cut from the continuous signals behind
+    the windows of ``ds``, as ``(windows [(signal, meta)], stored labels, run ids)``;
+    None when some recording's signal is shorter than ``length`` (e.g. snapshots)."""
+    pieces = ds.pieces()
+    if any(x.shape[1] < length for _, x in pieces):
+        return None
+    windows, labels, runs = [], [], []
+    for ks, x in pieces:
+        meta = ds.row_meta(ks[0])
+        for s0 in range(0, x.shape[1] - length + 1, length):
+            windows.append((x[:, s0:s0 + length], meta))
+            labels.append(ds.stored_labels[ks[0]])
+            runs.append(ds.meta["run_id"][ks[0]])
+    return windows, np.array(labels, dtype=object), np.array(runs, dtype=object)
 
 
 def _majority_vote(groups, y, pred, known, classes) -> dict:

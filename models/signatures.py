@@ -41,61 +41,34 @@ SEGMENT_S = 1.0  # spectrum segments of 1 s: 1 Hz lines
 SLIP = 0.02  # real lines sit up to ~2 % off the kinematic frequency (rolling-element slip)
 
 
-def recording_spectra(ds: CorpusDataset, hop: int | None = None, segment_s: float = SEGMENT_S) -> dict:
+def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S) -> dict:
     """Per recording (``run_id``): the mean linear envelope spectrum of its segments.
 
-    Consecutive windows of one source (``source_file`` for real data, the run itself for
-    synthetic) are joined back into the continuous signal when the corpus ``hop`` lets
-    them tile it (hop <= window length), and cut into segments of ``segment_s`` seconds,
-    so that the resolution (1 / segment_s Hz) separates fault lines from shaft harmonics
-    even where a window is short (4096 samples at 48 kHz: 11.7 Hz bins). Otherwise each
-    window is one segment. Returns ``{run_id: (f Hz, amplitude, meta, windows)}``.
+    The windows are joined back into their continuous signals (``CorpusDataset.pieces``)
+    and cut into segments of ``segment_s`` seconds, so that the resolution (1 / segment_s
+    Hz) separates fault lines from shaft harmonics even where a window is short (4096
+    samples at 48 kHz: 11.7 Hz bins); a piece shorter than that (a snapshot) is one
+    segment. Returns ``{run_id: (f Hz, amplitude, meta, windows)}``.
     """
     length = int(ds.manifest["window_length"])
-    hop = int(ds.manifest.get("hop") or length) if hop is None else hop
-    pieces: dict = defaultdict(list)
-    for k in ds.indices:
-        src = ds.meta["source_file"][k] if "source_file" in ds.meta else ds.meta["run_id"][k]
-        pieces[(ds.meta["run_id"][k], src)].append((int(ds.meta["window_index"][k]), int(k)))
-    signals: dict = defaultdict(list)
-    counts: dict = defaultdict(int)
-    metas: dict = {}
-    for (run, _), items in pieces.items():
-        items.sort()
-        metas.setdefault(run, ds.row_meta(items[0][1]))
-        signals[run].extend(_continuous(ds, items, hop, length))
-        counts[run] += len(items)
+    by_run: dict = defaultdict(list)
+    for ks, x in ds.pieces():
+        by_run[ds.meta["run_id"][ks[0]]].append((ks, x[0].astype(np.float64)))
     out = {}
-    for run, sigs in signals.items():
-        fs = float(metas[run]["fs_hz"])
+    for run, pieces in by_run.items():
+        meta = ds.row_meta(pieces[0][0][0])
+        fs = float(meta["fs_hz"])
         # one segment length per recording (same bins): segment_s, or its longest piece
-        n_seg = min(max(length, round(segment_s * fs)), max(len(x) for x in sigs))
+        n_seg = min(max(length, round(segment_s * fs)), max(len(x) for _, x in pieces))
         total, n = None, 0
-        for x in sigs:
+        for _, x in pieces:
             for s0 in range(0, len(x) - n_seg + 1, n_seg):
                 f, a = envelope_spectrum(prewhiten(x[s0:s0 + n_seg], fs, SMOOTH_HZ), fs,
                                          (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
                 total = a if total is None else total + a
                 n += 1
-        out[run] = (f, total / n, metas[run], counts[run])
+        out[run] = (f, total / n, meta, sum(len(ks) for ks, _ in pieces))
     return out
-
-
-def _continuous(ds: CorpusDataset, items, hop: int, length: int):
-    """The continuous signals behind windows ``items`` [(window_index, position)] of one
-    source: runs of consecutive indices joined (first ``hop`` samples of each, the whole
-    last one) when hop <= length, else each window alone."""
-    if hop > length:
-        for _, k in items:
-            yield np.asarray(ds.window(k)[0], dtype=np.float64)
-        return
-    start = 0
-    for j in range(1, len(items) + 1):
-        if j == len(items) or items[j][0] != items[j - 1][0] + 1:
-            run = items[start:j]
-            parts = [ds.window(k)[0][:hop] for _, k in run[:-1]] + [ds.window(run[-1][1])[0]]
-            yield np.concatenate(parts).astype(np.float64)
-            start = j
 
 
 def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:

@@ -37,12 +37,18 @@ ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved 
 def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None) -> np.ndarray:
     """All windows of ``ds`` through the input transform (the kind's defaults, or the
     parameters saved with a model): (n, channels, length) float32."""
+    return transform_windows(((ds.window(k), ds.row_meta(int(k))) for k in ds.indices), len(ds.indices),
+                             input_kind, transform)
+
+
+def transform_windows(windows, n: int, input_kind: str, transform: dict | None = None) -> np.ndarray:
+    """``n`` pairs ``(signal[channels, length], meta)`` through the input transform."""
     tr = make_transform(input_kind, transform)
     out = None
-    for j, k in enumerate(ds.indices):
-        x = tr(ds.window(k), ds.row_meta(int(k)))
+    for j, (w, meta) in enumerate(windows):
+        x = tr(w, meta)
         if out is None:
-            out = np.empty((len(ds.indices),) + x.shape, dtype=np.float32)
+            out = np.empty((n,) + x.shape, dtype=np.float32)
         out[j] = x
     return out
 

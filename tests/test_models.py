@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rotorfault.datasets.importers import import_rig
 from rotorfault.generator.config import load_toml
 from rotorfault.generator.corpus import generate
 from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
@@ -113,5 +114,15 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     generate(plan_corpus(short), tmp_path / "short", workers=1, progress=False)
     r = evaluate(tmp_path / "run", tmp_path / "short")
     assert len(r["warnings"]) == 1 and "0.25 x the training windows" in r["warnings"][0]
-    assert "--window 2048" in r["warnings"][0]
+    assert "--window 2048" in r["warnings"][0] and r["reframed_to_samples"] is None
     assert evaluate(tmp_path / "run", trained / "test")["warnings"] == []
+    # contiguous short windows (a recording imported with --window 512) are joined back and
+    # re-cut to the training duration instead: 12 s at 12 kHz -> 70 windows of 2048
+    np.save(tmp_path / "rec.npy", np.random.default_rng(0).standard_normal(144000))
+    (tmp_path / "m.toml").write_text(f'[defaults]\nroot = "{tmp_path}"\nformat = "npy"\nfs_hz = 12000\n'
+                                     'bearing = "cwru_6205"\n[[recording]]\npath = "rec.npy"\n'
+                                     'label = "normal"\nrpm = 1750\n')
+    import_rig(tmp_path / "m.toml", tmp_path / "real", window=512)
+    r = evaluate(tmp_path / "run", tmp_path / "real")
+    assert r["reframed_to_samples"] == 2048 and r["windows"] == 144000 // 2048 and r["warnings"] == []
+    assert r["per_recording"]["recordings"] == 1
