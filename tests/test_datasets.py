@@ -183,6 +183,17 @@ def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
     withmeta = CorpusDataset(out, with_meta=True, transform=OrderEnvelope(n_orders=256))
     x, y, meta = withmeta[0]
     assert x.shape == (2, 256) and meta["origin"] == "synthetic"
+    # pieces: the overlapping windows of each run (hop 512 of 1024) joined back into the
+    # run's signal, which contains every window at its offset
+    pieces = mem.pieces()
+    assert len(pieces) == len(set(mem.meta["run_id"])) and sum(len(ks) for ks, _ in pieces) == 24
+    for ks, sig in pieces:
+        assert sig.shape == (1, 512 * (len(ks) - 1) + 1024)
+        for j, k in enumerate(ks):
+            np.testing.assert_array_equal(sig[:, 512 * j:512 * j + 1024], mem.window(k))
+    # windows of one run that are not consecutive stay apart
+    gap = mem.subset([k for k in range(24) if mem.meta["window_index"][k] != 1])
+    assert all(len(ks) == 1 for ks, _ in gap.pieces())
 
 
 def test_order_envelope_puts_a_defect_line_at_its_order():
