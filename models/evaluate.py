@@ -19,7 +19,7 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 
 from .metrics import confusion_matrix, summary
-from .train import load_model, predict, transform_windows
+from .train import load_model, predict, prepare_inputs, transform_windows
 
 # order-envelope lines are as wide as 1 / window duration: data windows more than this
 # factor shorter or longer than the training windows are re-cut to the training duration
@@ -37,9 +37,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
         raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
                          f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
-    warnings, reframed = [], None
-    windows = [(ds.window(k), ds.row_meta(int(k))) for k in ds.indices]
-    stored, runs = ds.stored_labels, ds.meta["run_id"]
+    warnings, cut, reframed = [], None, None
     if cfg["input"] == "order_envelope":
         train_s = float(cfg["window_length"]) / float(cfg["fs_hz"])
         ratio = float(ds.manifest["window_length"]) / fs / train_s
@@ -52,9 +50,13 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
                     f"enough to re-cut; envelope lines are {'broader' if ratio < 1 else 'sharper'} than "
                     f"the model has seen: re-import with --window {target}")
             else:
-                windows, stored, runs = cut
                 reframed = target
-    X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
+    if cut is None:
+        X = prepare_inputs(ds, cfg["input"], cfg["transform"])
+        stored, runs = ds.stored_labels, ds.meta["run_id"]
+    else:
+        windows, stored, runs = cut
+        X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
@@ -64,7 +66,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     y = np.array([lookup.get(t, -1) for t in true])
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
-              "label_mapping": cfg["labels"], "windows": len(windows), "windows_scored": int(known.sum()),
+              "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
               "reframed_to_samples": reframed, "warnings": warnings}
     cm = confusion_matrix(y[known], pred[known], len(classes))
     report.update(summary(cm, classes))
