@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+import traceback
 from pathlib import Path
 
 from rotorfault import __version__
@@ -16,19 +18,41 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    debug = args.debug or os.environ.get("ROTORFAULT_DEBUG", "") not in ("", "0")
     try:
         return args.func(args) or 0
-    except (ValueError, FileNotFoundError) as exc:  # ConfigError, SimulationDiverged and bad input
-        print(f"rotorfault {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt as exc:  # GenerationInterrupted carries how to continue
+        print(f"rotorfault {args.command}: {exc or 'interrupted'}", file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        return 130
+    except (ValueError, FileNotFoundError) as exc:  # ConfigError, OutputError, integrity and bad input
+        return _fail(args, exc, 2, debug)
+    except OSError as exc:  # disk full, read-only, not a directory, permission
+        return _fail(args, exc, 1, debug)
     except RuntimeError as exc:
-        print(f"rotorfault {args.command}: error: {exc}", file=sys.stderr)
-        return 1
+        return _fail(args, exc, 1, debug)
+
+
+def _fail(args, exc: BaseException, code: int, debug: bool) -> int:
+    """One line naming the problem (and the path, for operating-system errors)."""
+    if isinstance(exc, OSError) and exc.strerror:
+        where = f"{exc.filename}: " if exc.filename else ""
+        text = f"{where}{exc.strerror}"
+    else:
+        text = str(exc) or type(exc).__name__
+    print(f"rotorfault {args.command}: error: {text}" + ("" if debug else "  (--debug shows the traceback)"
+          if isinstance(exc, OSError) else ""), file=sys.stderr)
+    if debug:
+        traceback.print_exc()
+    return code
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rotorfault", description=__doc__)
     p.add_argument("--version", action="version", version=f"rotorfault {__version__}")
+    p.add_argument("--debug", action="store_true",
+                   help="show the full traceback on errors (also: ROTORFAULT_DEBUG=1)")
     sub = p.add_subparsers(dest="command")
 
     s = sub.add_parser("simulate", help="simulate one record and write one Parquet row")
@@ -62,6 +86,7 @@ def _parser() -> argparse.ArgumentParser:
 
     i = sub.add_parser("info", help="summarise a corpus directory")
     i.add_argument("corpus")
+    i.add_argument("--no-verify", action="store_true", help="skip checking the shards' sha256")
     i.set_defaults(func=_info)
 
     pl = sub.add_parser("plot", help="per class: waveform, spectrum and envelope spectrum (PNG)")
@@ -97,6 +122,8 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--epochs", type=_positive_int, default=15)
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
+    t.add_argument("--no-verify", action="store_true",
+                   help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)
 
     e = sub.add_parser("evaluate", help="evaluate a trained diagnoser on a corpus (synthetic or real)")
@@ -104,6 +131,8 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("data", help="corpus directory (generate or import-rig)")
     e.add_argument("--out", help="REPORT.json (a confusion-matrix PNG is written beside it)")
     e.add_argument("--channel", help="channel of DATA to use (default: the model's, else the first)")
+    e.add_argument("--no-verify", action="store_true",
+                   help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     e.set_defaults(func=_evaluate)
 
     q = sub.add_parser("quickstart", help="generate a small corpus, train, evaluate (the main job, end to end)")
@@ -139,11 +168,15 @@ def _simulate(args) -> int:
     from rotorfault.generator.simulate import parameter_columns, simulate
     from rotorfault.generator.storage import record_table, write_atomic
 
+    from rotorfault.generator.output import file_is_ours
+
     out = Path(args.out)
     if out.suffix != ".parquet":
         raise ValueError(f"--out must be a .parquet file, got {out}")
     if not out.parent.is_dir():
         raise ValueError(f"--out folder does not exist: {out.parent}")
+    if not file_is_ours(out, _is_record):
+        raise ValueError(f"--out {out} exists and is not a rotorfault record; refusing to replace it")
     overrides = list(args.set)
     if args.duration is not None:
         overrides.append(f"measurement.duration_s={args.duration}")
@@ -160,6 +193,13 @@ def _simulate(args) -> int:
     print(f"{out}: label={scalars['label']} {n} samples at {record.fs:g} Hz, "
           f"{len(record.channels)} channels, {wall:.1f} s wall")
     return 0
+
+
+def _is_record(path: Path) -> bool:
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(path).metadata or {}
+    return b"rotorfault.schema_version" in meta
 
 
 def _positive_int(text: str) -> int:
@@ -183,6 +223,8 @@ def _generate(args) -> int:
                                  fs=args.fs, classes=args.classes, windows=args.windows,
                                  window_length=args.window_length, seed=args.seed)
     plan = plan_corpus(config, Path(args.config).parent)  # validates everything before any output
+    for w in plan.warnings:
+        print(f"rotorfault generate: warning: {w}", file=sys.stderr)
     summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
                        overwrite=args.overwrite, progress=not args.no_progress, backend=args.backend,
                        scheduler=args.scheduler)
@@ -194,14 +236,14 @@ def _train(args) -> int:
     from rotorfault.models.train import train
 
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
-          epochs=args.epochs, seed=args.seed, val_corpus=args.val)
+          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify)
     return 0
 
 
 def _evaluate(args) -> int:
     from rotorfault.models.evaluate import evaluate
 
-    r = evaluate(args.run, args.data, args.out, channel=args.channel)
+    r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify)
     print(_report_text(r))
     return 0
 
@@ -301,7 +343,7 @@ def _make_manifest(args) -> int:
 def _info(args) -> int:
     from rotorfault.generator.inspect import corpus_info
 
-    print(corpus_info(args.corpus))
+    print(corpus_info(args.corpus, verify=not args.no_verify))
     return 0
 
 

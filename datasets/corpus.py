@@ -18,7 +18,7 @@ import pyarrow.parquet as pq
 import torch
 from torch.utils.data import Dataset
 
-from rotorfault.generator.storage import read_manifest
+from rotorfault.generator.storage import CorpusIntegrityError, decoding, read_manifest, verify_shards
 
 from .labels import get_mapping
 
@@ -36,28 +36,35 @@ class CorpusDataset(Dataset):
     transform : callable ``(x, meta) -> x`` (see ``transforms.py``)
     with_meta : also return the row's scalar metadata as a dict
     indices : restrict to these window indices (e.g. one side of a split)
+    in_memory : decode the selected channels once (fast training) instead of lazily
+    verify : check every shard's sha256 against the manifest when the corpus is opened (one
+        sequential read of the shards; ``False`` for users who accept the risk of silent corruption)
     """
 
     def __init__(self, root: str | Path, channels: list[str] | None = None, labels: str = "full",
                  classes: list[str] | None = None, transform: Callable | None = None,
-                 with_meta: bool = False, indices=None, in_memory: bool = False):
+                 with_meta: bool = False, indices=None, in_memory: bool = False, verify: bool = True):
         self.root = Path(root)
         self.manifest = read_manifest(self.root)
         self.files = [self.root / s["file"] for s in self.manifest["shards"]]
         for f in self.files:
             if not f.is_file():
-                raise ValueError(f"{self.root}: shard {f.name} listed in the manifest is missing")
+                raise CorpusIntegrityError(f"{self.root}: shard {f.name} listed in the manifest is missing")
+        if verify:
+            verify_shards(self.root, self.manifest)
         available = list(self.manifest["channels"])
         self.channels = list(channels or available)
         for ch in self.channels:
             if ch not in available:
                 raise ValueError(f"{self.root}: no channel {ch!r} (has {', '.join(available)})")
-        schema = pq.read_schema(self.files[0])
+        with decoding(self.files[0]):
+            schema = pq.read_schema(self.files[0])
         self.scalar_columns = [n for n in schema.names if n not in available]
         tables, loc = [], []
         for fi, f in enumerate(self.files):
-            pf = pq.ParquetFile(f)
-            t = pf.read(columns=self.scalar_columns)
+            with decoding(f):
+                pf = pq.ParquetFile(f)
+                t = pf.read(columns=self.scalar_columns)
             tables.append(t)
             for rg in range(pf.num_row_groups):
                 n = pf.metadata.row_group(rg).num_rows
@@ -149,10 +156,11 @@ class CorpusDataset(Dataset):
         if key in self._cache:
             self._cache.move_to_end(key)
             return self._cache[key]
-        pf = self._handles.get(fi)
-        if pf is None:
-            pf = self._handles[fi] = pq.ParquetFile(self.files[fi])
-        t = pf.read_row_group(rg, columns=self.channels)
+        with decoding(self.files[fi]):
+            pf = self._handles.get(fi)
+            if pf is None:
+                pf = self._handles[fi] = pq.ParquetFile(self.files[fi])
+            t = pf.read_row_group(rg, columns=self.channels)
         block = np.stack([_fixed_list_to_numpy(t.column(ch)) for ch in self.channels])
         self._cache[key] = block
         if len(self._cache) > 4:
@@ -162,7 +170,8 @@ class CorpusDataset(Dataset):
     def _load_all(self) -> np.ndarray:
         parts = []
         for f in self.files:
-            t = pq.read_table(f, columns=self.channels)
+            with decoding(f):
+                t = pq.read_table(f, columns=self.channels)
             parts.append(np.stack([_fixed_list_to_numpy(t.column(ch)) for ch in self.channels], axis=1))
         return np.concatenate(parts)
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-import shutil
 import tomllib
 from dataclasses import dataclass
 from fractions import Fraction
@@ -24,11 +23,12 @@ import pyarrow.parquet as pq
 import scipy.io
 import scipy.signal
 
-from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, resolve_rig
+from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, reject_non_finite, resolve_rig
+from rotorfault.generator.output import OutputError, folder_state, output_lock, staged_folder
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
-from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, sha256_file,
+from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, corpus_owned, sha256_file,
                                           shard_name, window_table, write_atomic, write_json_atomic)
 
 FORMATS = ("mat", "csv", "npy", "parquet")
@@ -68,6 +68,12 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not a text (TOML) file") from None
+    try:
+        reject_non_finite(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     unknown = set(data) - {"defaults", "recording"}
     if unknown:
         raise ConfigError(f"{path}: unknown top-level key {sorted(unknown)[0]} (accepted: defaults, recording)")
@@ -87,9 +93,11 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         e = {**defaults, **r}
         if "path" not in e:
             raise ConfigError(f"{where}: missing key path")
-        root = Path(os.path.expandvars(str(e["root"]))) if "root" in e else path.parent
-        if not root.is_absolute():
-            root = path.parent / root
+        root = path.parent
+        if "root" in e:  # relative to the manifest's folder
+            root = Path(os.path.expandvars(str(e["root"])))
+            if not root.is_absolute():
+                root = path.parent / root
         file = root / e["path"]
         fmt = e.get("format") or _format_from_suffix(file, where)
         if fmt not in FORMATS:
@@ -97,8 +105,8 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         label = _check_label(e.get("label"), where)
         for key in ("fs_hz", "rpm"):
             v = e.get(key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-                raise ConfigError(f"{where}: {key} must be a number > 0, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < float("inf"):
+                raise ConfigError(f"{where}: {key} must be a finite number > 0, got {v!r}")
         load = e.get("load_n", float("nan"))
         if isinstance(load, bool) or not isinstance(load, (int, float)):
             raise ConfigError(f"{where}: load_n must be a number, got {load!r}")
@@ -160,11 +168,18 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     hop = hop or window
     if window < 16 or hop < 1:
         raise ValueError(f"--window must be >= 16 and --hop >= 1, got {window}, {hop}")
-    if fs is not None and not fs > 0:
-        raise ValueError(f"--fs must be > 0, got {fs}")
+    if fs is not None and not 0 < fs < float("inf"):
+        raise ValueError(f"fs must be a finite rate > 0 Hz, got {fs}")
     out = Path(out_dir)
-    if out.exists() and any(out.iterdir()) and not overwrite:
-        raise ValueError(f"--out {out} is not empty (use --overwrite to replace it)")
+    with output_lock(out):
+        state = folder_state(out, corpus_owned, "corpus")
+        if state == "ours" and not overwrite:
+            raise OutputError(f"{out} holds a corpus already (use --overwrite to replace it)")
+        old = corpus_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours" else None
+        return _import(recs, raw, manifest, out, fs, window, hop, units, old)
+
+
+def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old) -> dict:
     groups = _groups(recs)
     # pass 1: read and check everything before writing anything
     plans = []
@@ -175,11 +190,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
             raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "
                              f"window ({window})" + (" even after stitching its group" if len(members) > 1 else ""))
         plans.append((gname, members, n))
-    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
-    try:
+    with staged_folder(out, old) as tmp:  # the old corpus (ours) is replaced only when this one is complete
         shards, buf, labels = [], [], {}
         for gname, members, n in plans:
             x, rate = _load_group(members, fs)
@@ -198,12 +209,6 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                               sum(s["rows"] for s in shards), len(plans), window, hop, _rate_of(plans, fs),
                               [recs[0].channel], units, labels, shards)
         write_json_atomic(man, tmp / MANIFEST)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
     return man
 
 

@@ -30,6 +30,20 @@ class ConfigError(ValueError):
     """A config value is missing, unknown, mistyped or out of range."""
 
 
+def reject_non_finite(data: Any, where: str = "") -> Any:
+    """Refuse NaN and infinity anywhere in a config (TOML accepts ``nan``/``inf`` literals),
+    naming the dotted key; returns ``data`` unchanged."""
+    if isinstance(data, float) and not math.isfinite(data):
+        raise ConfigError(f"{where or 'value'} = {data!r}: NaN and infinity are not accepted")
+    if isinstance(data, dict):
+        for k, v in data.items():
+            reject_non_finite(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            reject_non_finite(v, f"{where}[{i}]")
+    return data
+
+
 def rig_presets() -> list[str]:
     """Names of the rig presets shipped in ``configs/rigs``."""
     return sorted(p.name[:-5] for p in resources.files("rotorfault.configs.rigs").iterdir()
@@ -41,9 +55,13 @@ def load_toml(path: str | Path) -> dict:
     if not p.is_file():
         raise ConfigError(f"config file not found: {p}")
     try:
-        return tomllib.loads(p.read_text())
+        return reject_non_finite(tomllib.loads(p.read_text()))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a text (TOML) file") from None
+    except ConfigError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
 
 
 def resolve_rig(value: Any, base_dir: Path | None = None) -> dict:
@@ -78,13 +96,20 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         parts = key.strip().split(".")
         for p in parts[:-1]:
             if isinstance(node, list):
-                node = node[_index(p, key)]
+                i = _index(p, key)
+                if not -len(node) <= i < len(node):
+                    raise ConfigError(f"--set {key}: index {i} is out of range (the list has {len(node)} items)")
+                node = node[i]
             else:
                 node = node.setdefault(p, {})
             if not isinstance(node, (dict, list)):
                 raise ConfigError(f"--set {key}: {p} is not a table")
+        reject_non_finite(value, key.strip())
         if isinstance(node, list):
-            node[_index(parts[-1], key)] = value
+            i = _index(parts[-1], key)
+            if not -len(node) <= i < len(node):
+                raise ConfigError(f"--set {key}: index {i} is out of range (the list has {len(node)} items)")
+            node[i] = value
         else:
             node[parts[-1]] = value
     return data
@@ -104,6 +129,7 @@ def resolve_config(path: str | Path, overrides: list[str] = ()) -> dict:
 
 def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
     """Resolved config dict -> (SimulationSpec, seed)."""
+    reject_non_finite(data)
     top = _Section(data, "")
     rig = parse_rig(top.table("rig"), "rig")
     nb = len(rig.bearings)
@@ -328,6 +354,7 @@ class _Section:
         v = self.value(key, default)
         if not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
             raise ConfigError(f"{self._key(key)} must be a list of numbers, got {v!r}")
+        reject_non_finite(v, self._key(key))
         return [float(x) for x in v]
 
     def int_list(self, key, default=_REQUIRED):

@@ -18,8 +18,14 @@ import hashlib
 import json
 import multiprocessing as mp
 import os
+import shutil
+import signal
+import sys
 import time
-from collections import Counter
+from collections import Counter, deque
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -32,8 +38,9 @@ from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .signal import frames
 from .simulate import describe, parameter_columns, simulate
-from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_manifest, json_bytes,
-                      read_manifest, shard_name, table_bytes, window_table)
+from .output import OutputError, folder_state, output_lock, staged_folder
+from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_manifest, corpus_owned,
+                      json_bytes, read_manifest, shard_name, table_bytes, window_table)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -70,11 +77,11 @@ def simulate_run(plan: RunPlan) -> dict:
     spec = plan.spec
     retried = None
     try:
-        record = simulate(spec, plan.seed)
+        record = _simulate_finite(spec, plan)
     except SimulationDiverged as first:
         finer = replace(spec, solver=replace(spec.solver, min_internal_rate=2 * spec.solver.min_internal_rate))
         try:
-            record = simulate(finer, plan.seed)
+            record = _simulate_finite(finer, plan)
             retried = f"{plan.run_id}: {first}"
         except SimulationDiverged as second:
             return {"error": f"{plan.run_id} ({plan.label}) diverged twice: {second}"}
@@ -82,6 +89,9 @@ def simulate_run(plan: RunPlan) -> dict:
     channels, snrs = {}, []
     for ch in plan.channels:
         x, snr = measure(record.channels[ch], plan.measurement, rng)
+        if not np.all(np.isfinite(x)):
+            return {"error": f"{plan.run_id} ({plan.label}): the measurement chain gave non-finite samples "
+                             f"on {ch} (sensor or noise settings)"}
         snrs.append(snr)
         channels[ch] = frames(x, plan.n_windows, plan.window_length, plan.hop).astype(np.float32)
     meta = record.meta
@@ -96,6 +106,16 @@ def simulate_run(plan: RunPlan) -> dict:
     return {"scalars": scalars, "channels": channels, "retried": retried}
 
 
+def _simulate_finite(spec, plan: RunPlan):
+    """``simulate``, with a non-finite sample in any channel treated as a divergence."""
+    record = simulate(spec, plan.seed)
+    for ch in plan.channels:
+        bad = int(np.sum(~np.isfinite(record.channels[ch])))
+        if bad:
+            raise SimulationDiverged(f"{bad} non-finite samples in {ch}")
+    return record
+
+
 def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, resume: bool = False,
              overwrite: bool = False, progress: bool = True, backend: str = "local",
              scheduler: str | None = None, say=print) -> Summary:
@@ -103,23 +123,57 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
 
     ``backend = "local"`` runs the runs in a pool of processes on this machine; ``"dask"``
     on Dask distributed workers (``scheduler`` address, or a local cluster when None).
-    Both give the same bytes. From a script, call this under ``if __name__ == "__main__":``
-    (worker processes are spawned).
+    Both give the same bytes. A local output is locked for the duration (a second writer
+    refuses), and ``overwrite`` builds the new corpus beside the old one and swaps them
+    only when it is complete. Worker processes are spawned without re-running the
+    caller's ``__main__``, so a script without an ``if __name__ == "__main__":`` guard,
+    a notebook or stdin work as they are.
     """
     if backend not in ("local", "dask"):
-        raise CorpusError(f"--backend must be local or dask, got {backend!r}")
+        raise CorpusError(f"backend must be 'local' or 'dask', got {backend!r}")
     if scheduler and backend != "dask":
-        raise CorpusError("--scheduler needs --backend dask")
-    t0 = time.perf_counter()
+        raise CorpusError("a scheduler address needs backend='dask'")
+    if plan.n_windows == 0:
+        raise CorpusError("the plan has no windows")
     store = Store(out_dir)
-    _prepare_output(store, plan, resume, overwrite)
+    if store.local is None:  # object stores: no lock; overwrite removes only the files our manifest names
+        return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
+    try:
+        with output_lock(store.local):
+            return _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
+    except OutputError as exc:
+        raise CorpusError(str(exc)) from None
+
+
+def _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say) -> Summary:
+    """A local output, under its lock: checked to be ours, replaced beside itself on overwrite."""
+    state = folder_state(store.local, corpus_owned, "corpus")
+    _check_disk(store.local, plan, state == "ours" and overwrite and not resume)
+    if state == "ours" and overwrite and not resume:
+        owned = corpus_owned(store.local, sorted(p.name for p in store.local.iterdir()))
+        with staged_folder(store.local, owned) as tmp:
+            summary = _generate_into(Store(tmp), plan, workers, False, False, progress, backend,
+                                     scheduler, say)
+        summary.out = store
+        return summary
+    return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
+
+
+def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, progress, backend, scheduler,
+                   say) -> Summary:
+    t0 = time.perf_counter()
+    hashes = _prepare_output(store, plan, resume, overwrite)
     k = plan.runs_per_shard
     shards = [plan.runs[j * k:(j + 1) * k] for j in range(plan.n_shards)]
-    done = {j for j, runs in enumerate(shards) if _shard_complete(store, shard_name(j), runs)}
+    done = {j for j, runs in enumerate(shards) if _shard_complete(store, shard_name(j), runs, hashes)}
+    hashes = {n: h for n, h in hashes.items() if n in {shard_name(j) for j in done}}
+    if resume and len(done) < len(shards) and store.exists(MANIFEST):
+        store.remove(MANIFEST)  # a corrupt shard is being redone: the corpus is not complete meanwhile
     todo = [r for j, runs in enumerate(shards) if j not in done for r in runs]
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     retried, pending = [], {}
     keys = _column_order(plan)
+    current = None
     if todo:
         saved = {v: os.environ.get(v) for v in _THREAD_VARS}
         os.environ.update({v: "1" for v in _THREAD_VARS})  # deterministic, one core per worker
@@ -128,6 +182,7 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
             bar = _progress(len(todo), progress)
             windows_done = 0
             for plan_run, res in runner(todo, workers, scheduler, plan.config_hash, say):
+                current = plan_run
                 if "error" in res:
                     raise CorpusError(f"{res['error']}; configuration: {describe(plan_run.spec)}, "
                                       f"seed {plan_run.seed}. Complete shards are kept; fix the "
@@ -137,20 +192,29 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
                 j = plan_run.index // k
                 pending.setdefault(j, []).append(res)
                 if len(pending[j]) == len(shards[j]):
-                    _write_shard(store, shard_name(j), pending.pop(j), keys)
+                    name = shard_name(j)
+                    hashes[name] = _write_shard(store, name, pending.pop(j), keys)
+                    _write_plan(store, plan, hashes)  # the checksum --resume verifies against
                 windows_done += plan_run.n_windows
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(windows_per_s=f"{windows_done / (time.perf_counter() - t0):.1f}")
             if bar is not None:
                 bar.close()
+        except WorkerDied as exc:
+            raise CorpusError(f"{exc}. The complete shards are kept: run the same command with --resume "
+                              "to continue") from None
+        except KeyboardInterrupt:
+            raise GenerationInterrupted(f"interrupted{f' at {current.run_id}' if current else ''}: the "
+                                        f"{len(hashes)} complete shards are kept; run the same command "
+                                        "with --resume to continue") from None
         finally:
             for v, old in saved.items():
                 if old is None:
                     os.environ.pop(v, None)
                 else:
                     os.environ[v] = old
-    _write_manifest(store, plan, shards)  # last: a reader never sees a half corpus as complete
+    _write_manifest(store, plan, shards, hashes)  # last: a reader never sees a half corpus as complete
     labels = Counter()
     for r in plan.runs:
         labels[r.label] += r.n_windows
@@ -158,11 +222,82 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
                    time.perf_counter() - t0, retried)
 
 
+class WorkerDied(RuntimeError):
+    """A worker process ended without a result (killed, out of memory)."""
+
+
+class GenerationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during ``generate``: workers stopped, complete shards kept; the message says how to go on."""
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the client, which stops them (no tracebacks from every worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _main_hidden():
+    """Spawned workers re-import the caller's ``__main__`` unless it has no file or spec; the
+    worker function lives in this module, so hiding them while processes start lets a script
+    without a ``__main__`` guard, a notebook or stdin start workers safely."""
+    main = sys.modules.get("__main__")
+    saved = {a: getattr(main, a) for a in ("__file__", "__spec__") if main is not None and hasattr(main, a)}
+    try:
+        if "__file__" in saved:
+            del main.__file__
+        if "__spec__" in saved:
+            main.__spec__ = None
+        yield
+    finally:
+        for a, v in saved.items():
+            setattr(main, a, v)
+
+
 def _run_local(todo, workers, scheduler, tag, say):
-    """Runs in order from a pool of spawned processes on this machine."""
+    """Runs in order from a pool of spawned processes on this machine, at most two per worker in
+    flight. A worker that dies ends the pool at once (``BrokenProcessPool``), never a hang; on any
+    exit other than completion (error, Ctrl-C) the workers are killed, not waited for."""
     ctx = mp.get_context("spawn")
-    with ctx.Pool(workers) as pool:
-        yield from zip(todo, pool.imap(simulate_run, todo, chunksize=1))
+    ex = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
+    it, inflight, finished = iter(todo), deque(), False
+
+    def fill():
+        while len(inflight) < 2 * workers:
+            r = next(it, None)
+            if r is None:
+                return
+            with _main_hidden():  # processes start inside submit
+                inflight.append((r, ex.submit(simulate_run, r)))
+
+    try:
+        fill()
+        while inflight:
+            r, fut = inflight.popleft()
+            try:
+                res = fut.result()
+            except BrokenProcessPool:
+                raise WorkerDied(f"a worker process died (killed, or out of memory) while simulating "
+                                 f"{r.run_id} or a run beside it") from None
+            yield r, res
+            fill()
+        finished = True
+    finally:
+        if finished:
+            ex.shutdown(wait=True)
+        else:
+            _kill_pool(ex)
+
+
+def _kill_pool(ex: ProcessPoolExecutor) -> None:
+    procs = list((getattr(ex, "_processes", None) or {}).values())  # no public handle on the workers
+    for p in procs:
+        try:
+            p.kill()
+        except (OSError, ValueError):
+            pass
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        p.join(timeout=2)
 
 
 def _run_dask(todo, workers, scheduler, tag, say):
@@ -176,8 +311,9 @@ def _run_dask(todo, workers, scheduler, tag, say):
     if scheduler:
         client = Client(scheduler)
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0")
+        with _main_hidden():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0")
         client = Client(cluster)
     try:
         if client.dashboard_link:
@@ -201,38 +337,71 @@ def _progress(total, enabled):
     return tqdm(total=total, unit="run", desc="generate", dynamic_ncols=True)
 
 
-def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: bool) -> None:
-    def ours(name):
-        return name in (MANIFEST, PLAN_FILE) or fnmatch.fnmatch(name, SHARD_GLOB) or ".tmp-" in name
-
+def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: bool) -> dict:
+    """Check the output and write the plan; returns the shard checksums recorded so far."""
     if store.is_file_location():
         raise CorpusError(f"--out {store} exists and is not a directory")
     entries = store.names()
+    recorded: dict = {}
     if entries:
-        foreign = [n for n in entries if not ours(n)]
+        owned = _remote_owned(store, entries) if store.local is None else corpus_owned(store.local, entries)
+        if owned is None or any(n not in owned for n in entries):
+            raise CorpusError(f"--out {store} holds files that are not part of a rotorfault corpus; "
+                              "nothing there is touched: choose a new or empty directory")
         same = _plan_hash(store) == plan.config_hash
-        if overwrite:
-            if foreign:
-                raise CorpusError(f"--out {store} holds files that are not part of a rotorfault corpus "
-                                  f"({', '.join(sorted(foreign)[:5])}); refusing to overwrite: choose a new directory")
-            for n in entries:
-                store.remove(n)
-        elif resume:
+        if resume:
             if not same:
                 raise CorpusError(f"--resume: {store} holds a corpus of another config (or none); "
                                   "use the same config and seed, or --overwrite")
+            recorded = _recorded_hashes(store)
             for n in entries:
                 if ".tmp-" in n:
-                    store.remove(n)  # leftovers of a killed writer
+                    store.remove(n)  # leftovers of a killed writer (ours: checked above)
+        elif overwrite:  # object stores only: local outputs are rebuilt beside the old corpus
+            for n in entries:
+                if n in owned:
+                    store.remove(n)
         else:
             what = "an unfinished corpus of this config: add --resume" if same and MANIFEST not in entries \
                 else "a corpus of this config: add --overwrite to redo it" if same \
-                else "other files or another config's corpus: use --overwrite or a new directory"
+                else "another config's corpus: use --overwrite or a new directory"
             raise CorpusError(f"--out {store} is not empty ({what})")
     store.makedirs()
-    if not store.exists(PLAN_FILE):
-        store.write_atomic(PLAN_FILE, json_bytes({"config_hash": plan.config_hash, "runs": len(plan.runs),
-                                                  "runs_per_shard": plan.runs_per_shard, "config": plan.config}))
+    if not store.exists(PLAN_FILE) or not resume:
+        _write_plan(store, plan, recorded)
+    return recorded
+
+
+def _write_plan(store: Store, plan: CorpusPlan, hashes: dict) -> None:
+    store.write_atomic(PLAN_FILE, json_bytes({"config_hash": plan.config_hash, "runs": len(plan.runs),
+                                              "runs_per_shard": plan.runs_per_shard, "n_shards": plan.n_shards,
+                                              "shards": dict(sorted(hashes.items())), "config": plan.config}))
+
+
+def _remote_owned(store: Store, names: list[str]) -> set | None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        for n in (MANIFEST, PLAN_FILE):
+            if n in names:
+                (Path(d) / n).write_bytes(store.read_bytes(n))
+        return corpus_owned(Path(d), names)
+
+
+def _recorded_hashes(store: Store) -> dict:
+    """Shard checksums the plan (written after each shard) or the manifest recorded."""
+    out = {}
+    for name in (MANIFEST, PLAN_FILE):
+        if store.exists(name):
+            try:
+                data = json.loads(store.read_bytes(name))
+            except ValueError:
+                continue
+            if name == MANIFEST:
+                out.update({s["file"]: s.get("sha256") for s in data.get("shards", []) if s.get("sha256")})
+            else:
+                out.update(data.get("shards") or {})
+    return out
 
 
 def _plan_hash(store: Store):
@@ -242,14 +411,38 @@ def _plan_hash(store: Store):
         return None
 
 
-def _shard_complete(store: Store, name: str, runs) -> bool:
+def _shard_complete(store: Store, name: str, runs, hashes: dict) -> bool:
+    """A shard is kept only if it decodes, has its rows and matches its recorded checksum."""
     if not store.exists(name):
         return False
     try:
-        meta = pq.ParquetFile(pa.BufferReader(store.read_bytes(name))).metadata
+        data = store.read_bytes(name)
+        if name in hashes and hashlib.sha256(data).hexdigest() != hashes[name]:
+            return False  # corrupt: simulated again
+        meta = pq.ParquetFile(pa.BufferReader(data)).metadata
         return meta.num_rows == sum(r.n_windows for r in runs)
     except Exception:  # unreadable: rewrite it
         return False
+
+
+def _check_disk(folder: Path, plan: CorpusPlan, beside: bool) -> None:
+    """Refuse a corpus that cannot fit on the output's file system, with the estimate."""
+    need = estimated_corpus_bytes(plan)
+    parent = folder if folder.is_dir() else folder.absolute().parent
+    try:
+        free = shutil.disk_usage(parent).free
+    except OSError:
+        return
+    if need > free:
+        raise CorpusError(f"the corpus needs about {need / 1e9:.2f} GB on disk"
+                          f"{' (beside the old one until it is replaced)' if beside else ''}, but "
+                          f"{parent} has {free / 1e9:.2f} GB free: fewer windows or another --out")
+
+
+def estimated_corpus_bytes(plan: CorpusPlan) -> int:
+    """Disk estimate: float32 samples (noise barely compresses under zstd) plus the scalar columns."""
+    first = plan.runs[0]
+    return int(plan.n_windows * (4 * first.window_length * len(first.channels) + 600))
 
 
 def _column_order(plan: CorpusPlan) -> list[str]:
@@ -264,7 +457,8 @@ def _column_order(plan: CorpusPlan) -> list[str]:
     return first + sorted((params | spec_cols | peaks) - set(first))
 
 
-def _write_shard(store: Store, name: str, results: list[dict], keys: list[str]) -> None:
+def _write_shard(store: Store, name: str, results: list[dict], keys: list[str]) -> str:
+    """Write one shard; returns its sha256."""
     scalars = {k: [] for k in keys}
     channels = {}
     for res in results:
@@ -279,10 +473,12 @@ def _write_shard(store: Store, name: str, results: list[dict], keys: list[str]) 
         for ch, x in res["channels"].items():
             channels.setdefault(ch, []).append(x)
     table = window_table(scalars, {ch: np.concatenate(xs) for ch, xs in channels.items()})
-    store.write_atomic(name, table_bytes(table, WINDOW_ROW_GROUP))
+    data = table_bytes(table, WINDOW_ROW_GROUP)
+    store.write_atomic(name, data)
+    return hashlib.sha256(data).hexdigest()
 
 
-def _write_manifest(store: Store, plan: CorpusPlan, shards) -> None:
+def _write_manifest(store: Store, plan: CorpusPlan, shards, hashes: dict) -> None:
     labels = Counter()
     for r in plan.runs:
         labels[r.label] += r.n_windows
@@ -290,7 +486,7 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards) -> None:
     for j, runs in enumerate(shards):
         name = shard_name(j)
         entries.append({"file": name, "rows": sum(r.n_windows for r in runs), "runs": len(runs),
-                        "sha256": hashlib.sha256(store.read_bytes(name)).hexdigest()})
+                        "sha256": hashes.get(name) or hashlib.sha256(store.read_bytes(name)).hexdigest()})
     first = plan.runs[0]
     store.write_atomic(MANIFEST, json_bytes(corpus_manifest(
         "synthetic", plan.config, plan.n_windows, len(plan.runs), first.window_length, first.hop,
@@ -298,4 +494,4 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards) -> None:
         config_hash=plan.config_hash)))
 
 
-__all__ = ["generate", "simulate_run", "CorpusError", "Summary", "read_manifest"]
+__all__ = ["generate", "simulate_run", "CorpusError", "GenerationInterrupted", "Summary", "read_manifest"]

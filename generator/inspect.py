@@ -5,25 +5,34 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .storage import read_manifest
+from .storage import check_parquet, decoding, read_manifest, verify_shards
 
 CONDITION_COLUMNS = ("rpm", "load_n")
 
 
-def corpus_info(corpus_dir: str | Path) -> str:
-    """A one-screen summary: windows per label and condition, parameter ranges, size."""
+def corpus_info(corpus_dir: str | Path, verify: bool = True) -> str:
+    """A one-screen summary: windows per label and condition, parameter ranges, size.
+    ``verify`` checks every shard against the manifest's sha256 first."""
     corpus_dir = Path(corpus_dir)
     man = read_manifest(corpus_dir)
     files = [corpus_dir / s["file"] for s in man["shards"]]
+    if verify:
+        verify_shards(corpus_dir, man)
     for f in files:
         if not f.is_file():
             raise ValueError(f"{corpus_dir}: shard {f.name} listed in the manifest is missing")
+        check_parquet(f)
     schema = pq.read_schema(files[0])
     scalar = [n for n in schema.names if n not in man["channels"]]
-    table = pq.read_table(files, columns=scalar) if len(files) > 1 else pq.read_table(files[0], columns=scalar)
+    tables = []
+    for f in files:
+        with decoding(f):
+            tables.append(pq.read_table(f, columns=scalar))
+    table = pa.concat_tables(tables)
     size = sum(f.stat().st_size for f in files)
     lines = [f"{corpus_dir}: {table.num_rows} windows, {man['runs']} runs, {len(files)} shards, "
              f"{size / 1e6:.1f} MB on disk",

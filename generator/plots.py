@@ -5,9 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import json
+
 import numpy as np
 import pyarrow.parquet as pq
 
+from .output import folder_state, output_lock, staged_folder
 from .signal import amplitude_spectrum, envelope_spectrum
 
 MARKERS = (("shaft_hz", "f_r", "k"), ("ftf_hz", "FTF", "tab:gray"), ("bpfo_hz", "BPFO", "tab:red"),
@@ -16,20 +19,35 @@ MARKERS = (("shaft_hz", "f_r", "k"), ("ftf_hz", "FTF", "tab:gray"), ("bpfo_hz", 
 
 def plot_classes(input_path: str | Path, out_dir: str | Path, channel: str | None = None) -> list[Path]:
     """One PNG per label found in ``input_path`` (a corpus dir or a record file)."""
-    try:
-        import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise RuntimeError("plot needs matplotlib: pip install 'rotorfault[plot]'") from None
     examples = _one_example_per_label(Path(input_path), channel)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
+    with output_lock(out):
+        state = folder_state(out, _plots_owned, "plot folder")
+        old = _plots_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours" else None
+        with staged_folder(out, old) as tmp:
+            names = _draw(examples, tmp, Figure)
+            (tmp / PLOT_INDEX).write_text(json.dumps({"rotorfault_plots": names}, indent=2) + "\n")
+    return [out / n for n in names]
+
+
+PLOT_INDEX = ".rotorfault-plots.json"
+
+
+def _plots_owned(folder: Path, names: list[str]) -> set[str] | None:
+    try:
+        return set(json.loads((folder / PLOT_INDEX).read_text())["rotorfault_plots"]) | {PLOT_INDEX}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def _draw(examples, out: Path, Figure) -> list[str]:
+    names = []
     for label, (x, row, ch) in examples.items():
         fs = row["fs_hz"]
-        fig, ax = plt.subplots(3, 1, figsize=(10, 9))
+        fig = Figure(figsize=(10, 9))
+        ax = fig.subplots(3, 1)
         t = np.arange(len(x)) / fs
         ax[0].plot(t, x, lw=0.5)
         ax[0].set(xlabel="time (s)", ylabel=ch, title=f"{label}  ({row['rpm']:.0f} rpm, {fs:g} Hz)")
@@ -50,11 +68,10 @@ def plot_classes(input_path: str | Path, out_dir: str | Path, channel: str | Non
                   xlim=(0, top))
         ax[2].legend(loc="upper right", fontsize=8)
         fig.tight_layout()
-        p = out / f"{label.replace('+', '_')}.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
-    return paths
+        name = f"{label.replace('+', '_')}.png"
+        fig.savefig(out / name, dpi=110)
+        names.append(name)
+    return names
 
 
 def _one_example_per_label(path: Path, channel):

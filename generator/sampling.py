@@ -17,13 +17,15 @@ import copy
 import hashlib
 import json
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .config import _REQUIRED, ConfigError, _Section, parse_simulation, resolve_rig
+from .config import _REQUIRED, ConfigError, _Section, parse_simulation, reject_non_finite, resolve_rig
 from .physics.faults import DEFECT_KINDS
+from .rig import characteristic_columns
 from .sensors import UNITS, Measurement
 from .simulate import LABEL_ORDER, SimulationSpec
 
@@ -69,6 +71,7 @@ class CorpusPlan:
     config_hash: str
     runs: tuple[RunPlan, ...]
     runs_per_shard: int
+    warnings: tuple[str, ...] = ()  # said before any simulation (e.g. fault lines above Nyquist)
 
     @property
     def n_windows(self) -> int:
@@ -108,7 +111,7 @@ def apply_cli_overrides(config: dict, *, rig=None, rpm=None, load_n=None, fs=Non
 
 def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     """Validate a corpus config (every key) and draw all runs."""
-    config = copy.deepcopy(config)
+    config = reject_non_finite(copy.deepcopy(config))
     if "rig" not in config:
         raise ConfigError("missing key 'rig' (a preset name, a rig TOML path or a table)")
     config["rig"] = resolve_rig(config["rig"], base_dir)
@@ -171,12 +174,17 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     counts = _split(total, classes)
     labels = []  # interleave classes so that shards mix them, deterministically
     runs_of = {c: math.ceil(n / per_run) for c, n in counts.items()}
+    if sum(runs_of.values()) > MAX_RUNS:
+        raise ConfigError(f"windows = {total} with window.per_run = {per_run} is {sum(runs_of.values())} runs; "
+                          f"a plan holds at most {MAX_RUNS} (about {MAX_RUNS * PLAN_BYTES_PER_RUN / 1e9:.0f} GB "
+                          "of plan in memory): split the corpus, or raise per_run")
     left = dict(counts)
     for r in range(max(runs_of.values(), default=0)):
         for c in classes:
             if r < runs_of[c]:
                 labels.append((c, min(per_run, left[c])))
                 left[c] -= min(per_run, left[c])
+    _check_worker_memory(duration + transient, fs)
     children = np.random.SeedSequence(seed).spawn(len(labels))
     runs = []
     for i, ((label, nw), ss) in enumerate(zip(labels, children)):
@@ -193,7 +201,71 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         noise_seed = int(s_noise.generate_state(1, np.uint32)[0])
         runs.append(RunPlan(i, f"run-{seed}-{i:06d}", spec.faults.label, spec, meas, phys_seed,
                             noise_seed, nw, length, hop, channels, {**params, **mparams}))
-    return CorpusPlan(config, config_hash(config), tuple(runs), runs_per_shard)
+        if i == 0:
+            _check_plan_memory(runs[0], len(labels))
+    return CorpusPlan(config, config_hash(config), tuple(runs), runs_per_shard, _nyquist_warnings(runs, fs))
+
+
+MAX_RUNS = 2_000_000
+PLAN_BYTES_PER_RUN = 12_000  # a drawn RunPlan in memory, measured (pickle size x ~2)
+WORKER_BASE_BYTES = 400e6  # a worker's interpreter, numpy/scipy/numba and compiled kernels
+BYTES_PER_INTERNAL_STEP = 240  # solver rows (10 float64) + the decimation copies, measured on cwru_6205
+DIAGNOSER_HARMONICS = 3  # the envelope readers use the fault lines up to their 3rd harmonic
+
+
+def available_memory_bytes() -> float:
+    """Memory this machine can still give (MemAvailable), or its total where that is unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
+
+
+def worker_memory_bytes(simulated_s: float, fs: float, internal_rate: float = 153600.0) -> float:
+    """Estimated peak memory of one worker simulating ``simulated_s`` seconds at output rate ``fs``."""
+    steps = simulated_s * fs * max(1, math.ceil(internal_rate / fs - 1e-9))
+    return WORKER_BASE_BYTES + BYTES_PER_INTERNAL_STEP * steps
+
+
+def _check_worker_memory(simulated_s: float, fs: float) -> None:
+    need, have = worker_memory_bytes(simulated_s, fs), available_memory_bytes()
+    if need > have:
+        raise ConfigError(f"one run simulates {simulated_s:.1f} s (window.length, hop and per_run), which needs "
+                          f"about {need / 2**30:.1f} GiB in a worker; this machine has {have / 2**30:.1f} GiB "
+                          "available: use shorter windows or fewer windows per run")
+
+
+def _check_plan_memory(first: RunPlan, n_runs: int) -> None:
+    import pickle
+
+    need = 2 * len(pickle.dumps(first)) * n_runs
+    have = available_memory_bytes()
+    if need > 0.5 * have:
+        raise ConfigError(f"the plan of {n_runs} runs needs about {need / 2**30:.1f} GiB in memory, more than "
+                          f"half of the {have / 2**30:.1f} GiB available: split the corpus into several")
+
+
+def _nyquist_warnings(runs, fs: float) -> tuple[str, ...]:
+    """Fault lines (with the harmonics the diagnosers read) that the output rate cannot carry."""
+    nyq, worst = fs / 2, {}
+    for r in runs:
+        cols = characteristic_columns(r.spec.rig.bearings[r.spec.monitored_bearing], r.spec.operating.rpm)
+        for key in ("bpfo_hz", "bpfi_hz", "bsf_hz"):
+            worst[key] = max(worst.get(key, 0.0), DIAGNOSER_HARMONICS * cols[key])
+    over = {k: v for k, v in worst.items() if v > nyq}
+    if not over:
+        return ()
+    return (f"at fs = {fs:g} Hz (Nyquist {nyq:g} Hz) the fault lines up to their {DIAGNOSER_HARMONICS}rd harmonic "
+            "do not fit: " + ", ".join(f"{DIAGNOSER_HARMONICS} x {k[:-3].upper()} up to {v:.0f} Hz"
+                                       for k, v in over.items())
+            + "; raise measurement.fs_hz or lower operating.rpm",)
 
 
 
@@ -237,6 +309,8 @@ def _parse_range(text: str, flag: str) -> list[float]:
         parts = [float(p) for p in str(text).split(":")]
     except ValueError:
         raise ConfigError(f"{flag} expects MIN:MAX (or one number), got {text!r}") from None
+    if not all(math.isfinite(p) for p in parts):
+        raise ConfigError(f"{flag} expects finite numbers, got {text!r}")
     if len(parts) == 1:
         parts = parts * 2
     if len(parts) != 2 or parts[0] > parts[1]:

@@ -8,7 +8,9 @@ in the same folder and renamed when complete, so a crash never leaves a half fil
 from __future__ import annotations
 
 import json
+import math
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +123,85 @@ def corpus_manifest(origin: str, config: dict, windows: int, runs: int, window_l
             "labels": dict(sorted(labels.items())), "shards": shards}
 
 
+CARD = "README.md"  # the dataset card a corpus may carry
+
+
+def corpus_owned(folder: Path, names: list[str]) -> set[str] | None:
+    """The file names our corpus marker claims in ``folder`` (see ``output.folder_state``):
+    the manifest's shards, or the plan's shard slots for an unfinished corpus, plus their
+    temporary names; None when neither a manifest nor a plan of ours is there."""
+    shard_names: set[str] = set()
+    if MANIFEST in names:
+        try:
+            shard_names = {s["file"] for s in json.loads((folder / MANIFEST).read_text())["shards"]}
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+    if PLAN_FILE in names:
+        try:
+            plan = json.loads((folder / PLAN_FILE).read_text())
+            n = plan.get("n_shards") or -(-int(plan["runs"]) // int(plan["runs_per_shard"]))
+        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
+            return None
+        shard_names |= {shard_name(j) for j in range(int(n))}
+    elif MANIFEST not in names:
+        return None
+    ours = shard_names | {MANIFEST, PLAN_FILE, CARD}
+    return ours | {n for n in names if n.startswith(".") and ".tmp-" in n and n[1:].split(".tmp-")[0] in ours}
+
+
+class CorpusIntegrityError(ValueError):
+    """A shard is missing, unreadable or differs from the checksum its manifest records."""
+
+
+def verify_shards(corpus_dir: str | Path, manifest: dict, hint: str | None = None) -> None:
+    """Check every shard the manifest lists against its recorded sha256 (and that it decodes
+    as Parquet); the error names the shard and what to do. Cost: one sequential read."""
+    corpus_dir = Path(corpus_dir)
+    hint = hint or _repair_hint(manifest, corpus_dir)
+    for s in manifest.get("shards", []):
+        f = corpus_dir / s["file"]
+        if not f.is_file():
+            raise CorpusIntegrityError(f"{corpus_dir}: shard {s['file']} listed in the manifest is missing; {hint}")
+        want = s.get("sha256")
+        if want and sha256_file(f) != want:
+            raise CorpusIntegrityError(f"{f}: checksum differs from the manifest (the file is corrupt or was "
+                                       f"changed after it was written); {hint}")
+        check_parquet(f, hint, rows=s.get("rows"))
+
+
+def check_parquet(path: Path, hint: str = "", rows: int | None = None) -> None:
+    """Open ``path``'s Parquet footer; a file that cannot be decoded is one clear error."""
+    try:
+        meta = pq.ParquetFile(path).metadata
+    except Exception as exc:  # pyarrow raises OSError/ArrowInvalid with thrift detail
+        raise CorpusIntegrityError(f"{path}: not a readable Parquet file ({type(exc).__name__}: "
+                                   f"{str(exc).splitlines()[0][:120]}){'; ' + hint if hint else ''}") from None
+    if rows is not None and meta.num_rows != rows:
+        raise CorpusIntegrityError(f"{path}: {meta.num_rows} rows, the manifest says {rows}"
+                                   f"{'; ' + hint if hint else ''}")
+
+
+@contextmanager
+def decoding(path: Path):
+    """A shard that cannot be decoded is one clear error naming it, never a thrift traceback."""
+    try:
+        yield
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        if isinstance(exc, CorpusIntegrityError):
+            raise
+        first = str(exc).splitlines()[0][:120] if str(exc) else ""
+        raise CorpusIntegrityError(f"{path}: cannot be decoded as Parquet ({type(exc).__name__}: {first}); "
+                                   "the corpus is damaged: regenerate it (generate --resume) or import it "
+                                   "again") from None
+
+
+def _repair_hint(manifest: dict, corpus_dir: Path) -> str:
+    if manifest.get("origin") == "real":
+        return "import the recordings again (rotorfault import-rig MANIFEST --out DIR --overwrite)"
+    return (f"regenerate it with the same config: rotorfault generate CONFIG --out {corpus_dir} --resume "
+            "(corrupt shards are simulated again)")
+
+
 def read_manifest(corpus_dir: str | Path) -> dict:
     """The manifest of a complete corpus, or a clear error naming what is wrong."""
     p = Path(corpus_dir) / MANIFEST
@@ -128,9 +209,16 @@ def read_manifest(corpus_dir: str | Path) -> dict:
         raise ValueError(f"{corpus_dir}: no {MANIFEST}: not a complete rotorfault corpus "
                          "(an interrupted generate finishes with --resume)")
     try:
-        return json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
+        man = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p}: not valid JSON: {exc}") from None
+    if not isinstance(man, dict) or not isinstance(man.get("shards"), list) or not man["shards"]:
+        raise ValueError(f"{p}: not a rotorfault corpus manifest (no shard list)")
+    for key in ("fs_hz",):
+        vals = man.get(key) if isinstance(man.get(key), list) else [man.get(key)]
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in vals):
+            raise ValueError(f"{p}: {key} = {man.get(key)!r} is not a finite positive number")
+    return man
 
 
 class Store:

@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.generator.output import OutputError, file_is_ours, json_has_key, output_lock
+from rotorfault.generator.storage import write_json_atomic
 from rotorfault.datasets.labels import get_mapping
 
 from .metrics import confusion_matrix, summary
@@ -27,12 +29,29 @@ from .train import load_model, predict, prepare_inputs, transform_windows
 WINDOW_RATIO = 1.5
 
 
+REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only such a file
+
+
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
-             channel: str | None = None) -> dict:
+             channel: str | None = None, verify: bool = True) -> dict:
+    """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
+    (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours."""
+    out_png = None
+    if out is not None:
+        out = Path(out)
+        out_png = out.with_suffix(".png")
+        if out.suffix != ".json":
+            raise OutputError(f"the report must be a .json file, got {out}")
+        if not out.parent.is_dir():
+            raise OutputError(f"output folder does not exist: {out.parent}")
+        if not file_is_ours(out, json_has_key(REPORT_KEY)):
+            raise OutputError(f"{out} exists and is not an evaluation report of ours; refusing to replace it")
+        if out_png.exists() and not out.exists():
+            raise OutputError(f"{out_png} exists and belongs to no report of ours; refusing to replace it")
     model, cfg = load_model(run)
-    probe = CorpusDataset(data)
+    probe = CorpusDataset(data, verify=False)
     ch = channel or (cfg["channel"] if cfg["channel"] in probe.channels else probe.channels[0])
-    ds = CorpusDataset(data, channels=[ch], in_memory=True)
+    ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
     fs = float(np.median(ds.meta["fs_hz"]))
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
         raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
@@ -76,10 +95,9 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         for lab in sorted(set(true[~known]))}
     report["per_recording"] = _majority_vote(runs, y, pred, known, classes)
     if out is not None:
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(report, indent=2) + "\n")
-        _plot_confusion(cm, classes, out.with_suffix(".png"))
+        with output_lock(out):
+            _plot_confusion(cm, classes, out_png)
+            write_json_atomic(report, out)
     return report
 
 

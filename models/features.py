@@ -158,8 +158,8 @@ def fit_logistic(X: np.ndarray, y: np.ndarray, n_classes: int, l2: float = 1e-2,
 
 def bench_features(corpus: str | Path, data: str | Path, labels: str = "location", run: str | None = None) -> str:
     """Train on ``corpus``, test on ``data``; one Markdown table, the CNN beside when given."""
-    train_ds = CorpusDataset(corpus, channels=[CorpusDataset(corpus).channels[0]], labels=labels, in_memory=True)
-    test_ds = CorpusDataset(data, channels=[CorpusDataset(data).channels[0]], labels=labels,
+    train_ds = CorpusDataset(corpus, channels=[CorpusDataset(corpus, verify=False).channels[0]], labels=labels, in_memory=True)
+    test_ds = CorpusDataset(data, channels=[CorpusDataset(data, verify=False).channels[0]], labels=labels,
                             classes=train_ds.classes, in_memory=True)
     known = test_ds.targets >= 0
     if not known.any():

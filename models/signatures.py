@@ -104,7 +104,7 @@ def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, ch
     """
     if threshold <= 1:
         raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
-    probe = CorpusDataset(data)
+    probe = CorpusDataset(data, verify=False)
     ch = channel or probe.channels[0]
     ds = CorpusDataset(data, channels=[ch], in_memory=True)
     for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):

@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.generator.output import folder_state, output_lock, staged_folder
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
 
@@ -56,20 +57,50 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
 def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope", labels: str = "location",
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
-          log=print) -> dict:
+          log=print, verify: bool = True) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
     ``val_corpus``: a synthetic corpus built with a *different* randomisation (another
     rig, other ranges), which rewards models that generalise beyond one simulator setting.
+    ``out`` must be new, empty or an earlier run of ours (replaced only when the new one is
+    complete); training stops with an error on a non-finite loss, saving nothing.
     """
     if input_kind not in INPUTS:
         raise ValueError(f"--input must be one of {', '.join(INPUTS)}, got {input_kind!r}")
     if epochs < 1:
-        raise ValueError("--epochs must be >= 1")
+        raise ValueError("epochs must be >= 1")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    logger = _file_logger(out / "train.log")
+    with output_lock(out):
+        state = folder_state(out, _run_owned, "training run")
+        with staged_folder(out, _run_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours"
+                           else None) as tmp:
+            with torch.random.fork_rng(devices=[]):  # the caller's global torch RNG is left as it was
+                logger = _file_logger(tmp / "train.log")
+                try:
+                    config = _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed,
+                                         batch_size, lr, val_fraction, val_corpus, log, verify, logger)
+                finally:
+                    for h in list(logger.handlers):
+                        h.close()
+                        logger.removeHandler(h)
+    return config
+
+
+RUN_FILES = ("model.pt", "config.json", "curves.png", "train.log")
+
+
+def _run_owned(folder: Path, names: list[str]) -> set[str] | None:
+    """A training run's files, when ``config.json`` is ours (it names the architecture)."""
+    try:
+        ours = "architecture" in json.loads((folder / "config.json").read_text())
+    except (OSError, ValueError, TypeError):
+        return None
+    return set(RUN_FILES) if ours else None
+
+
+def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epochs, seed, batch_size, lr,
+                val_fraction, val_corpus, log, verify, logger) -> dict:
 
     def say(msg):
         logger.info(msg)
@@ -78,9 +109,9 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
 
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    probe = CorpusDataset(corpus)
+    probe = CorpusDataset(corpus, verify=False)
     ch = channel or probe.channels[0]
-    ds = CorpusDataset(corpus, channels=[ch], labels=labels, in_memory=True)
+    ds = CorpusDataset(corpus, channels=[ch], labels=labels, in_memory=True, verify=verify)
     if ds.manifest.get("origin") != "synthetic":
         raise ValueError(f"{corpus}: training takes a synthetic corpus (origin = synthetic); real data is for evaluation")
     classes = ds.classes
@@ -88,12 +119,16 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
         raise ValueError(f"{corpus}: need at least two classes after mapping {labels!r}, got {classes}")
     t0 = time.perf_counter()
     X = prepare_inputs(ds, input_kind)
+    bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
+    if bad.any():
+        raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
+                         f"{int(np.flatnonzero(bad)[0])}); regenerate the corpus")
     y = ds.targets
     if val_corpus is None:
         tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
         Xv, yv = X[va_idx], y[va_idx]
     else:
-        vds = CorpusDataset(val_corpus, channels=[CorpusDataset(val_corpus).channels[0]], labels=labels,
+        vds = CorpusDataset(val_corpus, channels=[CorpusDataset(val_corpus, verify=False).channels[0]], labels=labels,
                             classes=classes, in_memory=True)
         if vds.manifest.get("origin") != "synthetic":
             raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
@@ -126,6 +161,9 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
             xb = _augment(Xt[idx], input_kind, rng, shaft_lines)
             opt.zero_grad()
             loss = loss_fn(model(xb), yt[idx])
+            if not torch.isfinite(loss):
+                raise TrainingError(f"non-finite training loss at epoch {epoch + 1}: the inputs hold "
+                                    "non-finite values or the learning rate is too high; nothing was saved")
             loss.backward()
             opt.step()
             sched.step()
@@ -151,8 +189,12 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
               "heldout_balanced_accuracy": best, "history": history}
     (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     _plot_curves(history, out / "curves.png")
-    say(f"saved {out / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
+    say(f"saved {final / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
     return config
+
+
+class TrainingError(RuntimeError):
+    """Training cannot produce a usable model (non-finite loss)."""
 
 
 def load_model(run: str | Path) -> tuple[WDCNN, dict]:
