@@ -103,6 +103,11 @@ def _parser() -> argparse.ArgumentParser:
     im.add_argument("--hop", type=_positive_int, help="hop between windows (default: the window, no overlap)")
     im.add_argument("--units", choices=("m/s2", "g"), default="m/s2", help="output units (default m/s2)")
     im.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
+    im.add_argument("--speed", choices=("estimate", "exact"), default="estimate",
+                    help="estimate (default): find each recording's shaft speed from its vibration, near the "
+                         "manifest's rpm; exact: the manifest's rpm is the shaft's (a tachometer)")
+    im.add_argument("--speed-tolerance", type=float, default=0.15, metavar="FRACTION",
+                    help="search the shaft speed within this fraction of the nominal rpm (default 0.15)")
     im.set_defaults(func=_import_rig)
 
     mm = sub.add_parser("make-manifest", help="write a rig manifest for a published data set layout")
@@ -319,9 +324,14 @@ def _import_rig(args) -> int:
     from rotorfault.datasets.importers import import_rig
 
     man = import_rig(args.manifest, args.out, fs=args.fs, window=args.window, hop=args.hop,
-                     units=args.units, overwrite=args.overwrite)
+                     units=args.units, overwrite=args.overwrite, speed=args.speed,
+                     speed_tolerance=args.speed_tolerance)
     print(f"{args.out}: {man['windows']} windows from {man['runs']} recordings/groups, "
           + ", ".join(f"{k} {v}" for k, v in man["labels"].items()))
+    sp = man["speed"]
+    print(f"  shaft speed: {sp['estimated']} estimated from the vibration, {sp['exact']} taken as exact, "
+          f"{len(sp['unsure'])} unsure (nominal kept)"
+          + (f": {', '.join(sp['unsure'][:5])}{' ...' if len(sp['unsure']) > 5 else ''}" if sp["unsure"] else ""))
     return 0
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -28,13 +29,15 @@ from rotorfault.generator.output import OutputError, folder_state, output_lock, 
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
+from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
 from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, corpus_owned, sha256_file,
                                           shard_name, window_table, write_atomic, write_json_atomic)
 
 FORMATS = ("mat", "csv", "npy", "parquet")
 LABEL_PARTS = ("inner", "outer", "ball", "misalignment")
 RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "bearing",
-                  "label", "rpm", "load_n", "group", "channel", "stitch", "root")
+                  "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
+SPEED_MODES = ("estimate", "exact")
 ROWS_PER_SHARD = 2048
 
 
@@ -57,6 +60,7 @@ class Recording:
     group: str
     channel: str
     stitch: bool
+    speed_exact: bool = False  # the manifest's rpm is the shaft's (a tachometer), not a set-point
 
 
 def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
@@ -120,7 +124,8 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
             path=file, rel=str(e["path"]), format=fmt, variable=e.get("variable"), column=e.get("column"),
             delimiter=e.get("delimiter"), fs_hz=float(e["fs_hz"]), units=units, bearing=bearings[bkey],
             label=label, rpm=float(e["rpm"]), load_n=float(load), group=str(e.get("group", e["path"])),
-            channel=str(e.get("channel", "acc")), stitch=bool(e.get("stitch", False))))
+            channel=str(e.get("channel", "acc")), stitch=bool(e.get("stitch", False)),
+            speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact")))
     if len({r.channel for r in out}) > 1:
         raise ConfigError(f"{path}: all recordings must use one channel name, got "
                           f"{sorted({r.channel for r in out})}")
@@ -162,8 +167,20 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
 
 
 def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int = 4096,
-               hop: int | None = None, units: str = "m/s2", overwrite: bool = False) -> dict:
-    """Write the recordings of ``manifest`` as a corpus in ``out_dir``; returns its manifest."""
+               hop: int | None = None, units: str = "m/s2", overwrite: bool = False, speed: str = "estimate",
+               speed_tolerance: float = DEFAULT_TOLERANCE) -> dict:
+    """Write the recordings of ``manifest`` as a corpus in ``out_dir``; returns its manifest.
+
+    ``speed = "estimate"`` (default) finds each recording's shaft speed from its vibration,
+    within ``speed_tolerance`` of the manifest's rpm (``datasets.speed``): the rows carry it as
+    ``rpm``/``shaft_hz`` (and the fault frequencies from it), the manifest's value as
+    ``rpm_nominal``; an unsure estimate keeps the nominal value and is listed in the returned
+    manifest's ``speed`` entry. ``"exact"``, or ``speed_exact = true`` on a recording, keeps the
+    manifest's rpm as it is."""
+    if speed not in SPEED_MODES:
+        raise ValueError(f"speed must be one of {', '.join(SPEED_MODES)}, got {speed!r}")
+    if not 0 < speed_tolerance < 0.5:
+        raise ValueError(f"speed_tolerance must be in (0, 0.5), got {speed_tolerance}")
     recs, raw = read_rig_manifest(manifest)
     hop = hop or window
     if window < 16 or hop < 1:
@@ -176,10 +193,10 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
         if state == "ours" and not overwrite:
             raise OutputError(f"{out} holds a corpus already (use --overwrite to replace it)")
         old = corpus_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours" else None
-        return _import(recs, raw, manifest, out, fs, window, hop, units, old)
+        return _import(recs, raw, manifest, out, fs, window, hop, units, old, speed, speed_tolerance)
 
 
-def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old) -> dict:
+def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old, speed, tolerance) -> dict:
     groups = _groups(recs)
     # pass 1: read and check everything before writing anything
     plans = []
@@ -192,13 +209,23 @@ def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old) -> dict
         plans.append((gname, members, n))
     with staged_folder(out, old) as tmp:  # the old corpus (ours) is replaced only when this one is complete
         shards, buf, labels = [], [], {}
+        speeds = {"mode": speed, "tolerance": tolerance, "estimated": 0, "exact": 0, "unsure": []}
         for gname, members, n in plans:
             x, rate = _load_group(members, fs)
+            nominal = members[0].rpm / 60.0
+            if speed == "exact" or members[0].speed_exact:
+                est = SpeedEstimate(nominal, nominal, float("nan"), False)
+                speeds["exact"] += 1
+            else:
+                est = estimate_shaft_hz(x, rate, nominal, tolerance)
+                speeds["estimated"] += int(not est.unsure)
+                if est.unsure:
+                    speeds["unsure"].append(gname)
             if members[0].units == "g" and units == "m/s2":
                 x = x * G0
             elif members[0].units == "m/s2" and units == "g":
                 x = x / G0
-            buf.append((gname, members, frames(x, n, window, hop).astype(np.float32), rate))
+            buf.append((gname, members, frames(x, n, window, hop).astype(np.float32), rate, est))
             labels[members[0].label] = labels.get(members[0].label, 0) + n
             if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
                 shards.append(_write(tmp, len(shards), buf, units))
@@ -207,7 +234,7 @@ def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old) -> dict
             shards.append(_write(tmp, len(shards), buf, units))
         man = corpus_manifest("real", {"manifest": str(Path(manifest).resolve()), **raw},
                               sum(s["rows"] for s in shards), len(plans), window, hop, _rate_of(plans, fs),
-                              [recs[0].channel], units, labels, shards)
+                              [recs[0].channel], units, labels, shards, speed=speeds)
         write_json_atomic(man, tmp / MANIFEST)
     return man
 
@@ -251,17 +278,21 @@ def _load_group(members, fs):
 def _write(tmp: Path, index: int, buf, units) -> dict:
     scalars = {k: [] for k in ("run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz",
                                "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed",
-                               "units", "source_file", "group")}
+                               "units", "source_file", "group", "rpm_nominal", "speed_source",
+                               "speed_confidence")}
     sigs = []
-    for gname, members, w, rate in buf:
+    for gname, members, w, rate, est in buf:
         n = len(w)
         r0 = members[0]
-        freqs = characteristic_columns(r0.bearing, r0.rpm)
-        source = r0.rel if len(members) == 1 else f"{r0.rel} .. {members[-1].rel} ({len(members)} files)"
+        rpm = est.shaft_hz * 60.0
+        freqs = characteristic_columns(r0.bearing, rpm)
+        source = "exact" if math.isnan(est.confidence) else "nominal (estimate unsure)" if est.unsure else "estimated"
+        files = r0.rel if len(members) == 1 else f"{r0.rel} .. {members[-1].rel} ({len(members)} files)"
         run_id = gname if len(members) > 1 else r0.rel  # one recording (or stitched group) = one run
-        row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate), "rpm": r0.rpm,
+        row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate), "rpm": rpm,
                **freqs, "load_n": r0.load_n, "snr_db": float("nan"), "seed": 0, "units": units,
-               "source_file": source, "group": gname}
+               "source_file": files, "group": gname, "rpm_nominal": r0.rpm, "speed_source": source,
+               "speed_confidence": est.confidence}
         for k in scalars:
             scalars[k].extend(range(n) if k == "window_index" else [row[k]] * n)
         sigs.append(w)
@@ -269,6 +300,12 @@ def _write(tmp: Path, index: int, buf, units) -> dict:
     path = tmp / shard_name(index)
     write_atomic(table, path, row_group_size=WINDOW_ROW_GROUP)
     return {"file": path.name, "rows": table.num_rows, "runs": len(buf), "sha256": sha256_file(path)}
+
+
+def _flag(v, where) -> bool:
+    if not isinstance(v, bool):
+        raise ConfigError(f"{where} must be true or false, got {v!r}")
+    return v
 
 
 def _format_from_suffix(path: Path, where: str) -> str:

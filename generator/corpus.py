@@ -269,17 +269,18 @@ def _run_local(todo, workers, scheduler, tag, say):
             with _main_hidden():  # processes start inside submit
                 inflight.append((r, ex.submit(simulate_run, r)))
 
+    r = todo[0]
     try:
-        fill()
-        while inflight:
-            r, fut = inflight.popleft()
-            try:
-                res = fut.result()
-            except BrokenProcessPool:
-                raise WorkerDied(f"a worker process died (killed, or out of memory) while simulating "
-                                 f"{r.run_id} or a run beside it") from None
-            yield r, res
+        try:
             fill()
+            while inflight:
+                r, fut = inflight.popleft()
+                res = fut.result()
+                yield r, res
+                fill()
+        except BrokenProcessPool:  # from result() or from submit() once the pool is broken
+            raise WorkerDied(f"a worker process died (killed, or out of memory) while simulating "
+                             f"{r.run_id} or a run beside it") from None
         finished = True
     finally:
         if finished:

@@ -1,0 +1,107 @@
+"""Tacholess shaft-speed estimation: the speed a recording shows, near the speed a user knows.
+
+Real metadata is a motor set-point, a nameplate or a belt ratio away from the shaft (induction
+motors slip 1-5 %, belts more). Every fault order is read relative to the shaft, so a few
+per cent of speed error moves BPFO/BPFI lines by whole bins. This finds the shaft frequency
+from the vibration itself: the harmonic comb (1x..Kx) that stands out most in the whitened
+amplitude and envelope spectra, searched within ``tolerance`` of the nominal speed, refined
+to a fraction of a bin through the higher harmonics. No physics, no numba: numpy and scipy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.ndimage
+import scipy.signal
+
+DEFAULT_TOLERANCE = 0.15  # +-15 % of nominal: motor slip, set-points, belt ratios
+HARMONICS = 10  # 1x .. 10x
+MAX_SECONDS = 20.0  # of signal used: resolution 0.05 Hz, refined further by the harmonics
+LINE_CAP = 1.5  # a harmonic counts up to e^1.5 = 4.5 x its neighbourhood
+ENVELOPE_WEIGHT = 0.5
+MIN_CONFIDENCE = 4.0  # comb score over the spread of the other candidates (robust z)
+
+
+@dataclass(frozen=True)
+class SpeedEstimate:
+    """The shaft frequency found (Hz), the nominal one, and how clearly the comb stood out."""
+
+    shaft_hz: float
+    nominal_hz: float
+    confidence: float  # robust z-score of the best comb among all candidates
+    unsure: bool  # True: no comb stood out; ``shaft_hz`` is then the nominal value
+
+    @property
+    def error(self) -> float:
+        """Nominal relative to the estimate: (nominal - found) / found."""
+        return self.nominal_hz / self.shaft_hz - 1.0
+
+
+def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: float = DEFAULT_TOLERANCE,
+                      harmonics: int = HARMONICS, max_seconds: float = MAX_SECONDS) -> SpeedEstimate:
+    """Shaft frequency (Hz) of the vibration ``x`` sampled at ``fs`` Hz, within ``tolerance``
+    (a fraction) of ``nominal_hz``; falls back to the nominal value, flagged unsure, when no
+    harmonic comb stands out (``MIN_CONFIDENCE``)."""
+    if not (nominal_hz > 0 and math.isfinite(nominal_hz)):
+        raise ValueError(f"nominal shaft frequency must be a finite number > 0 Hz, got {nominal_hz}")
+    if not 0 < tolerance < 0.5:
+        raise ValueError(f"speed tolerance must be in (0, 0.5), got {tolerance}")
+    x = np.asarray(x, dtype=np.float64).ravel()
+    n = min(len(x), int(max_seconds * fs))
+    if n < 16:
+        return SpeedEstimate(nominal_hz, nominal_hz, 0.0, True)
+    if fs / n > 0.5 * tolerance * nominal_hz:  # too short to tell candidates apart: 1 / T Hz cells
+        return SpeedEstimate(float(nominal_hz), float(nominal_hz), 0.0, True)
+    x = x[:n] - x[:n].mean()
+    top = (1 + tolerance) * nominal_hz * harmonics
+    # the amplitude spectrum carries the shaft harmonics; the envelope spectrum helps where they are
+    # weak, at half weight, since a fault's comb dominates it
+    spectra = [(1.0, _whitened_spectrum(x, fs, top)), (ENVELOPE_WEIGHT, _whitened_spectrum(_envelope(x, fs), fs, top))]
+    f = spectra[0][1][0]
+    df = f[1] - f[0]
+    k = np.arange(1, harmonics + 1)
+    lo, hi = (1 - tolerance) * nominal_hz, (1 + tolerance) * nominal_hz
+    step = df / (2 * harmonics)
+    cand = np.arange(lo, hi + step, step)
+    score = np.zeros(len(cand))
+    for weight, (fw, w) in spectra:
+        grid = cand[:, None] * k[None, :]
+        valid = grid < fw[-1]
+        # saturated: a strong fault comb (BPFO at 3x a wrong candidate) cannot outvote the
+        # many moderate shaft harmonics of the right one
+        vals = np.where(valid, np.minimum(np.interp(grid, fw, w), LINE_CAP), 0.0)
+        score += weight * vals.sum(axis=1) / np.maximum(valid.sum(axis=1), 1)
+    i = int(np.argmax(score))
+    spread = np.median(np.abs(score - np.median(score))) * 1.4826 + 1e-12
+    z = float((score[i] - np.median(score)) / spread)
+    if z < MIN_CONFIDENCE:
+        return SpeedEstimate(float(nominal_hz), float(nominal_hz), z, True)
+    return SpeedEstimate(float(cand[i]), float(nominal_hz), z, False)
+
+
+def _whitened_spectrum(x: np.ndarray, fs: float, top_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """log(|X(f)| / local median) up to ``top_hz``, zero-padded x4 and clipped at 0: lines only."""
+    n = len(x)
+    nfft = 1 << int(math.ceil(math.log2(4 * n)))
+    a = np.abs(np.fft.rfft(x * np.hanning(n), nfft))
+    f = np.fft.rfftfreq(nfft, 1 / fs)
+    keep = f <= min(top_hz * 1.05, fs / 2)
+    f, a = f[:keep.sum()], a[:keep.sum()]
+    width_hz = max(2.0, 10.0 * fs / n)  # the neighbourhood: 2 Hz, or 10 resolution cells of a short record
+    width = int(round(width_hz / (f[1] - f[0]))) | 1
+    med = scipy.ndimage.median_filter(a, size=width, mode="nearest") + 1e-30
+    return f, np.clip(np.log(a / med), 0.0, None)
+
+
+def _envelope(x: np.ndarray, fs: float) -> np.ndarray:
+    """Envelope of the band above 1 kHz (or 0.1 fs): shaft modulation of the high-frequency content."""
+    lo, hi = min(1000.0, 0.1 * fs), 0.45 * fs
+    sos = scipy.signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
+    env = np.abs(scipy.signal.hilbert(scipy.signal.sosfiltfilt(sos, x)))
+    return env - env.mean()
+
+
+__all__ = ["SpeedEstimate", "estimate_shaft_hz", "DEFAULT_TOLERANCE"]

@@ -1,0 +1,62 @@
+"""Tacholess speed estimation against independent truths: a known harmonic comb under noise,
+line interference and a stronger fault comb, and CWRU's tachometer readings."""
+
+import numpy as np
+import pytest
+
+from rotorfault.datasets.speed import estimate_shaft_hz
+
+
+def _machine(true_hz, fs=25600, seconds=8, fault_hz=None, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(seconds * fs)) / fs
+    x = sum(rng.uniform(0.02, 0.2) * np.sin(2 * np.pi * k * true_hz * t + rng.uniform(0, 6)) for k in range(1, 9))
+    x = x + rng.normal(0, 1, len(t)) + 0.3 * np.sin(2 * np.pi * 50 * t)  # broadband floor, a mains line
+    if fault_hz:  # a strong fault comb of impacts ringing a 4 kHz resonance
+        ring = np.exp(-t[:200] * 3000) * np.sin(2 * np.pi * 4000 * t[:200])
+        pulses = np.zeros(len(t))
+        pulses[(np.arange(0, seconds, 1 / fault_hz) * fs).astype(int)] = 30.0
+        x = x + np.convolve(pulses, ring)[:len(t)]
+    return x, fs
+
+
+@pytest.mark.parametrize("true_hz, nominal_hz", [(29.3, 30.0), (10.7, 10.0), (5.2, 5.0), (95.0, 100.0), (27.0, 24.0)])
+def test_finds_the_shaft_within_tolerance_of_a_wrong_nominal(true_hz, nominal_hz):
+    x, fs = _machine(true_hz, seconds=20 if true_hz < 8 else 8)
+    e = estimate_shaft_hz(x, fs, nominal_hz)
+    assert not e.unsure
+    assert abs(e.shaft_hz / true_hz - 1) < 0.003  # 0.3 %: a tenth of the +-2 % slip band
+
+
+def test_a_strong_fault_comb_does_not_capture_the_estimate():
+    # BPFO at 3.0 x a candidate inside the +-15 % window: 3 x 26.7 = 80.1 Hz, true shaft 24.8 Hz
+    x, fs = _machine(24.8, fault_hz=80.1)
+    e = estimate_shaft_hz(x, fs, 25.0)
+    assert abs(e.shaft_hz / 24.8 - 1) < 0.003
+
+
+def test_no_comb_or_too_short_a_record_is_unsure_and_keeps_the_nominal():
+    rng = np.random.default_rng(1)
+    e = estimate_shaft_hz(rng.normal(size=25600 * 4), 25600, 30.0)
+    assert e.unsure and e.shaft_hz == 30.0
+    x, fs = _machine(29.0, seconds=0.1)
+    e = estimate_shaft_hz(x, fs, 30.0)
+    assert e.unsure and e.shaft_hz == 30.0
+    with pytest.raises(ValueError, match="finite number"):
+        estimate_shaft_hz(x, fs, float("nan"))
+
+
+def test_cwru_estimates_agree_with_its_tachometer(rigdata, tmp_path):
+    """CWRU's rpm comes from a tachometer (an independent measurement): the estimate started
+    from a nominal 5 % off must land within 0.5 % of it on every recording."""
+    from rotorfault.datasets.importers import read_rig_manifest, read_signal
+    from rotorfault.datasets.recipes import make_manifest
+
+    (tmp_path / "m.toml").write_text(make_manifest("cwru", rigdata / "CWRU"))
+    recs, _ = read_rig_manifest(tmp_path / "m.toml")
+    errors = []
+    for i, r in enumerate(recs):
+        nominal = r.rpm / 60 * (1.05 if i % 2 else 0.95)
+        e = estimate_shaft_hz(read_signal(r), r.fs_hz, nominal)
+        errors.append(abs(e.shaft_hz / (r.rpm / 60) - 1))
+    assert max(errors) < 0.005, sorted(errors)[-3:]
