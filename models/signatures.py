@@ -74,8 +74,11 @@ def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S) -> dict:
 def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
     """Per fault: the largest prominence of its lines at 1-3 x its frequency.
 
-    A harmonic that falls on a shaft harmonic (within the slip tolerance) is skipped:
-    real machines show shaft lines whatever the bearing's condition.
+    Real machines show shaft lines whatever the bearing's condition, so a fault harmonic that
+    lies within slip of a shaft harmonic is read two ways, and the larger counts: its line
+    searched away from the shaft harmonic's own bins, and the shaft harmonic's level against
+    the neighbouring shaft harmonics (m-2, m-1, m+1, m+2): a fault line on top of harmonic m
+    lifts it above the comb it belongs to.
     """
     df = f[1] - f[0]
     shaft = float(meta["shaft_hz"])
@@ -88,11 +91,40 @@ def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
             tol = max(1, math.ceil(SLIP * f0 / df))
             if f0 + (tol + 16) * df >= f[-1]:
                 continue
-            if abs(f0 - shaft * round(f0 / shaft)) <= (tol + 1) * df:
+            m = round(f0 / shaft)
+            if m >= 1 and abs(f0 - shaft * m) <= (tol + 1) * df:
+                best = max(best, _away_from_harmonic(a, f0, shaft * m, df, tol),
+                           _harmonic_excess(a, shaft, m, df))
                 continue
             best = max(best, peak_prominence(f, a, f0, tol_bins=tol, guard_bins=tol + 2, span_bins=tol + 17)[1])
         out[fault] = best
     return out
+
+
+def _away_from_harmonic(a: np.ndarray, f0: float, fh: float, df: float, tol: int) -> float:
+    """Largest line within ``tol`` bins of ``f0`` but more than one bin from the shaft harmonic
+    ``fh``, over the median of its neighbourhood (shaft-harmonic bins excluded)."""
+    i0, ih = int(round(f0 / df)), int(round(fh / df))
+    cand = [i for i in range(max(i0 - tol, 1), min(i0 + tol + 1, len(a))) if abs(i - ih) > 1]
+    if not cand:
+        return 0.0
+    i = max(cand, key=lambda j: a[j])
+    span, guard = tol + 17, tol + 2
+    idx = [j for j in range(max(i - span, 1), min(i + span + 1, len(a))) if abs(j - i) > guard and abs(j - ih) > 1]
+    return float(a[i] / np.median(a[idx])) if idx else 0.0
+
+
+def _harmonic_excess(a: np.ndarray, shaft: float, m: int, df: float) -> float:
+    """Level of shaft harmonic ``m`` over the median level of harmonics m-2, m-1, m+1, m+2."""
+    def level(k):
+        i = int(round(k * shaft / df))
+        return float(a[max(i - 1, 1):i + 2].max()) if 1 <= i < len(a) - 2 else None
+
+    ref = [v for v in (level(k) for k in (m - 2, m - 1, m + 1, m + 2) if k >= 1) if v is not None]
+    here = level(m)
+    if here is None or len(ref) < 2:
+        return 0.0
+    return here / (float(np.median(ref)) + 1e-30)
 
 
 def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None) -> dict:

@@ -86,3 +86,29 @@ def test_binary_mapping_and_cli_report(rig, tmp_path, capsys):
     assert "threshold must be > 1" in capsys.readouterr().err
     assert cli(["signatures", str(rig / "corpus"), "--out", str(tmp_path / "no" / "r.json")]) == 2
     assert not (tmp_path / "no").exists()
+
+
+def test_fault_orders_next_to_shaft_harmonics_are_read_not_skipped(tmp_path):
+    """An insert bearing whose BPFO (3.08) and BPFI (4.92) lie within slip of 3x and 5x, on a
+    machine that also rubs once per revolution (envelope lines at every shaft harmonic): the
+    outer-race recording reads outer, the rubbing healthy one reads normal."""
+    from rotorfault.generator.rig import characteristic_columns
+    from rotorfault.generator.config import _parse_bearing, _Section, resolve_rig
+
+    rpm = 2100.0
+    geom = _parse_bearing(_Section(resolve_rig("xjtu_uer204")["bearing"], "bearing"), "bearing")
+    bpfo = characteristic_columns(geom, rpm)["bpfo_hz"]
+    assert abs(bpfo / (rpm / 60) - 3) < 0.1  # the case this test is about
+    rng = np.random.default_rng(3)
+    rub = _impacts(rpm / 60, rng, amp=3.0)
+    recs = {"outer": rub + _impacts(bpfo, rng, amp=4.0),
+            "normal": _impacts(rpm / 60, rng, amp=3.0)}
+    body = [f'[defaults]\nroot = "{tmp_path}"\nformat = "npy"\nfs_hz = {FS}\nunits = "m/s2"\n'
+            f'bearing = "xjtu_uer204"\nrpm = {rpm}\nspeed_exact = true\n']
+    for name, x in recs.items():
+        np.save(tmp_path / f"{name}.npy", x)
+        body.append(f'[[recording]]\npath = "{name}.npy"\nlabel = "{name}"\n')
+    (tmp_path / "m.toml").write_text("\n".join(body))
+    import_rig(tmp_path / "m.toml", tmp_path / "corpus", window=4096)
+    verdict = {p["recording"]: p["verdict"] for p in audit(tmp_path / "corpus")["per_recording"]}
+    assert verdict == {"outer.npy": "outer", "normal.npy": "normal"}
