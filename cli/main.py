@@ -22,7 +22,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args) or 0
     except KeyboardInterrupt as exc:  # GenerationInterrupted carries how to continue
-        print(f"rotorfault {args.command}: {exc or 'interrupted'}", file=sys.stderr)
+        text = str(exc) or "interrupted"
+        if args.command == "generate" and "--resume" not in text:
+            text += ": complete shards are kept; run the same command with --resume to continue"
+        print(f"rotorfault {args.command}: {text}", file=sys.stderr)
         if debug:
             traceback.print_exc()
         return 130

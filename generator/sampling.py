@@ -142,7 +142,9 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         ("snr_db", None), ("noise_rms_ms2", None), ("noise_modulation", 0.0), ("pink_fraction", 0.0),
         ("sensor_gain", 1.0),
         ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
-        ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0))}
+        ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0),
+        ("shaft_harmonics_ms2", 0.0), ("rub_impacts_ms2", 0.0), ("ball_pass_modulation", 0.0),
+        ("impulse_rate_hz", 0.0), ("impulse_ms2", 0.0), ("background_resonances", 0), ("line_sidebands", 0.0))}
     ms.done()
     rnd = top.table("randomise", {})
     rig_ranges = {k: rnd.value(k) for k in RIG_RANGES if k in rnd.data}
@@ -440,7 +442,16 @@ def _draw_measurement(rng, r, fs, units, spec):
              pink_fraction=_draw(rng, r["pink_fraction"], "measurement.pink_fraction"),
              line_hz=_draw(rng, r["line_hz"], "measurement.line_hz"),
              line_amplitude=_draw(rng, r["line_amplitude_ms2"], "measurement.line_amplitude_ms2"),
-             tones_hz=tones, tones_amplitude=amps, units=units)
+             tones_hz=tones, tones_amplitude=amps, units=units,
+             shaft_harmonics=_draw(rng, r["shaft_harmonics_ms2"], "measurement.shaft_harmonics_ms2"),
+             rub_impacts=_draw(rng, r["rub_impacts_ms2"], "measurement.rub_impacts_ms2"),
+             ball_pass_modulation=_draw(rng, r["ball_pass_modulation"], "measurement.ball_pass_modulation"),
+             bpfo_hz=characteristic_columns(spec.rig.bearings[spec.monitored_bearing], spec.operating.rpm)["bpfo_hz"],
+             impulse_rate_hz=_draw(rng, r["impulse_rate_hz"], "measurement.impulse_rate_hz"),
+             impulse_amplitude=_draw(rng, r["impulse_ms2"], "measurement.impulse_ms2"),
+             background_resonances=int(round(_draw(rng, r["background_resonances"],
+                                                    "measurement.background_resonances"))),
+             line_sidebands=_draw(rng, r["line_sidebands"], "measurement.line_sidebands"))
     try:
         meas = Measurement(**m)
     except ValueError as exc:
@@ -450,4 +461,10 @@ def _draw_measurement(rng, r, fs, units, spec):
               "snr_cap_db": float("nan") if snr is None else snr, "noise_modulation": meas.noise_modulation,
               "pink_fraction": meas.pink_fraction, "line_amplitude_ms2": meas.line_amplitude,
               "gear_teeth": float(teeth), "gear_tone_ms2": tone}
+    for key, attr in (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_ms2", "rub_impacts"),
+                      ("ball_pass_modulation", "ball_pass_modulation"), ("impulse_rate_hz", "impulse_rate_hz"),
+                      ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
+                      ("line_sidebands", "line_sidebands")):
+        if r[key]:  # columns only where the config uses them: older corpora keep their schema
+            params[key] = float(getattr(meas, attr))
     return meas, params

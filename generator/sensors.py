@@ -36,6 +36,15 @@ class Measurement:
     tones_hz: tuple[float, ...] = ()  # gear-mesh-like tones
     tones_amplitude: tuple[float, ...] = ()  # m/s^2
     units: str = "m/s2"
+    # what healthy real machines carry besides the bearing (all off by default):
+    shaft_harmonics: float = 0.0  # m/s^2 of the 1x line; 2x..10x at random fractions, random phases
+    rub_impacts: float = 0.0  # m/s^2 peak of once-per-revolution impacts (looseness, rub) ringing a resonance
+    ball_pass_modulation: float = 0.0  # noise modulation depth at BPFO: a sound bearing's ball-pass line
+    bpfo_hz: float = 0.0  # for the ball-pass line
+    impulse_rate_hz: float = 0.0  # mean rate of impacts at random times (no bearing order)
+    impulse_amplitude: float = 0.0  # m/s^2 peak of those impacts
+    background_resonances: int = 0  # structural resonances (1-10 kHz) that colour the noise floor
+    line_sidebands: float = 0.0  # electrical line +- shaft sidebands, as a fraction of the line
 
     def __post_init__(self) -> None:
         if self.units not in UNITS:
@@ -48,6 +57,11 @@ class Measurement:
             raise ValueError("pink_fraction must be in [0, 1]")
         if not 0 <= self.noise_modulation <= 1:
             raise ValueError("noise_modulation must be in [0, 1]")
+        if not 0 <= self.ball_pass_modulation <= 1:
+            raise ValueError("ball_pass_modulation must be in [0, 1]")
+        if min(self.shaft_harmonics, self.rub_impacts, self.impulse_rate_hz, self.impulse_amplitude,
+               self.line_sidebands) < 0 or not 0 <= self.background_resonances <= 20:
+            raise ValueError("machine background levels must be >= 0 and background_resonances 0-20")
 
 
 def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np.ndarray, float]:
@@ -62,12 +76,22 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     noise_rms = m.noise_rms if m.snr_db is None else max(m.noise_rms, sig_rms / 10 ** (m.snr_db / 20))
     noise = _noise(len(y), m.fs, noise_rms, m.pink_fraction, rng)
     t = np.arange(len(y)) / m.fs
+    if m.background_resonances > 0 and noise_rms > 0:
+        noise = _resonant_floor(noise, m.fs, m.background_resonances, rng)
     if m.noise_modulation > 0 and m.shaft_hz > 0:  # cyclostationary at the shaft frequency
         noise = noise * (1 + m.noise_modulation * np.cos(2 * np.pi * m.shaft_hz * t + rng.uniform(0, 2 * np.pi)))
+    if m.ball_pass_modulation > 0 and m.bpfo_hz > 0:  # a sound bearing's ball-pass line in the envelope
+        noise = noise * (1 + m.ball_pass_modulation * np.cos(2 * np.pi * m.bpfo_hz * t + rng.uniform(0, 2 * np.pi)))
     interference = np.zeros_like(y)
     if m.line_amplitude > 0:
         for k in (1, 2, 3):
             interference += m.line_amplitude / k * np.sin(2 * np.pi * k * m.line_hz * t + rng.uniform(0, 2 * np.pi))
+        if m.line_sidebands > 0 and m.shaft_hz > 0:  # motor lines modulated by the rotor (eccentricity)
+            for f in (m.line_hz - m.shaft_hz, m.line_hz + m.shaft_hz):
+                if 0 < f < 0.5 * m.fs:
+                    interference += m.line_sidebands * m.line_amplitude * np.sin(
+                        2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+    interference += _machine_background(len(y), m, rng)
     for f, a in zip(m.tones_hz, m.tones_amplitude):
         if f < 0.5 * m.fs:
             interference += a * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
@@ -78,6 +102,55 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     if m.units == "g":
         out = out / G0
     return out, snr
+
+
+def _machine_background(n: int, m: Measurement, rng) -> np.ndarray:
+    """Shaft harmonics, once-per-revolution rub impacts and random impacts (m/s^2): what a
+    healthy machine shows that is not its bearing. Draws nothing when all are off."""
+    out = np.zeros(n)
+    t = np.arange(n) / m.fs
+    if m.shaft_harmonics > 0 and m.shaft_hz > 0:
+        for k in range(1, 11):
+            if k * m.shaft_hz >= 0.5 * m.fs:
+                break
+            amp = m.shaft_harmonics * (1.0 if k == 1 else rng.uniform(0.05, 0.8) / k ** rng.uniform(0.0, 1.0))
+            out += amp * np.sin(2 * np.pi * k * m.shaft_hz * t + rng.uniform(0, 2 * np.pi))
+    if m.rub_impacts > 0 and m.shaft_hz > 0:  # once per revolution, 1 % jitter, random strength
+        times = np.cumsum(rng.normal(1.0, 0.01, int(n / m.fs * m.shaft_hz) + 2)) / m.shaft_hz
+        times += rng.uniform(0, 1 / m.shaft_hz)
+        out += _impacts(n, m.fs, times, m.rub_impacts * rng.uniform(0.3, 1.0, len(times)),
+                        rng.uniform(1000, min(8000, 0.4 * m.fs)), rng)
+    if m.impulse_rate_hz > 0 and m.impulse_amplitude > 0:  # Poisson times: periodic at no order
+        k = rng.poisson(m.impulse_rate_hz * n / m.fs)
+        times = np.sort(rng.uniform(0, n / m.fs, k))
+        out += _impacts(n, m.fs, times, m.impulse_amplitude * rng.exponential(1.0, k),
+                        rng.uniform(1000, min(10000, 0.4 * m.fs)), rng)
+    return out
+
+
+def _impacts(n, fs, times, amps, fn, rng) -> np.ndarray:
+    """Impacts at ``times`` (s) with peak ``amps`` ringing a damped resonance at ``fn`` Hz."""
+    zeta = rng.uniform(0.02, 0.08)
+    tr = np.arange(int(min(0.02, 8 / (zeta * 2 * np.pi * fn)) * fs)) / fs
+    ring = np.exp(-zeta * 2 * np.pi * fn * tr) * np.sin(2 * np.pi * fn * tr)
+    pulses = np.zeros(n)
+    idx = (np.asarray(times) * fs).astype(int)
+    keep = (idx >= 0) & (idx < n)
+    np.add.at(pulses, idx[keep], np.asarray(amps)[keep])
+    return scipy.signal.fftconvolve(pulses, ring)[:n]
+
+
+def _resonant_floor(noise: np.ndarray, fs: float, count: int, rng) -> np.ndarray:
+    """The noise floor seen through ``count`` random structural resonances (1-10 kHz, Q 5-30),
+    half of its power white, at the same RMS."""
+    rms = noise.std()
+    coloured = np.zeros_like(noise)
+    for _ in range(count):
+        fn = rng.uniform(1000, min(10000, 0.45 * fs))
+        coloured += rng.uniform(0.3, 1.0) * _resonance(noise, fs, fn, rng.uniform(5, 30))
+    coloured -= coloured.mean()
+    out = np.sqrt(0.5) * noise / rms + np.sqrt(0.5) * coloured / (coloured.std() + 1e-30)
+    return rms * out / out.std()
 
 
 def _resonance(x, fs, fn, q):

@@ -32,14 +32,25 @@ INPUTS = ("time", "order_envelope")
 # below this many shaft revolutions per window, envelope lines (FTF sidebands 0.4 order
 # apart, BPFO / 2 x BSF about 1 order apart on a 6205) are no longer resolved
 MIN_REVOLUTIONS = 8
+# the order-envelope model is told a shaft speed off by up to this fraction (uniform, per
+# window): the residual error of a tacholess estimate or of a tachometer-less nameplate
+SPEED_JITTER = 0.02
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
 
 
-def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None) -> np.ndarray:
+def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None,
+                   speed_jitter: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
     """All windows of ``ds`` through the input transform (the kind's defaults, or the
-    parameters saved with a model): (n, channels, length) float32."""
-    return transform_windows(((ds.window(k), ds.row_meta(int(k))) for k in ds.indices), len(ds.indices),
-                             input_kind, transform)
+    parameters saved with a model): (n, channels, length) float32. ``speed_jitter`` (a
+    fraction) tells the transform a shaft speed off by up to that much, uniformly drawn per
+    window from ``rng``: training for speeds that are known only nominally."""
+    def meta(k):
+        m = ds.row_meta(int(k))
+        if speed_jitter > 0:
+            m["shaft_hz"] = m["shaft_hz"] * (1 + rng.uniform(-speed_jitter, speed_jitter))
+        return m
+
+    return transform_windows(((ds.window(k), meta(k)) for k in ds.indices), len(ds.indices), input_kind, transform)
 
 
 def transform_windows(windows, n: int, input_kind: str, transform: dict | None = None) -> np.ndarray:
@@ -57,7 +68,7 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
 def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope", labels: str = "location",
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
-          log=print, verify: bool = True) -> dict:
+          log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
@@ -70,6 +81,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
         raise ValueError(f"--input must be one of {', '.join(INPUTS)}, got {input_kind!r}")
     if epochs < 1:
         raise ValueError("epochs must be >= 1")
+    if not 0 <= speed_jitter < 0.5:
+        raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
     out = Path(out)
     with output_lock(out):
         state = folder_state(out, _run_owned, "training run")
@@ -79,7 +92,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
                 logger = _file_logger(tmp / "train.log")
                 try:
                     config = _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed,
-                                         batch_size, lr, val_fraction, val_corpus, log, verify, logger)
+                                         batch_size, lr, val_fraction, val_corpus, log, verify, logger,
+                                         speed_jitter)
                 finally:
                     for h in list(logger.handlers):
                         h.close()
@@ -100,7 +114,7 @@ def _run_owned(folder: Path, names: list[str]) -> set[str] | None:
 
 
 def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                val_fraction, val_corpus, log, verify, logger) -> dict:
+                val_fraction, val_corpus, log, verify, logger, speed_jitter) -> dict:
 
     def say(msg):
         logger.info(msg)
@@ -118,7 +132,8 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     if len(classes) < 2:
         raise ValueError(f"{corpus}: need at least two classes after mapping {labels!r}, got {classes}")
     t0 = time.perf_counter()
-    X = prepare_inputs(ds, input_kind)
+    X = prepare_inputs(ds, input_kind, speed_jitter=speed_jitter if input_kind == "order_envelope" else 0.0,
+                       rng=np.random.default_rng([seed, 0x5EED]))
     bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
     if bad.any():
         raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
@@ -184,6 +199,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
               "in_channels": int(X.shape[1]), "input_shape": list(X.shape[1:]),
               "window_length": int(ds.manifest["window_length"]), "fs_hz": ds.manifest["fs_hz"],
               "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
+              "speed_jitter": speed_jitter if input_kind == "order_envelope" else 0.0,
               "corpus_config_hash": ds.manifest.get("config_hash"),
               "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
               "heldout_balanced_accuracy": best, "history": history}

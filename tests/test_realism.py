@@ -48,3 +48,28 @@ def test_small_roughness_response_is_linear_and_gaussian():
 def test_zero_slip_and_zero_roughness_change_nothing():
     np.testing.assert_array_equal(_healthy(0.0, 0.0), _healthy(0.0, 0.0))
     assert not np.array_equal(_healthy(0.0, 0.0), _healthy(0.0, 0.01))
+
+
+def test_healthy_machine_background_puts_its_lines_where_physics_says():
+    """Shaft harmonics at k x f_r, rub impacts as envelope lines at shaft orders, a sound
+    bearing's ball-pass line at BPFO in the envelope; everything off draws nothing."""
+    import numpy as np
+
+    from rotorfault.generator.sensors import Measurement, measure
+    from rotorfault.generator.signal import amplitude_spectrum, envelope_spectrum, peak_prominence
+
+    fs, shaft, bpfo, n = 25600.0, 23.0, 82.4, 25600 * 4
+    quiet = np.zeros(n)
+    base = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft)
+    y0, _ = measure(quiet, base, np.random.default_rng(1))
+    y1, _ = measure(quiet, base, np.random.default_rng(1))
+    assert np.array_equal(y0, y1)
+    m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, shaft_harmonics=0.05, bpfo_hz=bpfo)
+    f, a = amplitude_spectrum(measure(quiet, m, np.random.default_rng(2))[0], fs)
+    assert peak_prominence(f, a, shaft)[1] > 10 and peak_prominence(f, a, 2 * shaft)[1] > 3
+    m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, rub_impacts=2.0)
+    fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(3))[0], fs, (500.0, 11000.0))
+    assert peak_prominence(fe, ae, shaft)[1] > 5 and peak_prominence(fe, ae, bpfo)[1] < 3
+    m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, ball_pass_modulation=0.3, bpfo_hz=bpfo)
+    fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(4))[0], fs, (500.0, 11000.0))
+    assert peak_prominence(fe, ae, bpfo)[1] > 5
