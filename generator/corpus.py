@@ -21,6 +21,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 from collections import Counter, deque
 from concurrent.futures import ProcessPoolExecutor
@@ -253,6 +254,24 @@ def _main_hidden():
             setattr(main, a, v)
 
 
+@contextmanager
+def _workers_born_ignoring_sigint():
+    """Processes started in this block ignore Ctrl-C from their first instruction (an ignored
+    signal stays ignored across exec), so a Ctrl-C while a worker boots prints no traceback
+    from it. The client's own Ctrl-C is held blocked meanwhile (Linux queues a blocked
+    signal even while it is ignored) and delivered when the block ends."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+
+
 def _run_local(todo, workers, scheduler, tag, say):
     """Runs in order from a pool of spawned processes on this machine, at most two per worker in
     flight. A worker that dies ends the pool at once (``BrokenProcessPool``), never a hang; on any
@@ -266,7 +285,7 @@ def _run_local(todo, workers, scheduler, tag, say):
             r = next(it, None)
             if r is None:
                 return
-            with _main_hidden():  # processes start inside submit
+            with _main_hidden(), _workers_born_ignoring_sigint():  # processes start inside submit
                 inflight.append((r, ex.submit(simulate_run, r)))
 
     r = todo[0]
