@@ -58,9 +58,13 @@ def test_mfpt_and_femto_recipes(rigdata, tmp_path):
     (tmp_path / "mfpt.toml").write_text(make_manifest("mfpt", rigdata / "MFPT"))
     man = import_rig(tmp_path / "mfpt.toml", tmp_path / "mfpt", fs=25600)
     assert man["labels"] == {"inner": 126, "outer": 126} or set(man["labels"]) == {"inner", "outer"}
-    t = pq.read_table(tmp_path / "mfpt" / "part-00000.parquet", columns=["fs_hz", "rpm", "load_n"])
+    t = pq.read_table(tmp_path / "mfpt" / "part-00000.parquet",
+                      columns=["fs_hz", "rpm", "rpm_nominal", "speed_source", "load_n"])
     assert set(t.column("fs_hz").to_pylist()) == {25600.0}
-    assert set(t.column("rpm").to_pylist()) == {1500.0}
+    assert set(t.column("rpm_nominal").to_pylist()) == {1500.0}  # the manifest's value, kept
+    # the speed found in the vibration: the documented 25 Hz less 0.5-1.5 % (BPFI agrees)
+    assert all(0.985 < r / 1500.0 < 0.995 for r in t.column("rpm").to_pylist())
+    assert set(t.column("speed_source").to_pylist()) == {"estimated"}
     (tmp_path / "femto.toml").write_text(make_manifest("femto", rigdata / "FEMTO"))
     man = import_rig(tmp_path / "femto.toml", tmp_path / "femto", window=2560)
     assert man["labels"] == {"fault": 120, "normal": 120}  # 20 + 20 snapshots of 6 runs, stitched
