@@ -96,7 +96,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     report["per_recording"] = _majority_vote(runs, y, pred, known, classes)
     if out is not None:
         with output_lock(out):
-            _plot_confusion(cm, classes, out_png)
+            _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
             write_json_atomic(report, out)
     return report
 
@@ -136,23 +136,27 @@ def _majority_vote(groups, y, pred, known, classes) -> dict:
                       for g, p in zip(votes, yp)]}
 
 
-def _plot_confusion(cm, classes, path: Path) -> None:
-    try:
-        import matplotlib
+def _plot_confusion(cm, classes, path: Path, balanced_accuracy: float | None = None) -> None:
+    """Confusion matrix normalised by true class, with counts, colour bar and the balanced
+    accuracy. matplotlib's Figure directly: the caller's backend is never switched."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import PercentFormatter
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return
-    fig, ax = plt.subplots(figsize=(1.2 * len(classes) + 2, 1.2 * len(classes) + 1.5))
+    cm = np.asarray(cm)
+    fig = Figure(figsize=(1.2 * len(classes) + 3, 1.2 * len(classes) + 2))
+    ax = fig.subplots()
     norm = cm / np.maximum(cm.sum(axis=1, keepdims=True), 1)
-    ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
+    im = ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
     for i in range(len(classes)):
         for j in range(len(classes)):
-            ax.text(j, i, str(cm[i, j]), ha="center", va="center", color="k" if norm[i, j] < 0.6 else "w")
+            ax.text(j, i, f"{norm[i, j]:.0%}\n({cm[i, j]})", ha="center", va="center", fontsize=8,
+                    color="k" if norm[i, j] < 0.6 else "w")
     ax.set_xticks(range(len(classes)), classes, rotation=45, ha="right")
     ax.set_yticks(range(len(classes)), classes)
-    ax.set(xlabel="predicted", ylabel="true")
+    title = "confusion matrix (rows: share of each true class)"
+    if balanced_accuracy is not None:
+        title += f"\nbalanced accuracy {balanced_accuracy:.3f}"
+    ax.set(xlabel="predicted class", ylabel="true class", title=title)
+    fig.colorbar(im, ax=ax, format=PercentFormatter(1.0), label="share of the true class's windows")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)

@@ -285,19 +285,18 @@ def _file_logger(path: Path) -> logging.Logger:
 
 
 def _plot_curves(history, path: Path) -> None:
-    try:
-        import matplotlib
+    """Training loss and held-out accuracy per epoch (integer ticks); no backend switching."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return
     ep = [h["epoch"] for h in history]
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    fig = Figure(figsize=(10, 3.5))
+    ax = fig.subplots(1, 2)
     ax[0].plot(ep, [h["train_loss"] for h in history], "o-")
-    ax[0].set(xlabel="epoch", ylabel="training loss")
+    ax[0].set(xlabel="epoch", ylabel="training loss (cross-entropy)")
     ax[1].plot(ep, [h["heldout_balanced_accuracy"] for h in history], "o-")
     ax[1].set(xlabel="epoch", ylabel="held-out synthetic balanced accuracy", ylim=(0, 1))
+    for a in ax:
+        a.xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
