@@ -137,7 +137,9 @@ def ctrl_c(t: Tally, rng: random.Random, ref: Path, work: Path, n: int):
         tmp_left = [p.name for p in out.iterdir() if ".tmp-" in p.name] if out.exists() else []
         # rc -2: the signal came while the interpreter was still starting, before any of our
         # code ran: nothing was written and there is nothing to continue
-        unborn = proc.returncode == -signal.SIGINT and not out.exists()
+        # or it came after generate had finished, while the interpreter was shutting down (the corpus
+        # is complete: the resume check below must still find the reference)
+        unborn = proc.returncode == -signal.SIGINT and (not out.exists() or (out / "manifest.json").exists())
         ok = dt < 2.0 and not tmp_left and "Traceback" not in res[1] and (
             proc.returncode == 0 or unborn or (proc.returncode == 130 and "--resume" in res[1]))
         r = cli("generate", str(TINY), "--out", str(out), "--resume", "--workers", "2", "--no-progress") \
