@@ -19,6 +19,17 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     debug = args.debug or os.environ.get("ROTORFAULT_DEBUG", "") not in ("", "0")
+    code = _run(args, debug)
+    if code and args.command in ("generate", "quickstart"):
+        # the worker pool was killed: leave without the interpreter's exit-time join of the pool's
+        # threads, which can wait for ever on a queue lock that a killed worker held
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _run(args, debug: bool) -> int:
     try:
         return args.func(args) or 0
     except KeyboardInterrupt as exc:  # GenerationInterrupted carries how to continue

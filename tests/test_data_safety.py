@@ -274,8 +274,8 @@ def test_ctrl_c_stops_within_two_seconds_and_says_how_to_continue(tmp_path):
     t0 = time.monotonic()
     _, err = proc.communicate(timeout=30)
     assert time.monotonic() - t0 < 2.5
-    if proc.returncode == 0:  # finished before the signal: nothing to check
-        return
+    if proc.returncode == 0 or (proc.returncode == -signal.SIGINT and (out / "manifest.json").exists()):
+        return  # finished before the signal (or it came during the interpreter's exit): nothing to check
     assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
     leftovers = [p.name for p in out.iterdir() if ".tmp-" in p.name]
     assert not leftovers
