@@ -21,9 +21,18 @@ import numpy as np
 
 
 def write_corpus(out: Path, windows: int, length: int, per_shard: int = 2048) -> None:
-    from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, json_bytes,
-                                              replace_atomic, shard_name, table_bytes, window_table)
     import hashlib
+
+    from rotorfault.generator.storage import (
+        MANIFEST,
+        WINDOW_ROW_GROUP,
+        corpus_manifest,
+        json_bytes,
+        replace_atomic,
+        shard_name,
+        table_bytes,
+        window_table,
+    )
 
     out.mkdir(parents=True)
     rng = np.random.default_rng(0)
@@ -52,7 +61,7 @@ def timed(cmd: list[str], repeats: int = 3) -> float:
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        r = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if r.returncode:
             raise SystemExit(r.stderr)
         best = min(best, time.perf_counter() - t0)

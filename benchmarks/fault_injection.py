@@ -29,7 +29,7 @@ HANG_S = 60  # a command that has not ended this long after its fault is a hang
 
 
 def cli(*args, timeout=HANG_S * 3, **kw):
-    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True, check=False,
                           timeout=timeout, **kw)
 
 
@@ -44,7 +44,8 @@ def files(d: Path) -> dict:
 
 
 def workers_of(proc) -> list[int]:
-    kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True,
+                          check=False).stdout.split()
     out = []
     for k in kids:
         try:

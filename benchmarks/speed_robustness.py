@@ -33,7 +33,7 @@ def shifted_manifest(text: str, error: float) -> str:
         count[0] += 1
         return f"rpm = {float(m.group(1)) * (1 + sign * error):.3f}"
 
-    return re.sub(r"^rpm = ([0-9.eE+-]+)", repl, text, flags=re.M)
+    return re.sub(r"^rpm = ([0-9.eE+-]+)", repl, text, flags=re.MULTILINE)
 
 
 def main(argv=None) -> int:

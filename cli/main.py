@@ -50,13 +50,12 @@ def _run(args, debug: bool) -> int:
 
 def _fail(args, exc: BaseException, code: int, debug: bool) -> int:
     """One line naming the problem (and the path, for operating-system errors)."""
+    text = str(exc) or type(exc).__name__
     if isinstance(exc, OSError) and exc.strerror:
-        where = f"{exc.filename}: " if exc.filename else ""
-        text = f"{where}{exc.strerror}"
-    else:
-        text = str(exc) or type(exc).__name__
-    print(f"rotorfault {args.command}: error: {text}" + ("" if debug else "  (--debug shows the traceback)"
-          if isinstance(exc, OSError) else ""), file=sys.stderr)
+        text = f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
+    if isinstance(exc, OSError) and not debug:
+        text += "  (--debug shows the traceback)"
+    print(f"rotorfault {args.command}: error: {text}", file=sys.stderr)
     if debug:
         traceback.print_exc()
     return code
@@ -184,10 +183,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def _simulate(args) -> int:
     from rotorfault.generator.config import parse_simulation, resolve_config
+    from rotorfault.generator.output import file_is_ours
     from rotorfault.generator.simulate import parameter_columns, simulate
     from rotorfault.generator.storage import record_table, write_atomic
-
-    from rotorfault.generator.output import file_is_ours
 
     out = Path(args.out)
     if out.suffix != ".parquet":

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import os
 import tomllib
 from dataclasses import dataclass
@@ -25,13 +24,14 @@ import scipy.io
 import scipy.signal
 
 from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, reject_non_finite, resolve_rig
-from rotorfault.generator.output import OutputError, folder_state, output_lock, staged_folder
+from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
-from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
 from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, corpus_owned, sha256_file,
                                           shard_name, window_table, write_atomic, write_json_atomic)
+
+from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
 
 FORMATS = ("mat", "csv", "npy", "parquet")
 LABEL_PARTS = ("inner", "outer", "ball", "misalignment")
@@ -109,8 +109,8 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         label = _check_label(e.get("label"), where)
         for key in ("fs_hz", "rpm"):
             v = e.get(key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < float("inf"):
-                raise ConfigError(f"{where}: {key} must be a finite number > 0, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:  # inf: refused above
+                raise ConfigError(f"{where}: {key} must be a number > 0, got {v!r}")
         load = e.get("load_n", float("nan"))
         if isinstance(load, bool) or not isinstance(load, (int, float)):
             raise ConfigError(f"{where}: load_n must be a number, got {load!r}")
@@ -187,45 +187,26 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
         raise ValueError(f"--window must be >= 16 and --hop >= 1, got {window}, {hop}")
     if fs is not None and not 0 < fs < float("inf"):
         raise ValueError(f"fs must be a finite rate > 0 Hz, got {fs}")
-    out = Path(out_dir)
-    with output_lock(out):
-        state = folder_state(out, corpus_owned, "corpus")
-        if state == "ours" and not overwrite:
-            raise OutputError(f"{out} holds a corpus already (use --overwrite to replace it)")
-        old = corpus_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours" else None
-        return _import(recs, raw, manifest, out, fs, window, hop, units, old, speed, speed_tolerance)
-
-
-def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old, speed, tolerance) -> dict:
     groups = _groups(recs)
-    # pass 1: read and check everything before writing anything
-    plans = []
-    for gname, members in groups:
-        x, rate = _load_group(members, fs)
-        n = 0 if len(x) < window else 1 + (len(x) - window) // hop
-        if n == 0:
-            raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "
-                             f"window ({window})" + (" even after stitching its group" if len(members) > 1 else ""))
-        plans.append((gname, members, n))
-    with staged_folder(out, old) as tmp:  # the old corpus (ours) is replaced only when this one is complete
+    # the output is checked (and locked) first; the old corpus (ours) is replaced only when this
+    # one is complete
+    with replaced_folder(out_dir, corpus_owned, "corpus", overwrite) as tmp:
+        plans = _window_counts(groups, fs, window, hop)  # pass 1: every recording read and checked
         shards, buf, labels = [], [], {}
-        speeds = {"mode": speed, "tolerance": tolerance, "estimated": 0, "exact": 0, "unsure": []}
+        sources = {}
         for gname, members, n in plans:
             x, rate = _load_group(members, fs)
             nominal = members[0].rpm / 60.0
             if speed == "exact" or members[0].speed_exact:
-                est = SpeedEstimate(nominal, nominal, float("nan"), False)
-                speeds["exact"] += 1
+                est, sources[gname] = SpeedEstimate(nominal, nominal, float("nan"), False), "exact"
             else:
-                est = estimate_shaft_hz(x, rate, nominal, tolerance)
-                speeds["estimated"] += int(not est.unsure)
-                if est.unsure:
-                    speeds["unsure"].append(gname)
+                est = estimate_shaft_hz(x, rate, nominal, speed_tolerance)
+                sources[gname] = "nominal (estimate unsure)" if est.unsure else "estimated"
             if members[0].units == "g" and units == "m/s2":
                 x = x * G0
             elif members[0].units == "m/s2" and units == "g":
                 x = x / G0
-            buf.append((gname, members, frames(x, n, window, hop).astype(np.float32), rate, est))
+            buf.append((gname, members, frames(x, n, window, hop).astype(np.float32), rate, est, sources[gname]))
             labels[members[0].label] = labels.get(members[0].label, 0) + n
             if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
                 shards.append(_write(tmp, len(shards), buf, units))
@@ -234,12 +215,30 @@ def _import(recs, raw, manifest, out: Path, fs, window, hop, units, old, speed, 
             shards.append(_write(tmp, len(shards), buf, units))
         man = corpus_manifest("real", {"manifest": str(Path(manifest).resolve()), **raw},
                               sum(s["rows"] for s in shards), len(plans), window, hop, _rate_of(plans, fs),
-                              [recs[0].channel], units, labels, shards, speed=speeds)
+                              [recs[0].channel], units, labels, shards,
+                              speed={"mode": speed, "tolerance": speed_tolerance,
+                                     "estimated": sum(v == "estimated" for v in sources.values()),
+                                     "exact": sum(v == "exact" for v in sources.values()),
+                                     "unsure": [g for g, v in sources.items() if v.startswith("nominal")]})
         write_json_atomic(man, tmp / MANIFEST)
     return man
 
 
 # --- helpers ----------------------------------------------------------------------------
+def _window_counts(groups, fs, window, hop) -> list:
+    """``(group, members, windows)`` per group, after reading every recording: a recording
+    shorter than one window stops the import before anything is written."""
+    plans = []
+    for gname, members in groups:
+        x, rate = _load_group(members, fs)
+        n = 0 if len(x) < window else 1 + (len(x) - window) // hop
+        if n == 0:
+            raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "
+                             f"window ({window})" + (" even after stitching its group" if len(members) > 1 else ""))
+        plans.append((gname, members, n))
+    return plans
+
+
 def _rate_of(plans, fs):
     rates = {_load_rate(m[0], fs) for _, m, _ in plans}
     return rates.pop() if len(rates) == 1 else sorted(rates)
@@ -281,12 +280,11 @@ def _write(tmp: Path, index: int, buf, units) -> dict:
                                "units", "source_file", "group", "rpm_nominal", "speed_source",
                                "speed_confidence")}
     sigs = []
-    for gname, members, w, rate, est in buf:
+    for gname, members, w, rate, est, source in buf:
         n = len(w)
         r0 = members[0]
         rpm = est.shaft_hz * 60.0
         freqs = characteristic_columns(r0.bearing, rpm)
-        source = "exact" if math.isnan(est.confidence) else "nominal (estimate unsure)" if est.unsure else "estimated"
         files = r0.rel if len(members) == 1 else f"{r0.rel} .. {members[-1].rel} ({len(members)} files)"
         run_id = gname if len(members) > 1 else r0.rel  # one recording (or stitched group) = one run
         row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate), "rpm": rpm,

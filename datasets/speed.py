@@ -85,13 +85,13 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
 def _whitened_spectrum(x: np.ndarray, fs: float, top_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """log(|X(f)| / local median) up to ``top_hz``, zero-padded x4 and clipped at 0: lines only."""
     n = len(x)
-    nfft = 1 << int(math.ceil(math.log2(4 * n)))
+    nfft = 1 << math.ceil(math.log2(4 * n))
     a = np.abs(np.fft.rfft(x * np.hanning(n), nfft))
     f = np.fft.rfftfreq(nfft, 1 / fs)
     keep = f <= min(top_hz * 1.05, fs / 2)
     f, a = f[:keep.sum()], a[:keep.sum()]
     width_hz = max(2.0, 10.0 * fs / n)  # the neighbourhood: 2 Hz, or 10 resolution cells of a short record
-    width = int(round(width_hz / (f[1] - f[0]))) | 1
+    width = round(width_hz / (f[1] - f[0])) | 1
     med = scipy.ndimage.median_filter(a, size=width, mode="nearest") + 1e-30
     return f, np.clip(np.log(a / med), 0.0, None)
 
@@ -104,4 +104,4 @@ def _envelope(x: np.ndarray, fs: float) -> np.ndarray:
     return env - env.mean()
 
 
-__all__ = ["SpeedEstimate", "estimate_shaft_hz", "DEFAULT_TOLERANCE"]
+__all__ = ["DEFAULT_TOLERANCE", "SpeedEstimate", "estimate_shaft_hz"]

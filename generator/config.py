@@ -96,20 +96,14 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         parts = key.strip().split(".")
         for p in parts[:-1]:
             if isinstance(node, list):
-                i = _index(p, key)
-                if not -len(node) <= i < len(node):
-                    raise ConfigError(f"--set {key}: index {i} is out of range (the list has {len(node)} items)")
-                node = node[i]
+                node = node[_index(p, key, node)]
             else:
                 node = node.setdefault(p, {})
             if not isinstance(node, (dict, list)):
                 raise ConfigError(f"--set {key}: {p} is not a table")
         reject_non_finite(value, key.strip())
         if isinstance(node, list):
-            i = _index(parts[-1], key)
-            if not -len(node) <= i < len(node):
-                raise ConfigError(f"--set {key}: index {i} is out of range (the list has {len(node)} items)")
-            node[i] = value
+            node[_index(parts[-1], key, node)] = value
         else:
             node[parts[-1]] = value
     return data
@@ -292,11 +286,15 @@ def _build(factory, path, **kw):
         raise ConfigError(f"{path or 'config'}: {exc}") from None
 
 
-def _index(p: str, key: str) -> int:
+def _index(p: str, key: str, node: list) -> int:
+    """``p`` as an index into the list ``node``, or an error naming the ``--set`` key."""
     try:
-        return int(p)
+        i = int(p)
     except ValueError:
         raise ConfigError(f"--set {key}: {p!r} is not a list index") from None
+    if not -len(node) <= i < len(node):
+        raise ConfigError(f"--set {key}: index {i} is out of range (the list has {len(node)} items)")
+    return i
 
 
 class _Section:
@@ -354,7 +352,6 @@ class _Section:
         v = self.value(key, default)
         if not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
             raise ConfigError(f"{self._key(key)} must be a list of numbers, got {v!r}")
-        reject_non_finite(v, self._key(key))
         return [float(x) for x in v]
 
     def int_list(self, key, default=_REQUIRED):

@@ -39,9 +39,9 @@ from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .signal import frames
 from .simulate import describe, parameter_columns, simulate
-from .output import OutputError, folder_state, output_lock, staged_folder
-from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_manifest, corpus_owned,
-                      json_bytes, read_manifest, shard_name, table_bytes, window_table)
+from .output import OutputError, claimed_files, output_lock, staged_folder
+from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_files, corpus_manifest,
+                      corpus_owned, json_bytes, read_manifest, shard_name, table_bytes, window_table)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -148,10 +148,9 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
 
 def _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say) -> Summary:
     """A local output, under its lock: checked to be ours, replaced beside itself on overwrite."""
-    state = folder_state(store.local, corpus_owned, "corpus")
-    _check_disk(store.local, plan, state == "ours" and overwrite and not resume)
-    if state == "ours" and overwrite and not resume:
-        owned = corpus_owned(store.local, sorted(p.name for p in store.local.iterdir()))
+    owned = claimed_files(store.local, corpus_owned, "corpus")
+    _check_disk(store.local, plan, bool(owned) and overwrite and not resume)
+    if owned and overwrite and not resume:
         with staged_folder(store.local, owned) as tmp:
             summary = _generate_into(Store(tmp), plan, workers, False, False, progress, backend,
                                      scheduler, say)
@@ -359,12 +358,10 @@ def _progress(total, enabled):
 
 def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: bool) -> dict:
     """Check the output and write the plan; returns the shard checksums recorded so far."""
-    if store.is_file_location():
-        raise CorpusError(f"--out {store} exists and is not a directory")
     entries = store.names()
     recorded: dict = {}
     if entries:
-        owned = _remote_owned(store, entries) if store.local is None else corpus_owned(store.local, entries)
+        owned = corpus_files(entries, store.read_bytes)
         if owned is None or any(n not in owned for n in entries):
             raise CorpusError(f"--out {store} holds files that are not part of a rotorfault corpus; "
                               "nothing there is touched: choose a new or empty directory")
@@ -396,16 +393,6 @@ def _write_plan(store: Store, plan: CorpusPlan, hashes: dict) -> None:
     store.write_atomic(PLAN_FILE, json_bytes({"config_hash": plan.config_hash, "runs": len(plan.runs),
                                               "runs_per_shard": plan.runs_per_shard, "n_shards": plan.n_shards,
                                               "shards": dict(sorted(hashes.items())), "config": plan.config}))
-
-
-def _remote_owned(store: Store, names: list[str]) -> set | None:
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as d:
-        for n in (MANIFEST, PLAN_FILE):
-            if n in names:
-                (Path(d) / n).write_bytes(store.read_bytes(n))
-        return corpus_owned(Path(d), names)
 
 
 def _recorded_hashes(store: Store) -> dict:

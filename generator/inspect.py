@@ -9,7 +9,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .storage import check_parquet, decoding, read_manifest, verify_shards
+from .storage import decoding, read_manifest, verify_shards
 
 CONDITION_COLUMNS = ("rpm", "load_n")
 
@@ -25,8 +25,8 @@ def corpus_info(corpus_dir: str | Path, verify: bool = True) -> str:
     for f in files:
         if not f.is_file():
             raise ValueError(f"{corpus_dir}: shard {f.name} listed in the manifest is missing")
-        check_parquet(f)
-    schema = pq.read_schema(files[0])
+    with decoding(files[0]):
+        schema = pq.read_schema(files[0])
     scalar = [n for n in schema.names if n not in man["channels"]]
     tables = []
     for f in files:

@@ -13,9 +13,9 @@ import errno
 import json
 import os
 import shutil
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator
 
 LOCK_SUFFIX = ".lock"
 
@@ -62,20 +62,19 @@ def output_lock(path: str | Path) -> Iterator[None]:
         os.close(fd)
 
 
-def folder_state(path: str | Path, owned: Callable[[Path, list[str]], set[str] | None],
-                 what: str) -> str:
-    """``"absent"``, ``"empty"`` or ``"ours"`` for the output folder ``path``.
+def claimed_files(path: str | Path, owned: Callable[[Path, list[str]], set[str] | None],
+                  what: str) -> set[str] | None:
+    """The files of the output folder ``path``, when every one of them is ours; None when the
+    folder is absent or empty.
 
     ``owned(folder, names)`` returns the names our marker claims there, or None when no marker
     of ours is present. Anything else raises :class:`OutputError` naming the foreign files."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise OutputError(f"{p} exists and is not a folder")
-    if not p.exists():
-        return "absent"
-    names = sorted(n.name for n in p.iterdir())
+    names = sorted(n.name for n in p.iterdir()) if p.exists() else []
     if not names:
-        return "empty"
+        return None
     claimed = owned(p, names)
     if claimed is None:
         raise OutputError(f"{p} holds files that are not part of a rotorfault {what} ({_few(names)}); "
@@ -85,7 +84,21 @@ def folder_state(path: str | Path, owned: Callable[[Path, list[str]], set[str] |
         raise OutputError(f"{p} holds a rotorfault {what} but also files that are not part of it "
                           f"({_few(foreign)}); "
                           "nothing there is touched: move them away or choose another folder")
-    return "ours"
+    return set(names)
+
+
+@contextmanager
+def replaced_folder(path: str | Path, owned: Callable[[Path, list[str]], set[str] | None], what: str,
+                    overwrite: bool = True) -> Iterator[Path]:
+    """Lock ``path``, check that it is new, empty or ours (``claimed_files``), and yield a staging
+    folder that replaces it when the block completes; an earlier result of ours is replaced only
+    with ``overwrite``."""
+    with output_lock(path):
+        old = claimed_files(path, owned, what)
+        if old and not overwrite:
+            raise OutputError(f"{path} holds a {what} already (use --overwrite to replace it)")
+        with staged_folder(path, old) as tmp:
+            yield tmp
 
 
 def staging_path(path: str | Path, tag: str = "new") -> Path:
@@ -150,7 +163,7 @@ def file_is_ours(path: Path, check: Callable[[Path], bool]) -> bool:
         raise OutputError(f"{path} is a folder, not a file")
     try:
         return bool(check(path))
-    except Exception:
+    except Exception:  # noqa: BLE001 - a file the check cannot even read is not one of ours
         return False
 
 
@@ -166,5 +179,5 @@ def _few(names: list[str]) -> str:
     return ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
 
 
-__all__ = ["OutputError", "output_lock", "folder_state", "staged_folder", "swap_into_place", "remove_owned",
-           "file_is_ours", "json_has_key", "lock_path", "staging_path"]
+__all__ = ["OutputError", "claimed_files", "file_is_ours", "json_has_key", "lock_path", "output_lock",
+           "remove_owned", "replaced_folder", "staged_folder", "staging_path", "swap_into_place"]

@@ -3,14 +3,13 @@ characteristic-frequency markers (f_r, FTF, BPFO, BPFI, BSF and harmonics), as P
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import json
+from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 
-from .output import folder_state, output_lock, staged_folder
+from .output import replaced_folder
 from .signal import amplitude_spectrum, envelope_spectrum
 
 MARKERS = (("shaft_hz", "f_r", "k"), ("ftf_hz", "FTF", "tab:gray"), ("bpfo_hz", "BPFO", "tab:red"),
@@ -19,16 +18,11 @@ MARKERS = (("shaft_hz", "f_r", "k"), ("ftf_hz", "FTF", "tab:gray"), ("bpfo_hz", 
 
 def plot_classes(input_path: str | Path, out_dir: str | Path, channel: str | None = None) -> list[Path]:
     """One PNG per label found in ``input_path`` (a corpus dir or a record file)."""
-    from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
-
     examples = _one_example_per_label(Path(input_path), channel)
     out = Path(out_dir)
-    with output_lock(out):
-        state = folder_state(out, _plots_owned, "plot folder")
-        old = _plots_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours" else None
-        with staged_folder(out, old) as tmp:
-            names = _draw(examples, tmp, Figure)
-            (tmp / PLOT_INDEX).write_text(json.dumps({"rotorfault_plots": names}, indent=2) + "\n")
+    with replaced_folder(out, _plots_owned, "plot folder") as tmp:
+        names = _draw(examples, tmp)
+        (tmp / PLOT_INDEX).write_text(json.dumps({"rotorfault_plots": names}, indent=2) + "\n")
     return [out / n for n in names]
 
 
@@ -42,7 +36,10 @@ def _plots_owned(folder: Path, names: list[str]) -> set[str] | None:
         return None
 
 
-def _draw(examples, out: Path, Figure) -> list[str]:
+def _draw(examples, out: Path) -> list[str]:
+    """One PNG per label in ``out``; returns the file names."""
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
+
     names = []
     for label, (x, row, ch) in examples.items():
         fs = row["fs_hz"]

@@ -23,7 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from .config import _REQUIRED, ConfigError, _Section, parse_simulation, reject_non_finite, resolve_rig
+from .config import (
+    _REQUIRED,
+    ConfigError,
+    _Section,
+    parse_simulation,
+    reject_non_finite,
+    resolve_rig,
+)
 from .physics.faults import DEFECT_KINDS
 from .rig import characteristic_columns
 from .sensors import UNITS, Measurement
@@ -43,6 +50,12 @@ DEFAULT_SEVERITY = {
     "misalignment": {"kinds": list(MISALIGNMENT_KINDS), "tilt_deg": [0.05, 0.3],
                      "angle_deg": [0.05, 0.3], "bearing": 1},
 }
+# what healthy machines show besides their bearing: measurement config key -> Measurement field
+# (drawn in this order, after the rest of the measurement chain)
+MACHINE_BACKGROUND = (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_ms2", "rub_impacts"),
+                      ("ball_pass_modulation", "ball_pass_modulation"), ("impulse_rate_hz", "impulse_rate_hz"),
+                      ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
+                      ("line_sidebands", "line_sidebands"))
 RIG_RANGES = ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
               "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m")
 
@@ -143,8 +156,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         ("sensor_gain", 1.0),
         ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
         ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0),
-        ("shaft_harmonics_ms2", 0.0), ("rub_impacts_ms2", 0.0), ("ball_pass_modulation", 0.0),
-        ("impulse_rate_hz", 0.0), ("impulse_ms2", 0.0), ("background_resonances", 0), ("line_sidebands", 0.0))}
+        *((key, 0.0) for key, _ in MACHINE_BACKGROUND))}
     ms.done()
     rnd = top.table("randomise", {})
     rig_ranges = {k: rnd.value(k) for k in RIG_RANGES if k in rnd.data}
@@ -186,7 +198,6 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
             if r < runs_of[c]:
                 labels.append((c, min(per_run, left[c])))
                 left[c] -= min(per_run, left[c])
-    _check_worker_memory(duration + transient, fs)
     children = np.random.SeedSequence(seed).spawn(len(labels))
     runs = []
     for i, ((label, nw), ss) in enumerate(zip(labels, children)):
@@ -204,7 +215,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         runs.append(RunPlan(i, f"run-{seed}-{i:06d}", spec.faults.label, spec, meas, phys_seed,
                             noise_seed, nw, length, hop, channels, {**params, **mparams}))
         if i == 0:
-            _check_plan_memory(runs[0], len(labels))
+            _check_memory(runs[0], len(labels))
     return CorpusPlan(config, config_hash(config), tuple(runs), runs_per_shard, _nyquist_warnings(runs, fs))
 
 
@@ -230,25 +241,26 @@ def available_memory_bytes() -> float:
         return float("inf")
 
 
-def worker_memory_bytes(simulated_s: float, fs: float, internal_rate: float = 153600.0) -> float:
-    """Estimated peak memory of one worker simulating ``simulated_s`` seconds at output rate ``fs``."""
-    steps = simulated_s * fs * max(1, math.ceil(internal_rate / fs - 1e-9))
+def worker_memory_bytes(run: RunPlan) -> float:
+    """Estimated peak memory of one worker simulating ``run`` (its duration and transient at the
+    internal rate)."""
+    sv = run.spec.solver
+    steps = (sv.duration + sv.transient) * sv.fs * sv.oversample
     return WORKER_BASE_BYTES + BYTES_PER_INTERNAL_STEP * steps
 
 
-def _check_worker_memory(simulated_s: float, fs: float) -> None:
-    need, have = worker_memory_bytes(simulated_s, fs), available_memory_bytes()
-    if need > have:
-        raise ConfigError(f"one run simulates {simulated_s:.1f} s (window.length, hop and per_run), which needs "
-                          f"about {need / 2**30:.1f} GiB in a worker; this machine has {have / 2**30:.1f} GiB "
-                          "available: use shorter windows or fewer windows per run")
-
-
-def _check_plan_memory(first: RunPlan, n_runs: int) -> None:
+def _check_memory(first: RunPlan, n_runs: int) -> None:
+    """Refuse, with the estimate, a run too long for one worker or a plan too big to hold."""
     import pickle
 
-    need = 2 * len(pickle.dumps(first)) * n_runs
     have = available_memory_bytes()
+    need = worker_memory_bytes(first)
+    if need > have:
+        simulated = first.spec.solver.duration + first.spec.solver.transient
+        raise ConfigError(f"one run simulates {simulated:.1f} s (window.length, hop and per_run), which needs "
+                          f"about {need / 2**30:.1f} GiB in a worker; this machine has {have / 2**30:.1f} GiB "
+                          "available: use shorter windows or fewer windows per run")
+    need = 2 * len(pickle.dumps(first)) * n_runs
     if need > 0.5 * have:
         raise ConfigError(f"the plan of {n_runs} runs needs about {need / 2**30:.1f} GiB in memory, more than "
                           f"half of the {have / 2**30:.1f} GiB available: split the corpus into several")
@@ -443,15 +455,10 @@ def _draw_measurement(rng, r, fs, units, spec):
              line_hz=_draw(rng, r["line_hz"], "measurement.line_hz"),
              line_amplitude=_draw(rng, r["line_amplitude_ms2"], "measurement.line_amplitude_ms2"),
              tones_hz=tones, tones_amplitude=amps, units=units,
-             shaft_harmonics=_draw(rng, r["shaft_harmonics_ms2"], "measurement.shaft_harmonics_ms2"),
-             rub_impacts=_draw(rng, r["rub_impacts_ms2"], "measurement.rub_impacts_ms2"),
-             ball_pass_modulation=_draw(rng, r["ball_pass_modulation"], "measurement.ball_pass_modulation"),
-             bpfo_hz=characteristic_columns(spec.rig.bearings[spec.monitored_bearing], spec.operating.rpm)["bpfo_hz"],
-             impulse_rate_hz=_draw(rng, r["impulse_rate_hz"], "measurement.impulse_rate_hz"),
-             impulse_amplitude=_draw(rng, r["impulse_ms2"], "measurement.impulse_ms2"),
-             background_resonances=int(round(_draw(rng, r["background_resonances"],
-                                                    "measurement.background_resonances"))),
-             line_sidebands=_draw(rng, r["line_sidebands"], "measurement.line_sidebands"))
+             bpfo_hz=characteristic_columns(spec.rig.bearings[spec.monitored_bearing], spec.operating.rpm)["bpfo_hz"])
+    for key, field in MACHINE_BACKGROUND:
+        m[field] = _draw(rng, r[key], f"measurement.{key}")
+    m["background_resonances"] = round(m["background_resonances"])
     try:
         meas = Measurement(**m)
     except ValueError as exc:
@@ -461,10 +468,7 @@ def _draw_measurement(rng, r, fs, units, spec):
               "snr_cap_db": float("nan") if snr is None else snr, "noise_modulation": meas.noise_modulation,
               "pink_fraction": meas.pink_fraction, "line_amplitude_ms2": meas.line_amplitude,
               "gear_teeth": float(teeth), "gear_tone_ms2": tone}
-    for key, attr in (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_ms2", "rub_impacts"),
-                      ("ball_pass_modulation", "ball_pass_modulation"), ("impulse_rate_hz", "impulse_rate_hz"),
-                      ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
-                      ("line_sidebands", "line_sidebands")):
+    for key, field in MACHINE_BACKGROUND:
         if r[key]:  # columns only where the config uses them: older corpora keep their schema
-            params[key] = float(getattr(meas, attr))
+            params[key] = float(getattr(meas, field))
     return meas, params

@@ -78,10 +78,8 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     t = np.arange(len(y)) / m.fs
     if m.background_resonances > 0 and noise_rms > 0:
         noise = _resonant_floor(noise, m.fs, m.background_resonances, rng)
-    if m.noise_modulation > 0 and m.shaft_hz > 0:  # cyclostationary at the shaft frequency
-        noise = noise * (1 + m.noise_modulation * np.cos(2 * np.pi * m.shaft_hz * t + rng.uniform(0, 2 * np.pi)))
-    if m.ball_pass_modulation > 0 and m.bpfo_hz > 0:  # a sound bearing's ball-pass line in the envelope
-        noise = noise * (1 + m.ball_pass_modulation * np.cos(2 * np.pi * m.bpfo_hz * t + rng.uniform(0, 2 * np.pi)))
+    noise = _modulated(noise, m.noise_modulation, m.shaft_hz, t, rng)  # cyclostationary at the shaft frequency
+    noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, t, rng)  # a sound bearing's ball-pass line
     interference = np.zeros_like(y)
     if m.line_amplitude > 0:
         for k in (1, 2, 3):
@@ -91,7 +89,7 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
                 if 0 < f < 0.5 * m.fs:
                     interference += m.line_sidebands * m.line_amplitude * np.sin(
                         2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
-    interference += _machine_background(len(y), m, rng)
+    interference += _machine_background(t, m, rng)
     for f, a in zip(m.tones_hz, m.tones_amplitude):
         if f < 0.5 * m.fs:
             interference += a * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
@@ -104,11 +102,18 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     return out, snr
 
 
-def _machine_background(n: int, m: Measurement, rng) -> np.ndarray:
-    """Shaft harmonics, once-per-revolution rub impacts and random impacts (m/s^2): what a
-    healthy machine shows that is not its bearing. Draws nothing when all are off."""
+def _modulated(x: np.ndarray, depth: float, f_hz: float, t: np.ndarray, rng) -> np.ndarray:
+    """``x`` amplitude-modulated at ``f_hz`` with ``depth`` and a random phase; no draw when off."""
+    if depth <= 0 or f_hz <= 0:
+        return x
+    return x * (1 + depth * np.cos(2 * np.pi * f_hz * t + rng.uniform(0, 2 * np.pi)))
+
+
+def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
+    """Shaft harmonics, once-per-revolution rub impacts and random impacts (m/s^2) at the sample
+    times ``t``: what a healthy machine shows that is not its bearing. Draws nothing when all are off."""
+    n = len(t)
     out = np.zeros(n)
-    t = np.arange(n) / m.fs
     if m.shaft_harmonics > 0 and m.shaft_hz > 0:
         for k in range(1, 11):
             if k * m.shaft_hz >= 0.5 * m.fs:

@@ -127,18 +127,25 @@ CARD = "README.md"  # the dataset card a corpus may carry
 
 
 def corpus_owned(folder: Path, names: list[str]) -> set[str] | None:
-    """The file names our corpus marker claims in ``folder`` (see ``output.folder_state``):
-    the manifest's shards, or the plan's shard slots for an unfinished corpus, plus their
-    temporary names; None when neither a manifest nor a plan of ours is there."""
+    """The file names our corpus marker claims in the local ``folder`` (for
+    ``output.claimed_files``); see :func:`corpus_files`."""
+    return corpus_files(names, lambda n: (folder / n).read_bytes())
+
+
+def corpus_files(names: list[str], read) -> set[str] | None:
+    """The file names our corpus marker claims among ``names`` (``read(name) -> bytes`` reads
+    one of them, locally or from an object store): the manifest's shards, or the plan's shard
+    slots for an unfinished corpus, plus their temporary names; None when neither a manifest
+    nor a plan of ours is there."""
     shard_names: set[str] = set()
     if MANIFEST in names:
         try:
-            shard_names = {s["file"] for s in json.loads((folder / MANIFEST).read_text())["shards"]}
+            shard_names = {s["file"] for s in json.loads(read(MANIFEST))["shards"]}
         except (OSError, ValueError, KeyError, TypeError):
             return None
     if PLAN_FILE in names:
         try:
-            plan = json.loads((folder / PLAN_FILE).read_text())
+            plan = json.loads(read(PLAN_FILE))
             n = plan.get("n_shards") or -(-int(plan["runs"]) // int(plan["runs_per_shard"]))
         except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
             return None
@@ -171,28 +178,26 @@ def verify_shards(corpus_dir: str | Path, manifest: dict, hint: str | None = Non
 
 def check_parquet(path: Path, hint: str = "", rows: int | None = None) -> None:
     """Open ``path``'s Parquet footer; a file that cannot be decoded is one clear error."""
-    try:
+    with decoding(path, hint):
         meta = pq.ParquetFile(path).metadata
-    except Exception as exc:  # pyarrow raises OSError/ArrowInvalid with thrift detail
-        raise CorpusIntegrityError(f"{path}: not a readable Parquet file ({type(exc).__name__}: "
-                                   f"{str(exc).splitlines()[0][:120]}){'; ' + hint if hint else ''}") from None
     if rows is not None and meta.num_rows != rows:
         raise CorpusIntegrityError(f"{path}: {meta.num_rows} rows, the manifest says {rows}"
                                    f"{'; ' + hint if hint else ''}")
 
 
 @contextmanager
-def decoding(path: Path):
-    """A shard that cannot be decoded is one clear error naming it, never a thrift traceback."""
+def decoding(path: Path, hint: str = ""):
+    """A shard that cannot be decoded is one clear error naming it (and ``hint``, what to do),
+    never a thrift traceback."""
     try:
         yield
     except (OSError, ValueError, pa.ArrowException) as exc:
         if isinstance(exc, CorpusIntegrityError):
             raise
         first = str(exc).splitlines()[0][:120] if str(exc) else ""
+        hint = hint or "the corpus is damaged: regenerate it (generate --resume) or import it again"
         raise CorpusIntegrityError(f"{path}: cannot be decoded as Parquet ({type(exc).__name__}: {first}); "
-                                   "the corpus is damaged: regenerate it (generate --resume) or import it "
-                                   "again") from None
+                                   f"{hint}") from None
 
 
 def _repair_hint(manifest: dict, corpus_dir: Path) -> str:
@@ -214,10 +219,9 @@ def read_manifest(corpus_dir: str | Path) -> dict:
         raise ValueError(f"{p}: not valid JSON: {exc}") from None
     if not isinstance(man, dict) or not isinstance(man.get("shards"), list) or not man["shards"]:
         raise ValueError(f"{p}: not a rotorfault corpus manifest (no shard list)")
-    for key in ("fs_hz",):
-        vals = man.get(key) if isinstance(man.get(key), list) else [man.get(key)]
-        if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in vals):
-            raise ValueError(f"{p}: {key} = {man.get(key)!r} is not a finite positive number")
+    rates = man.get("fs_hz") if isinstance(man.get("fs_hz"), list) else [man.get("fs_hz")]
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in rates):
+        raise ValueError(f"{p}: fs_hz = {man.get('fs_hz')!r} is not a finite positive number")
     return man
 
 
@@ -243,9 +247,6 @@ class Store:
 
     def _p(self, name: str) -> str:
         return f"{self.root.rstrip('/')}/{name}"
-
-    def is_file_location(self) -> bool:
-        return self.local is not None and self.local.exists() and not self.local.is_dir()
 
     def names(self) -> list[str]:
         if self.local is not None:

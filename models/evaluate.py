@@ -9,16 +9,15 @@ window scores, a per-recording majority vote (what a user acting on a recording 
 
 from __future__ import annotations
 
-import json
 from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.labels import get_mapping
 from rotorfault.generator.output import OutputError, file_is_ours, json_has_key, output_lock
 from rotorfault.generator.storage import write_json_atomic
-from rotorfault.datasets.labels import get_mapping
 
 from .metrics import confusion_matrix, summary
 from .train import load_model, predict, prepare_inputs, transform_windows

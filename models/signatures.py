@@ -104,7 +104,7 @@ def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
 def _away_from_harmonic(a: np.ndarray, f0: float, fh: float, df: float, tol: int) -> float:
     """Largest line within ``tol`` bins of ``f0`` but more than one bin from the shaft harmonic
     ``fh``, over the median of its neighbourhood (shaft-harmonic bins excluded)."""
-    i0, ih = int(round(f0 / df)), int(round(fh / df))
+    i0, ih = round(f0 / df), round(fh / df)
     cand = [i for i in range(max(i0 - tol, 1), min(i0 + tol + 1, len(a))) if abs(i - ih) > 1]
     if not cand:
         return 0.0
@@ -117,7 +117,7 @@ def _away_from_harmonic(a: np.ndarray, f0: float, fh: float, df: float, tol: int
 def _harmonic_excess(a: np.ndarray, shaft: float, m: int, df: float) -> float:
     """Level of shaft harmonic ``m`` over the median level of harmonics m-2, m-1, m+1, m+2."""
     def level(k):
-        i = int(round(k * shaft / df))
+        i = round(k * shaft / df)
         return float(a[max(i - 1, 1):i + 2].max()) if 1 <= i < len(a) - 2 else None
 
     ref = [v for v in (level(k) for k in (m - 2, m - 1, m + 1, m + 2) if k >= 1) if v is not None]

@@ -12,6 +12,8 @@ from __future__ import annotations
 import json
 import logging
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +21,9 @@ import torch
 from torch import nn
 
 from rotorfault.datasets.corpus import CorpusDataset
-from rotorfault.generator.output import folder_state, output_lock, staged_folder
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
+from rotorfault.generator.output import replaced_folder
 
 from .cnn import WDCNN
 from .metrics import confusion_matrix, summary
@@ -84,21 +86,11 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     if not 0 <= speed_jitter < 0.5:
         raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
     out = Path(out)
-    with output_lock(out):
-        state = folder_state(out, _run_owned, "training run")
-        with staged_folder(out, _run_owned(out, sorted(p.name for p in out.iterdir())) if state == "ours"
-                           else None) as tmp:
-            with torch.random.fork_rng(devices=[]):  # the caller's global torch RNG is left as it was
-                logger = _file_logger(tmp / "train.log")
-                try:
-                    config = _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed,
-                                         batch_size, lr, val_fraction, val_corpus, log, verify, logger,
-                                         speed_jitter)
-                finally:
-                    for h in list(logger.handlers):
-                        h.close()
-                        logger.removeHandler(h)
-    return config
+    # the caller's global torch RNG is left as it was
+    with replaced_folder(out, _run_owned, "training run") as tmp, torch.random.fork_rng(devices=[]), \
+            _file_logger(tmp / "train.log") as logger:
+        return _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed, batch_size, lr,
+                           val_fraction, val_corpus, log, verify, logger, speed_jitter)
 
 
 RUN_FILES = ("model.pt", "config.json", "curves.png", "train.log")
@@ -144,7 +136,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         Xv, yv = X[va_idx], y[va_idx]
     else:
         vds = CorpusDataset(val_corpus, channels=[CorpusDataset(val_corpus, verify=False).channels[0]], labels=labels,
-                            classes=classes, in_memory=True)
+                            classes=classes, in_memory=True, verify=verify)
         if vds.manifest.get("origin") != "synthetic":
             raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
         keep = vds.targets >= 0
@@ -273,7 +265,9 @@ def _augment(x: torch.Tensor, kind: str, rng: np.random.Generator, orders=None) 
     return x + 0.05 * torch.randn_like(x)
 
 
-def _file_logger(path: Path) -> logging.Logger:
+@contextmanager
+def _file_logger(path: Path) -> Iterator[logging.Logger]:
+    """A logger writing to ``path`` for the duration of the block (its file closed after)."""
     logger = logging.getLogger(f"rotorfault.train.{path}")
     logger.setLevel(logging.INFO)
     logger.handlers.clear()
@@ -281,7 +275,11 @@ def _file_logger(path: Path) -> logging.Logger:
     h.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
     logger.addHandler(h)
     logger.propagate = False
-    return logger
+    try:
+        yield logger
+    finally:
+        h.close()
+        logger.removeHandler(h)
 
 
 def _plot_curves(history, path: Path) -> None:

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
+from helpers import cli as _cli
+from helpers import files as _files
 from rotorfault.generator.config import ConfigError, load_toml
 from rotorfault.generator.corpus import CorpusError, generate
 from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
@@ -19,14 +20,6 @@ from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 TINY = Path(__file__).parent / "data" / "tiny_corpus.toml"
 CONTRACT = ["run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz", "ftf_hz", "bpfo_hz",
             "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed"]
-
-
-def _cli(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True, **kw)
-
-
-def _files(d: Path):
-    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
 
 
 @pytest.fixture(scope="module")
@@ -161,8 +154,9 @@ def test_info_and_plot(reference, tmp_path):
 
 
 def test_a_diverging_run_is_retried_then_reported_with_its_configuration(tmp_path):
-    import tomllib
     from dataclasses import replace
+
+    import tomllib
     from rotorfault.generator.corpus import simulate_run
 
     plan = plan_corpus(tomllib.loads(TINY.read_text()))

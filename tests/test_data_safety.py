@@ -14,7 +14,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-
+from helpers import cli as _cli
+from helpers import files as _files
 from rotorfault.generator.config import ConfigError, load_toml
 from rotorfault.generator.corpus import CorpusError, generate
 from rotorfault.generator.output import output_lock
@@ -22,14 +23,6 @@ from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 from rotorfault.generator.storage import CorpusIntegrityError
 
 TINY = Path(__file__).parent / "data" / "tiny_corpus.toml"
-
-
-def _cli(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True, **kw)
-
-
-def _files(d: Path):
-    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +95,8 @@ def _kill_a_worker(proc, timeout=60):
     """SIGKILL one pool worker of ``proc`` once it has started (the workers are its children)."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
-        kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True,
+                              check=False).stdout.split()
         workers = [k for k in kids if "spawn_main" in Path(f"/proc/{k}/cmdline").read_text(errors="ignore")] \
             if kids else []
         if len(workers) >= 1:
@@ -115,9 +109,8 @@ def _kill_a_worker(proc, timeout=60):
 
 def test_a_second_writer_refuses_at_once(tmp_path):
     out = tmp_path / "c"
-    with output_lock(out):
-        with pytest.raises(CorpusError, match="being written by another rotorfault process"):
-            generate(plan_corpus(load_toml(TINY)), out, progress=False)
+    with output_lock(out), pytest.raises(CorpusError, match="being written by another rotorfault process"):
+        generate(plan_corpus(load_toml(TINY)), out, progress=False)
     assert not out.exists()
 
 
@@ -295,10 +288,10 @@ print("windows", s.windows)
 def test_generate_from_a_script_without_main_guard_and_from_stdin(tmp_path):
     script = tmp_path / "noguard.py"
     script.write_text(SCRIPT.format(tiny=str(TINY), out=str(tmp_path / "a")))
-    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 0 and r.stdout.count("windows 24") == 1, r.stderr[-2000:]
     r = subprocess.run([sys.executable, "-"], input=SCRIPT.format(tiny=str(TINY), out=str(tmp_path / "b")),
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 0 and "windows 24" in r.stdout, r.stderr[-2000:]
     assert _files(tmp_path / "a") == _files(tmp_path / "b")
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.physics.bearing import cage_slip_table, race_roughness_table
 from rotorfault.generator.rig import BearingGeometry
@@ -54,7 +53,6 @@ def test_healthy_machine_background_puts_its_lines_where_physics_says():
     """Shaft harmonics at k x f_r, rub impacts as envelope lines at shaft orders, a sound
     bearing's ball-pass line at BPFO in the envelope; everything off draws nothing."""
     import numpy as np
-
     from rotorfault.generator.sensors import Measurement, measure
     from rotorfault.generator.signal import amplitude_spectrum, envelope_spectrum, peak_prominence
 

@@ -5,7 +5,6 @@ import json
 
 import numpy as np
 import pytest
-
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.importers import import_rig
 from rotorfault.main import main as cli
@@ -92,8 +91,8 @@ def test_fault_orders_next_to_shaft_harmonics_are_read_not_skipped(tmp_path):
     """An insert bearing whose BPFO (3.08) and BPFI (4.92) lie within slip of 3x and 5x, on a
     machine that also rubs once per revolution (envelope lines at every shaft harmonic): the
     outer-race recording reads outer, the rubbing healthy one reads normal."""
-    from rotorfault.generator.rig import characteristic_columns
     from rotorfault.generator.config import _parse_bearing, _Section, resolve_rig
+    from rotorfault.generator.rig import characteristic_columns
 
     rpm = 2100.0
     geom = _parse_bearing(_Section(resolve_rig("xjtu_uer204")["bearing"], "bearing"), "bearing")
@@ -103,8 +102,8 @@ def test_fault_orders_next_to_shaft_harmonics_are_read_not_skipped(tmp_path):
     rub = _impacts(rpm / 60, rng, amp=3.0)
     recs = {"outer": rub + _impacts(bpfo, rng, amp=4.0),
             "normal": _impacts(rpm / 60, rng, amp=3.0)}
-    body = [f'[defaults]\nroot = "{tmp_path}"\nformat = "npy"\nfs_hz = {FS}\nunits = "m/s2"\n'
-            f'bearing = "xjtu_uer204"\nrpm = {rpm}\nspeed_exact = true\n']
+    body = [(f'[defaults]\nroot = "{tmp_path}"\nformat = "npy"\nfs_hz = {FS}\nunits = "m/s2"\n'
+             f'bearing = "xjtu_uer204"\nrpm = {rpm}\nspeed_exact = true\n')]
     for name, x in recs.items():
         np.save(tmp_path / f"{name}.npy", x)
         body.append(f'[[recording]]\npath = "{name}.npy"\nlabel = "{name}"\n')

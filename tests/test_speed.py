@@ -3,7 +3,6 @@ line interference and a stronger fault comb, and CWRU's tachometer readings."""
 
 import numpy as np
 import pytest
-
 from rotorfault.datasets.speed import estimate_shaft_hz
 
 
