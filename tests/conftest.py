@@ -31,3 +31,13 @@ def rigdata():
             pytest.fail(msg + "; CI requires it")
         pytest.skip(msg)
     return root
+
+
+def pytest_assertrepr_compare(op, left, right):
+    """Folder comparisons (``helpers.files``) report the differing files and shard columns, not
+    megabytes of bytes."""
+    from helpers import Files, explain_difference
+
+    if op == "==" and isinstance(left, Files) and isinstance(right, Files):
+        return explain_difference(left, right)
+    return None

@@ -11,16 +11,13 @@ from pathlib import Path
 import pyarrow.dataset as pads
 import pytest
 
+from helpers import files as _files
 from rotorfault.generator.config import load_toml
 from rotorfault.generator.corpus import generate
 from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 
 distributed = pytest.importorskip("distributed", reason="the dask extra (pip install 'rotorfault[dask]')")
 TINY = Path(__file__).parent / "data" / "tiny_corpus.toml"
-
-
-def _files(d: Path):
-    return {p.name: p.read_bytes() for p in sorted(d.iterdir())}
 
 
 def _plan(windows=24):
@@ -89,7 +86,8 @@ def test_cli_dask_backend_prints_summary(tmp_path):
 
 
 def test_local_backend_does_not_import_dask(tmp_path):
-    code = ("import sys; from rotorfault.generator.config import load_toml; "
+    code = ("import sys; from helpers import files as _files
+from rotorfault.generator.config import load_toml; "
             "from rotorfault.generator.corpus import generate; from rotorfault.generator.sampling import plan_corpus\n"
             "if __name__ == '__main__':\n"
             f"    generate(plan_corpus(load_toml({str(TINY)!r})), {str(tmp_path / 'c')!r}, workers=1, progress=False)\n"
