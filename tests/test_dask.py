@@ -86,8 +86,7 @@ def test_cli_dask_backend_prints_summary(tmp_path):
 
 
 def test_local_backend_does_not_import_dask(tmp_path):
-    code = ("import sys; from helpers import files as _files
-from rotorfault.generator.config import load_toml; "
+    code = ("import sys; from rotorfault.generator.config import load_toml; "
             "from rotorfault.generator.corpus import generate; from rotorfault.generator.sampling import plan_corpus\n"
             "if __name__ == '__main__':\n"
             f"    generate(plan_corpus(load_toml({str(TINY)!r})), {str(tmp_path / 'c')!r}, workers=1, progress=False)\n"
