@@ -92,7 +92,10 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate")
     g.add_argument("--classes", help="comma-separated classes, e.g. normal,inner,outer,inner+outer")
     g.add_argument("--windows", type=_positive_int, help="total windows, split evenly over classes")
-    g.add_argument("--window-length", type=_positive_int, help="samples per window")
+    g.add_argument("--window-length", type=_positive_int, help="samples per window (replaces window.revolutions)")
+    g.add_argument("--window-revolutions", type=_positive_float, metavar="R",
+                   help="windows of R shaft revolutions at each run's speed, no overlap (replaces "
+                        "window.length): the same order resolution at every speed")
     g.add_argument("--seed", type=int, help="corpus seed")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(func=_generate)
@@ -114,6 +117,11 @@ def _parser() -> argparse.ArgumentParser:
     im.add_argument("--fs", type=float, metavar="HZ", help="resample to this rate (polyphase, anti-aliased)")
     im.add_argument("--window", type=_positive_int, default=4096, help="samples per window (default 4096)")
     im.add_argument("--hop", type=_positive_int, help="hop between windows (default: the window, no overlap)")
+    im.add_argument("--window-revolutions", type=_positive_float, metavar="R",
+                    help="instead of --window: windows of R shaft revolutions at each recording's (estimated) "
+                         "speed, so that slow recordings get longer windows rather than coarser orders")
+    im.add_argument("--hop-revolutions", type=_positive_float, metavar="R",
+                    help="hop between windows in revolutions (default: --window-revolutions, no overlap)")
     im.add_argument("--units", choices=("m/s2", "g"), default="m/s2", help="output units (default m/s2)")
     im.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
     im.add_argument("--speed", choices=("estimate", "exact"), default="estimate",
@@ -219,6 +227,16 @@ def _is_record(path: Path) -> bool:
     return b"rotorfault.schema_version" in meta
 
 
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not 0 < v < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text}")
+    return v
+
+
 def _positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -238,7 +256,8 @@ def _generate(args) -> int:
         raise ValueError("--seed must be >= 0")
     config = apply_cli_overrides(load_toml(args.config), rig=args.rig, rpm=args.rpm, load_n=args.load_n,
                                  fs=args.fs, classes=args.classes, windows=args.windows,
-                                 window_length=args.window_length, seed=args.seed)
+                                 window_length=args.window_length, window_revolutions=args.window_revolutions,
+                                 seed=args.seed)
     plan = plan_corpus(config, Path(args.config).parent)  # validates everything before any output
     for w in plan.warnings:
         print(f"rotorfault generate: warning: {w}", file=sys.stderr)
@@ -273,7 +292,9 @@ def _report_text(r: dict) -> str:
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
     if r.get("reframed_to_samples"):
-        lines.append(f"  windows re-cut to {r['reframed_to_samples']} samples, the training windows' duration")
+        n = r["reframed_to_samples"]
+        n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n
+        lines.append(f"  windows re-cut to {n} samples, the training windows' duration or revolutions")
     lines += [f"  warning: {w}" for w in r.get("warnings", [])]
     for lab, u in r["unpredictable_labels"].items():
         lines.append(f"  not predictable by this model: {lab} ({u['windows']} windows), predicted as {u['predicted_as']}")
@@ -337,7 +358,8 @@ def _import_rig(args) -> int:
 
     man = import_rig(args.manifest, args.out, fs=args.fs, window=args.window, hop=args.hop,
                      units=args.units, overwrite=args.overwrite, speed=args.speed,
-                     speed_tolerance=args.speed_tolerance)
+                     speed_tolerance=args.speed_tolerance, window_revolutions=args.window_revolutions,
+                     hop_revolutions=args.hop_revolutions)
     print(f"{args.out}: {man['windows']} windows from {man['runs']} recordings/groups, "
           + ", ".join(f"{k} {v}" for k, v in man["labels"].items()))
     sp = man["speed"]

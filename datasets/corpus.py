@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import torch
 from torch.utils.data import Dataset
@@ -116,8 +118,10 @@ class CorpusDataset(Dataset):
         ``hop`` samples of each window, the whole last one) when the corpus hop tiles the
         signal (hop <= window length), else each window alone. Returns
         ``[(window positions, signal[channels, samples])]`` in corpus order."""
-        length = int(self.manifest["window_length"])
-        hop = int(self.manifest.get("hop") or length)
+        per_row_hop = "hop_samples" in self.meta  # windows in revolutions: the hop follows the run's speed
+        if not per_row_hop:
+            length = int(self.manifest["window_length"])
+            hop = int(self.manifest.get("hop") or length)
         groups: dict = {}
         for k in self.indices:
             src = self.meta["source_file"][k] if "source_file" in self.meta else None
@@ -125,6 +129,9 @@ class CorpusDataset(Dataset):
         out = []
         for items in groups.values():
             items.sort()
+            if per_row_hop:
+                k0 = items[0][1]
+                hop, length = int(self.meta["hop_samples"][k0]), self.window(k0).shape[1]
             start = 0
             for j in range(1, len(items) + 1):
                 if j < len(items) and hop <= length and items[j][0] == items[j - 1][0] + 1:
@@ -146,8 +153,7 @@ class CorpusDataset(Dataset):
     # --- reading ------------------------------------------------------------
     def _read(self, k: int) -> np.ndarray:
         fi, rg, r = (int(v) for v in self._loc[k])
-        block = self._row_group(fi, rg)
-        return block[:, r, :]
+        return self._row_group(fi, rg)[r]
 
     def _row_group(self, fi: int, rg: int) -> np.ndarray:
         if self._pid != os.getpid():  # a new DataLoader worker: own handles
@@ -161,19 +167,21 @@ class CorpusDataset(Dataset):
             if pf is None:
                 pf = self._handles[fi] = pq.ParquetFile(self.files[fi])
             t = pf.read_row_group(rg, columns=self.channels)
-        block = np.stack([_fixed_list_to_numpy(t.column(ch)) for ch in self.channels])
+        block = _windows(t, self.channels)
         self._cache[key] = block
         if len(self._cache) > 4:
             self._cache.popitem(last=False)
         return block
 
-    def _load_all(self) -> np.ndarray:
+    def _load_all(self):
         parts = []
         for f in self.files:
             with decoding(f):
                 t = pq.read_table(f, columns=self.channels)
-            parts.append(np.stack([_fixed_list_to_numpy(t.column(ch)) for ch in self.channels], axis=1))
-        return np.concatenate(parts)
+            parts.append(_windows(t, self.channels))
+        if all(isinstance(p, np.ndarray) for p in parts):
+            return np.concatenate(parts)
+        return [w for p in parts for w in p]
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -181,10 +189,29 @@ class CorpusDataset(Dataset):
         return state
 
 
-def _fixed_list_to_numpy(col) -> np.ndarray:
-    arr = col.combine_chunks() if hasattr(col, "combine_chunks") else col
-    size = arr.type.list_size
-    return arr.values.to_numpy(zero_copy_only=False).reshape(-1, size).astype(np.float32, copy=False)
+def _windows(t, channels):
+    """The windows of table ``t``, indexable by row: a (rows, C, L) array where every window
+    has L samples (fixed_size_list columns), else a list of (C, L_row) arrays (list columns:
+    windows in shaft revolutions, whose length follows the speed)."""
+    cols = [t.column(ch).combine_chunks() for ch in channels]
+    if all(pa.types.is_fixed_size_list(c.type) for c in cols):
+        return np.stack([c.values.to_numpy(zero_copy_only=False).reshape(-1, c.type.list_size)
+                         for c in cols], axis=1).astype(np.float32, copy=False)
+    rows = []
+    flats = [c.flatten().to_numpy(zero_copy_only=False).astype(np.float32, copy=False) for c in cols]
+    offsets = [_offsets(c) for c in cols]
+    for r in range(len(t)):
+        rows.append(np.stack([flat[o[r]:o[r + 1]] for flat, o in zip(flats, offsets)]))
+    return rows
+
+
+def _offsets(c) -> np.ndarray:
+    """Start of each row of a list column in its flattened values (lengths summed: the
+    column may be a slice, so its raw offsets need not start at 0)."""
+    if pa.types.is_fixed_size_list(c.type):
+        return np.arange(len(c) + 1) * c.type.list_size
+    lengths = pc.list_value_length(c).to_numpy(zero_copy_only=False)
+    return np.concatenate([[0], np.cumsum(lengths)])
 
 
 def _concat_columns(tables) -> dict[str, np.ndarray]:

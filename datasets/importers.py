@@ -168,7 +168,8 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
 
 def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int = 4096,
                hop: int | None = None, units: str = "m/s2", overwrite: bool = False, speed: str = "estimate",
-               speed_tolerance: float = DEFAULT_TOLERANCE) -> dict:
+               speed_tolerance: float = DEFAULT_TOLERANCE, window_revolutions: float | None = None,
+               hop_revolutions: float | None = None) -> dict:
     """Write the recordings of ``manifest`` as a corpus in ``out_dir``; returns its manifest.
 
     ``speed = "estimate"`` (default) finds each recording's shaft speed from its vibration,
@@ -176,7 +177,9 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     ``rpm``/``shaft_hz`` (and the fault frequencies from it), the manifest's value as
     ``rpm_nominal``; an unsure estimate keeps the nominal value and is listed in the returned
     manifest's ``speed`` entry. ``"exact"``, or ``speed_exact = true`` on a recording, keeps the
-    manifest's rpm as it is."""
+    manifest's rpm as it is. ``window_revolutions`` (instead of ``window``/``hop``): windows of that
+    many shaft revolutions at each recording's speed (hop ``hop_revolutions``, default the same),
+    so that a slow recording gets longer windows in time rather than coarser orders."""
     if speed not in SPEED_MODES:
         raise ValueError(f"speed must be one of {', '.join(SPEED_MODES)}, got {speed!r}")
     if not 0 < speed_tolerance < 0.5:
@@ -185,37 +188,46 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     hop = hop or window
     if window < 16 or hop < 1:
         raise ValueError(f"--window must be >= 16 and --hop >= 1, got {window}, {hop}")
+    if window_revolutions is not None:
+        hop_revolutions = hop_revolutions or window_revolutions
+        if not (1 <= window_revolutions <= 10000 and 0 < hop_revolutions < float("inf")):
+            raise ValueError(f"--window-revolutions must be in 1 - 10000 and --hop-revolutions > 0, got "
+                             f"{window_revolutions}, {hop_revolutions}")
+    elif hop_revolutions is not None:
+        raise ValueError("--hop-revolutions needs --window-revolutions")
     if fs is not None and not 0 < fs < float("inf"):
         raise ValueError(f"fs must be a finite rate > 0 Hz, got {fs}")
     groups = _groups(recs)
     # the output is checked (and locked) first; the old corpus (ours) is replaced only when this
     # one is complete
     with replaced_folder(out_dir, corpus_owned, "corpus", overwrite) as tmp:
-        plans = _window_counts(groups, fs, window, hop)  # pass 1: every recording read and checked
+        # pass 1: every recording read and checked, its speed found and its windows counted
+        plans = _window_counts(groups, fs, window, hop, speed, speed_tolerance, window_revolutions,
+                               hop_revolutions)
+        ragged = window_revolutions is not None
         shards, buf, labels = [], [], {}
         sources = {}
-        for gname, members, n in plans:
+        for gname, members, n, est, source, length, step in plans:
             x, rate = _load_group(members, fs)
-            nominal = members[0].rpm / 60.0
-            if speed == "exact" or members[0].speed_exact:
-                est, sources[gname] = SpeedEstimate(nominal, nominal, float("nan"), False), "exact"
-            else:
-                est = estimate_shaft_hz(x, rate, nominal, speed_tolerance)
-                sources[gname] = "nominal (estimate unsure)" if est.unsure else "estimated"
+            sources[gname if len(members) > 1 else members[0].rel] = source  # per recording (run_id)
             if members[0].units == "g" and units == "m/s2":
                 x = x * G0
             elif members[0].units == "m/s2" and units == "g":
                 x = x / G0
-            buf.append((gname, members, frames(x, n, window, hop).astype(np.float32), rate, est, sources[gname]))
+            buf.append((gname, members, frames(x, n, length, step).astype(np.float32), rate, est, source, step))
             labels[members[0].label] = labels.get(members[0].label, 0) + n
             if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
-                shards.append(_write(tmp, len(shards), buf, units))
+                shards.append(_write(tmp, len(shards), buf, units, ragged))
                 buf = []
         if buf:
-            shards.append(_write(tmp, len(shards), buf, units))
+            shards.append(_write(tmp, len(shards), buf, units, ragged))
+        extra = {} if not ragged else {
+            "window_revolutions": float(window_revolutions), "hop_revolutions": float(hop_revolutions),
+            "window_length_range": [min(p[5] for p in plans), max(p[5] for p in plans)]}
         man = corpus_manifest("real", {"manifest": str(Path(manifest).resolve()), **raw},
-                              sum(s["rows"] for s in shards), len(plans), window, hop, _rate_of(plans, fs),
-                              [recs[0].channel], units, labels, shards,
+                              sum(s["rows"] for s in shards), len(plans), None if ragged else window,
+                              None if ragged else hop, _rate_of(plans, fs),
+                              [recs[0].channel], units, labels, shards, **extra,
                               speed={"mode": speed, "tolerance": speed_tolerance,
                                      "estimated": sum(v == "estimated" for v in sources.values()),
                                      "exact": sum(v == "exact" for v in sources.values()),
@@ -225,22 +237,34 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
 
 
 # --- helpers ----------------------------------------------------------------------------
-def _window_counts(groups, fs, window, hop) -> list:
-    """``(group, members, windows)`` per group, after reading every recording: a recording
-    shorter than one window stops the import before anything is written."""
+def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_revolutions) -> list:
+    """``(group, members, windows, speed estimate, speed source, window length, hop)`` per
+    group, after reading every recording and finding its speed: a recording shorter than one
+    window stops the import before anything is written."""
     plans = []
     for gname, members in groups:
         x, rate = _load_group(members, fs)
-        n = 0 if len(x) < window else 1 + (len(x) - window) // hop
+        nominal = members[0].rpm / 60.0
+        if speed == "exact" or members[0].speed_exact:
+            est, source = SpeedEstimate(nominal, nominal, float("nan"), False), "exact"
+        else:
+            est = estimate_shaft_hz(x, rate, nominal, tolerance)
+            source = "nominal (estimate unsure)" if est.unsure else "estimated"
+        length, step = window, hop
+        if revolutions is not None:  # the window follows this recording's (estimated) speed
+            length = round(revolutions * rate / est.shaft_hz)
+            step = max(1, round(hop_revolutions * rate / est.shaft_hz))
+        n = 0 if len(x) < length else 1 + (len(x) - length) // step
         if n == 0:
+            what = f"{revolutions:g} revolutions = {length} samples" if revolutions is not None else str(length)
             raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "
-                             f"window ({window})" + (" even after stitching its group" if len(members) > 1 else ""))
-        plans.append((gname, members, n))
+                             f"window ({what})" + (" even after stitching its group" if len(members) > 1 else ""))
+        plans.append((gname, members, n, est, source, length, step))
     return plans
 
 
 def _rate_of(plans, fs):
-    rates = {_load_rate(m[0], fs) for _, m, _ in plans}
+    rates = {_load_rate(p[1][0], fs) for p in plans}
     return rates.pop() if len(rates) == 1 else sorted(rates)
 
 
@@ -274,13 +298,14 @@ def _load_group(members, fs):
     return x, members[0].fs_hz
 
 
-def _write(tmp: Path, index: int, buf, units) -> dict:
+def _write(tmp: Path, index: int, buf, units, ragged: bool = False) -> dict:
+    """One shard of imported windows (``ragged``: windows in revolutions, of varying length)."""
     scalars = {k: [] for k in ("run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz",
                                "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed",
                                "units", "source_file", "group", "rpm_nominal", "speed_source",
-                               "speed_confidence")}
+                               "speed_confidence") + (("hop_samples",) if ragged else ())}
     sigs = []
-    for gname, members, w, rate, est, source in buf:
+    for gname, members, w, rate, est, source, step in buf:
         n = len(w)
         r0 = members[0]
         rpm = est.shaft_hz * 60.0
@@ -290,11 +315,15 @@ def _write(tmp: Path, index: int, buf, units) -> dict:
         row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate), "rpm": rpm,
                **freqs, "load_n": r0.load_n, "snr_db": float("nan"), "seed": 0, "units": units,
                "source_file": files, "group": gname, "rpm_nominal": r0.rpm, "speed_source": source,
-               "speed_confidence": est.confidence}
+               "speed_confidence": est.confidence, "hop_samples": step}
         for k in scalars:
             scalars[k].extend(range(n) if k == "window_index" else [row[k]] * n)
         sigs.append(w)
-    table = window_table(scalars, {buf[0][1][0].channel: np.concatenate(sigs)})
+    channel = buf[0][1][0].channel
+    if ragged:
+        table = window_table(scalars, {channel: [x for w in sigs for x in w]}, ragged=True)
+    else:
+        table = window_table(scalars, {channel: np.concatenate(sigs)})
     path = tmp / shard_name(index)
     write_atomic(table, path, row_group_size=WINDOW_ROW_GROUP)
     return {"file": path.name, "rows": table.num_rows, "runs": len(buf), "sha256": sha256_file(path)}

@@ -101,6 +101,7 @@ def simulate_run(plan: RunPlan) -> dict:
         "fs_hz": meta["fs_hz"], "rpm": meta["rpm"], "shaft_hz": meta["shaft_hz"], "ftf_hz": meta["ftf_hz"],
         "bpfo_hz": meta["bpfo_hz"], "bpfi_hz": meta["bpfi_hz"], "bsf_hz": meta["bsf_hz"],
         "snr_db": float(np.mean(snrs)), "seed": plan.seed, "units": plan.measurement.units,
+        "hop_samples": plan.hop,  # a column only where windows are in revolutions (hop varies by run)
         **parameter_columns(spec), **plan.params,
         **{k: v for k, v in meta.items() if k.endswith("_ball_load_peak_n")},
     }
@@ -193,7 +194,7 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
                 pending.setdefault(j, []).append(res)
                 if len(pending[j]) == len(shards[j]):
                     name = shard_name(j)
-                    hashes[name] = _write_shard(store, name, pending.pop(j), keys)
+                    hashes[name] = _write_shard(store, name, pending.pop(j), keys, in_revolutions(plan))
                     _write_plan(store, plan, hashes)  # the checksum --resume verifies against
                 windows_done += plan_run.n_windows
                 if bar is not None:
@@ -449,7 +450,7 @@ def _check_disk(folder: Path, plan: CorpusPlan, beside: bool) -> None:
 def estimated_corpus_bytes(plan: CorpusPlan) -> int:
     """Disk estimate: float32 samples (noise barely compresses under zstd) plus the scalar columns."""
     first = plan.runs[0]
-    return int(plan.n_windows * (4 * first.window_length * len(first.channels) + 600))
+    return int(sum(r.n_windows * (4 * r.window_length * len(first.channels) + 600) for r in plan.runs))
 
 
 def _column_order(plan: CorpusPlan) -> list[str]:
@@ -461,11 +462,18 @@ def _column_order(plan: CorpusPlan) -> list[str]:
         params |= set(r.params)
     spec_cols = set(parameter_columns(plan.runs[0].spec)) if plan.runs else set()
     peaks = {f"b{b + 1}_ball_load_peak_n" for b in range(len(plan.runs[0].spec.rig.bearings))} if plan.runs else set()
+    if in_revolutions(plan):
+        first.append("hop_samples")
     return first + sorted((params | spec_cols | peaks) - set(first))
 
 
-def _write_shard(store: Store, name: str, results: list[dict], keys: list[str]) -> str:
-    """Write one shard; returns its sha256."""
+def in_revolutions(plan: CorpusPlan) -> bool:
+    """Windows defined in shaft revolutions: their sample count varies from run to run."""
+    return (plan.config.get("window") or {}).get("revolutions") is not None
+
+
+def _write_shard(store: Store, name: str, results: list[dict], keys: list[str], ragged: bool = False) -> str:
+    """Write one shard (``ragged``: windows of varying length, as lists); returns its sha256."""
     scalars = {k: [] for k in keys}
     channels = {}
     for res in results:
@@ -479,7 +487,10 @@ def _write_shard(store: Store, name: str, results: list[dict], keys: list[str]) 
                 scalars[k].extend([v] * n)
         for ch, x in res["channels"].items():
             channels.setdefault(ch, []).append(x)
-    table = window_table(scalars, {ch: np.concatenate(xs) for ch, xs in channels.items()})
+    if ragged:
+        table = window_table(scalars, {ch: [w for x in xs for w in x] for ch, xs in channels.items()}, ragged=True)
+    else:
+        table = window_table(scalars, {ch: np.concatenate(xs) for ch, xs in channels.items()})
     data = table_bytes(table, WINDOW_ROW_GROUP)
     store.write_atomic(name, data)
     return hashlib.sha256(data).hexdigest()
@@ -495,10 +506,19 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards, hashes: dict) -> Non
         entries.append({"file": name, "rows": sum(r.n_windows for r in runs), "runs": len(runs),
                         "sha256": hashes.get(name) or hashlib.sha256(store.read_bytes(name)).hexdigest()})
     first = plan.runs[0]
+    extra = {}
+    length, hop = first.window_length, first.hop
+    if in_revolutions(plan):
+        w = plan.config["window"]
+        length = hop = None
+        extra = {"window_revolutions": float(w["revolutions"]),
+                 "hop_revolutions": float(w.get("hop_revolutions", w["revolutions"])),
+                 "window_length_range": [min(r.window_length for r in plan.runs),
+                                         max(r.window_length for r in plan.runs)]}
     store.write_atomic(MANIFEST, json_bytes(corpus_manifest(
-        "synthetic", plan.config, plan.n_windows, len(plan.runs), first.window_length, first.hop,
+        "synthetic", plan.config, plan.n_windows, len(plan.runs), length, hop,
         first.measurement.fs, first.channels, first.measurement.units, labels, entries,
-        config_hash=plan.config_hash)))
+        config_hash=plan.config_hash, **extra)))
 
 
 __all__ = ["generate", "simulate_run", "CorpusError", "GenerationInterrupted", "Summary", "read_manifest"]

@@ -34,11 +34,19 @@ def corpus_info(corpus_dir: str | Path, verify: bool = True) -> str:
             tables.append(pq.read_table(f, columns=scalar))
     table = pa.concat_tables(tables)
     size = sum(f.stat().st_size for f in files)
-    lines = [f"{corpus_dir}: {table.num_rows} windows, {man['runs']} runs, {len(files)} shards, "
-             f"{size / 1e6:.1f} MB on disk",
-             f"  origin {man.get('origin', '?')}, {man['fs_hz']:g} Hz, window {man['window_length']} "
-             f"(hop {man['hop']}), channels {', '.join(man['channels'])}, units {man['units']}, "
-             f"rotorfault {man['rotorfault_version']}", "", "windows per label:"]
+    if man.get("window_revolutions") is not None:
+        lo, hi = man.get("window_length_range", ["?", "?"])
+        window = (f"window {man['window_revolutions']:g} shaft revolutions ({lo}-{hi} samples, hop "
+                  f"{man['hop_revolutions']:g} revolutions)")
+    else:
+        window = f"window {man['window_length']} (hop {man['hop']})"
+    fs = man["fs_hz"]
+    fs = f"{fs:g} Hz" if isinstance(fs, (int, float)) else f"{', '.join(f'{v:g}' for v in fs)} Hz"
+    head = (f"{corpus_dir}: {table.num_rows} windows, {man['runs']} runs, {len(files)} shards, "
+            f"{size / 1e6:.1f} MB on disk")
+    what = (f"  origin {man.get('origin', '?')}, {fs}, {window}, channels {', '.join(man['channels'])}, "
+            f"units {man['units']}, rotorfault {man['rotorfault_version']}")
+    lines = [head, what, "", "windows per label:"]
     labels = table.column("label").to_numpy(zero_copy_only=False)
     for lab, n in zip(*np.unique(labels, return_counts=True)):
         lines.append(f"  {lab:32s} {n:8d}")

@@ -100,8 +100,9 @@ def config_hash(config: dict) -> str:
 
 
 def apply_cli_overrides(config: dict, *, rig=None, rpm=None, load_n=None, fs=None, classes=None,
-                        windows=None, window_length=None, seed=None) -> dict:
-    """The ``generate`` command-line overrides, written into the config before validation."""
+                        windows=None, window_length=None, window_revolutions=None, seed=None) -> dict:
+    """The ``generate`` command-line overrides, written into the config before validation. A
+    window length replaces windows in revolutions (and the reverse), hop included."""
     c = copy.deepcopy(config)
     if rig is not None:
         c["rig"] = rig
@@ -115,8 +116,21 @@ def apply_cli_overrides(config: dict, *, rig=None, rpm=None, load_n=None, fs=Non
         c["classes"] = [x.strip() for x in classes.split(",") if x.strip()]
     if windows is not None:
         c["windows"] = windows
+    if window_length is not None and window_revolutions is not None:
+        raise ConfigError("--window-length and --window-revolutions exclude each other")
     if window_length is not None:
-        c.setdefault("window", {})["length"] = window_length
+        w = c.setdefault("window", {})
+        if "revolutions" in w:
+            for key in ("revolutions", "hop_revolutions"):
+                w.pop(key, None)
+        w["length"] = window_length
+    if window_revolutions is not None:
+        w = c.setdefault("window", {})
+        if "length" in w:
+            for key in ("length", "hop"):
+                w.pop(key, None)
+        w["revolutions"] = window_revolutions
+        w.pop("hop_revolutions", None)
     if seed is not None:
         c["seed"] = seed
     return c
@@ -134,8 +148,18 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     classes = _parse_classes(top.value("classes"))
     rig = top.value("rig")
     w = top.table("window", {})
-    length = w.integer("length", 4096, lambda v: 64 <= v <= 2**20, "64 - 1048576 samples")
-    hop = w.integer("hop", length, lambda v: v >= 1, ">= 1 sample")
+    revolutions = w.num("revolutions", None, lambda v: 1 <= v <= 10000, "1 - 10000 shaft revolutions")
+    if revolutions is None:
+        length = w.integer("length", 4096, lambda v: 64 <= v <= 2**20, "64 - 1048576 samples")
+        hop = w.integer("hop", length, lambda v: v >= 1, ">= 1 sample")
+        hop_revolutions = None
+    else:  # windows of a number of shaft revolutions: their sample count follows each run's speed
+        for key in ("length", "hop"):
+            if key in w.data:
+                raise ConfigError(f"window.{key} and window.revolutions exclude each other: windows are "
+                                  "either a number of samples or a number of shaft revolutions")
+        hop_revolutions = w.num("hop_revolutions", revolutions, lambda v: v > 0, "> 0 revolutions")
+        length = hop = None
     per_run = w.integer("per_run", 4, lambda v: 1 <= v <= 10000, "1 - 10000")
     w.done()
     runs_per_shard = top.integer("runs_per_shard", 16, lambda v: 1 <= v <= 100000, ">= 1")
@@ -175,15 +199,12 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     sev.done()
     top.done()
 
-    needed = (per_run - 1) * hop + length  # samples the windows of one run cover
-    duration = needed / fs
+    fixed_duration = None
     if ranges_op["duration_s"] is not None:
-        duration = _fixed_number(ranges_op["duration_s"], "operating.duration_s")
-        if needed > round(duration * fs):
-            raise ConfigError(
-                f"window.length = {length} with per_run = {per_run}, hop = {hop} needs {needed} samples, "
-                f"longer than the run (operating.duration_s = {duration} s = {round(duration * fs)} "
-                f"samples at {fs:g} Hz)")
+        fixed_duration = _fixed_number(ranges_op["duration_s"], "operating.duration_s")
+    window = WindowSpec(length, hop, revolutions, hop_revolutions, per_run, fs, fixed_duration)
+    if revolutions is None:
+        window.samples(None)  # a fixed window that the run cannot hold is refused before any draw
     transient = _fixed_number(ranges_op["transient_s"], "operating.transient_s")
     counts = _split(total, classes)
     labels = []  # interleave classes so that shards mix them, deterministically
@@ -203,8 +224,8 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     for i, ((label, nw), ss) in enumerate(zip(labels, children)):
         s_par, s_phys, s_noise = ss.spawn(3)
         rng = np.random.default_rng(s_par)
-        sim, params = _draw_simulation(rng, label, rig, rig_ranges, ranges_op, severity, fs,
-                                       duration, transient)
+        sim, params, (length, hop) = _draw_simulation(rng, label, rig, rig_ranges, ranges_op, severity, fs,
+                                                      window, transient)
         try:
             spec, _ = parse_simulation(sim)
         except ConfigError as exc:
@@ -216,6 +237,10 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
                             noise_seed, nw, length, hop, channels, {**params, **mparams}))
         if i == 0:
             _check_memory(runs[0], len(labels))
+            worst = worker_memory_bytes(runs[0])
+        elif revolutions is not None and worker_memory_bytes(runs[-1]) > worst:  # slower runs are longer
+            worst = worker_memory_bytes(runs[-1])
+            _check_worker_memory(runs[-1])
     return CorpusPlan(config, config_hash(config), tuple(runs), runs_per_shard, _nyquist_warnings(runs, fs))
 
 
@@ -253,17 +278,24 @@ def _check_memory(first: RunPlan, n_runs: int) -> None:
     """Refuse, with the estimate, a run too long for one worker or a plan too big to hold."""
     import pickle
 
-    have = available_memory_bytes()
-    need = worker_memory_bytes(first)
-    if need > have:
-        simulated = first.spec.solver.duration + first.spec.solver.transient
-        raise ConfigError(f"one run simulates {simulated:.1f} s (window.length, hop and per_run), which needs "
-                          f"about {need / 2**30:.1f} GiB in a worker; this machine has {have / 2**30:.1f} GiB "
-                          "available: use shorter windows or fewer windows per run")
+    have = _check_worker_memory(first)
     need = 2 * len(pickle.dumps(first)) * n_runs
     if need > 0.5 * have:
         raise ConfigError(f"the plan of {n_runs} runs needs about {need / 2**30:.1f} GiB in memory, more than "
                           f"half of the {have / 2**30:.1f} GiB available: split the corpus into several")
+
+
+def _check_worker_memory(run: RunPlan) -> float:
+    """Refuse a run too long for one worker; returns the memory available (bytes)."""
+    have = available_memory_bytes()
+    need = worker_memory_bytes(run)
+    if need > have:
+        simulated = run.spec.solver.duration + run.spec.solver.transient
+        raise ConfigError(f"run {run.index} simulates {simulated:.1f} s (window length or revolutions, hop and "
+                          f"per_run at {run.spec.operating.speed * 30 / math.pi:.0f} rpm), which needs about {need / 2**30:.1f} GiB "
+                          f"in a worker; this machine has {have / 2**30:.1f} GiB available: use shorter windows "
+                          "or fewer windows per run")
+    return have
 
 
 def _nyquist_warnings(runs, fs: float) -> tuple[str, ...]:
@@ -372,7 +404,48 @@ def _split(total: int, classes: dict[str, float]) -> dict[str, int]:
     return counts
 
 
-def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, transient):
+@dataclass(frozen=True)
+class WindowSpec:
+    """How the windows of a run are cut: a fixed sample count (``length``, ``hop``) or a number
+    of shaft revolutions (``revolutions``, ``hop_revolutions``), whose sample count follows each
+    run's speed so that every window resolves the same orders, at 300 rpm as at 6000."""
+
+    length: int | None
+    hop: int | None
+    revolutions: float | None
+    hop_revolutions: float | None
+    per_run: int
+    fs: float  # Hz
+    duration_s: float | None  # operating.duration_s, when fixed by the user
+
+    def samples(self, rpm: float | None) -> tuple[int, int, float]:
+        """(window length, hop) in samples and the simulated duration (s) of one run at ``rpm``."""
+        if self.revolutions is None:
+            length, hop = self.length, self.hop
+        else:
+            if not (isinstance(rpm, (int, float)) and rpm > 0):
+                raise ConfigError(f"operating.rpm must be > 0 for windows in revolutions, drew {rpm!r}")
+            per_rev = self.fs * 60.0 / rpm  # samples per shaft revolution
+            length = round(self.revolutions * per_rev)
+            hop = max(1, round(self.hop_revolutions * per_rev))
+            if not 64 <= length <= 2**20:
+                raise ConfigError(f"window.revolutions = {self.revolutions:g} at {rpm:.0f} rpm is {length} samples "
+                                  f"at {self.fs:g} Hz (accepted: 64 - 1048576): fewer revolutions or another "
+                                  "speed range")
+        needed = (self.per_run - 1) * hop + length  # samples the windows of one run cover
+        if self.duration_s is None:
+            return length, hop, needed / self.fs
+        if needed > round(self.duration_s * self.fs):
+            what = (f"window.length = {length}" if self.revolutions is None
+                    else f"window.revolutions = {self.revolutions:g} ({length} samples at {rpm:.0f} rpm)")
+            raise ConfigError(
+                f"{what} with per_run = {self.per_run}, hop = {hop} needs {needed} samples, "
+                f"longer than the run (operating.duration_s = {self.duration_s} s = "
+                f"{round(self.duration_s * self.fs)} samples at {self.fs:g} Hz)")
+        return length, hop, self.duration_s
+
+
+def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: WindowSpec, transient):
     rig = copy.deepcopy(rig)
     drawn, params = {}, {}  # drawn rig values reach the rows in SI via parameter_columns
     b, h = rig.setdefault("bearing", {}), rig.setdefault("housing", {})
@@ -392,8 +465,10 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, tr
         h["stiffness_n_m"] = h["mass_kg"] * (2 * math.pi * drawn["housing_resonance_hz"]) ** 2
     if "housing_damping_ratio" in drawn:
         h["damping_n_s_m"] = 2 * drawn["housing_damping_ratio"] * math.sqrt(h["stiffness_n_m"] * h["mass_kg"])
+    rpm = _draw(rng, op["rpm"], "operating.rpm")
+    length, hop, duration = window.samples(rpm)
     sim = {"rig": rig, "seed": 0,
-           "operating": {"rpm": _draw(rng, op["rpm"], "operating.rpm"),
+           "operating": {"rpm": rpm,
                          "radial_load_n": _draw(rng, op["load_n"], "operating.load_n"),
                          "torque_nm": _draw(rng, op["torque_nm"], "operating.torque_nm"),
                          "load_bearing": int(_draw(rng, op["load_bearing"], "operating.load_bearing")),
@@ -435,7 +510,7 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, duration, tr
         params["misalignment_kind"] = kind
     else:
         params["misalignment_kind"] = ""
-    return sim, params
+    return sim, params, (length, hop)
 
 
 def _draw_measurement(rng, r, fs, units, spec):

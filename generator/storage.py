@@ -80,8 +80,10 @@ def shard_name(index: int) -> str:
     return f"part-{index:05d}.parquet"
 
 
-def window_table(scalars: dict[str, list], channels: dict[str, np.ndarray]) -> pa.Table:
-    """Rows of windows: scalar columns, then one fixed_size_list<float32>[L] per channel."""
+def window_table(scalars: dict[str, list], channels: dict, ragged: bool = False) -> pa.Table:
+    """Rows of windows: scalar columns, then one fixed_size_list<float32>[L] per channel
+    (``channels``: name -> (rows, L) array); ``ragged``: one list<float32> per channel instead,
+    for windows whose length varies (windows in shaft revolutions; name -> list of 1-D arrays)."""
     cols, names = [], []
     for name, values in scalars.items():
         if name == "window_index":
@@ -92,6 +94,12 @@ def window_table(scalars: dict[str, list], channels: dict[str, np.ndarray]) -> p
             cols.append(pa.array(values))
         names.append(name)
     for name, x in channels.items():
+        if ragged:
+            offsets = np.concatenate([[0], np.cumsum([len(w) for w in x])]).astype(np.int32)
+            flat = pa.array(np.concatenate(x).astype(np.float32, copy=False), type=pa.float32())
+            cols.append(pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), flat))
+            names.append(name)
+            continue
         x = np.ascontiguousarray(x, dtype=np.float32)
         flat = pa.array(x.reshape(-1), type=pa.float32())
         cols.append(pa.FixedSizeListArray.from_arrays(flat, x.shape[1]))
@@ -286,9 +294,12 @@ class Store:
 
 
 def table_bytes(table: pa.Table, row_group_size: int | None = None) -> bytes:
-    """A table as zstd Parquet bytes."""
+    """A table as zstd Parquet bytes. Only the string columns are dictionary-encoded: on float
+    signals a dictionary never pays (every sample differs) and costs a third more bytes and
+    about ten times the encoding time (measured on a 16-run shard, issue 15)."""
     sink = pa.BufferOutputStream()
-    pq.write_table(table, sink, compression="zstd", row_group_size=row_group_size)
+    strings = [f.name for f in table.schema if pa.types.is_string(f.type) or pa.types.is_large_string(f.type)]
+    pq.write_table(table, sink, compression="zstd", row_group_size=row_group_size, use_dictionary=strings)
     return sink.getvalue().to_pybytes()
 
 

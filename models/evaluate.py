@@ -20,7 +20,7 @@ from rotorfault.generator.output import OutputError, file_is_ours, json_has_key,
 from rotorfault.generator.storage import write_json_atomic
 
 from .metrics import confusion_matrix, summary
-from .train import load_model, predict, prepare_inputs, transform_windows
+from .train import load_model, predict, prepare_inputs, transform_windows, window_revolutions
 
 # order-envelope lines are as wide as 1 / window duration: data windows more than this
 # factor shorter or longer than the training windows are re-cut to the training duration
@@ -57,23 +57,34 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
                          f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
     warnings, cut, reframed = [], None, None
     if cfg["input"] == "order_envelope":
-        train_s = float(cfg["window_length"]) / float(cfg["fs_hz"])
-        ratio = float(ds.manifest["window_length"]) / fs / train_s
+        revs = cfg.get("window_revolutions")
+        if revs is not None:  # trained on windows of `revs` shaft revolutions: cut the data alike
+            ratio = window_revolutions(ds) / float(revs)
+
+            def length_of(meta):
+                return round(float(revs) * float(meta["fs_hz"]) / float(meta["shaft_hz"]))
+            hint = f"re-import with --window-revolutions {float(revs):g}"
+        else:
+            train_s = float(cfg["window_length"]) / float(cfg["fs_hz"])
+            ratio = _window_s(ds) / train_s
+
+            def length_of(meta):
+                return round(train_s * float(meta["fs_hz"]))
+            hint = f"re-import with --window {round(train_s * fs)}"
         if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
-            target = round(train_s * fs)
-            cut = _reframe(ds, target)
+            cut = _reframe(ds, length_of)
             if cut is None:
                 warnings.append(
                     f"windows of {data} last {ratio:.2f} x the training windows and are not contiguous "
                     f"enough to re-cut; envelope lines are {'broader' if ratio < 1 else 'sharper'} than "
-                    f"the model has seen: re-import with --window {target}")
+                    f"the model has seen: {hint}")
             else:
-                reframed = target
+                reframed = cut[3]
     if cut is None:
         X = prepare_inputs(ds, cfg["input"], cfg["transform"])
         stored, runs = ds.stored_labels, ds.meta["run_id"]
     else:
-        windows, stored, runs = cut
+        windows, stored, runs, _ = cut
         X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
@@ -100,21 +111,32 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     return report
 
 
-def _reframe(ds: CorpusDataset, length: int):
-    """Windows of ``length`` samples (no overlap) cut from the continuous signals behind
-    the windows of ``ds``, as ``(windows [(signal, meta)], stored labels, run ids)``;
-    None when some recording's signal is shorter than ``length`` (e.g. snapshots)."""
-    pieces = ds.pieces()
-    if any(x.shape[1] < length for _, x in pieces):
+def _window_s(ds: CorpusDataset) -> float:
+    """Median duration of the windows of ``ds`` (s)."""
+    if ds.manifest.get("window_length") is not None:
+        return float(ds.manifest["window_length"]) / float(np.median(ds.meta["fs_hz"]))
+    return float(np.median([ds.window(k).shape[1] / ds.meta["fs_hz"][k] for k in ds.indices]))
+
+
+def _reframe(ds: CorpusDataset, length_of):
+    """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
+    revolutions follows each recording's speed) cut from the continuous signals behind the
+    windows of ``ds``, as ``(windows [(signal, meta)], stored labels, run ids, lengths)``;
+    None when some recording's signal is shorter than its length (e.g. snapshots)."""
+    pieces = [(ks, x, ds.row_meta(ks[0])) for ks, x in ds.pieces()]
+    if any(x.shape[1] < length_of(meta) for _, x, meta in pieces):
         return None
-    windows, labels, runs = [], [], []
-    for ks, x in pieces:
-        meta = ds.row_meta(ks[0])
+    windows, labels, runs, lengths = [], [], [], set()
+    for ks, x, meta in pieces:
+        length = length_of(meta)
+        lengths.add(length)
         for s0 in range(0, x.shape[1] - length + 1, length):
             windows.append((x[:, s0:s0 + length], meta))
             labels.append(ds.stored_labels[ks[0]])
             runs.append(ds.meta["run_id"][ks[0]])
-    return windows, np.array(labels, dtype=object), np.array(runs, dtype=object)
+    span = sorted(lengths)
+    return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
+            span[0] if len(span) == 1 else [span[0], span[-1]])
 
 
 def _majority_vote(groups, y, pred, known, classes) -> dict:

@@ -50,7 +50,7 @@ def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S) -> dict:
     samples at 48 kHz: 11.7 Hz bins); a piece shorter than that (a snapshot) is one
     segment. Returns ``{run_id: (f Hz, amplitude, meta, windows)}``.
     """
-    length = int(ds.manifest["window_length"])
+    length = int(ds.manifest.get("window_length") or 0)  # none where windows are in revolutions
     by_run: dict = defaultdict(list)
     for ks, x in ds.pieces():
         by_run[ds.meta["run_id"][ks[0]]].append((ks, x[0].astype(np.float64)))

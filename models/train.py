@@ -55,6 +55,14 @@ def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = 
     return transform_windows(((ds.window(k), meta(k)) for k in ds.indices), len(ds.indices), input_kind, transform)
 
 
+def window_revolutions(ds: CorpusDataset) -> float:
+    """Shaft revolutions per window: as defined (windows in revolutions), else the median over
+    the windows of length / fs x shaft speed."""
+    if ds.manifest.get("window_revolutions") is not None:
+        return float(ds.manifest["window_revolutions"])
+    return float(ds.manifest["window_length"]) / float(ds.manifest["fs_hz"]) * float(np.median(ds.meta["shaft_hz"]))
+
+
 def transform_windows(windows, n: int, input_kind: str, transform: dict | None = None) -> np.ndarray:
     """``n`` pairs ``(signal[channels, length], meta)`` through the input transform."""
     tr = make_transform(input_kind, transform)
@@ -123,6 +131,10 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     classes = ds.classes
     if len(classes) < 2:
         raise ValueError(f"{corpus}: need at least two classes after mapping {labels!r}, got {classes}")
+    if input_kind != "order_envelope" and ds.manifest.get("window_revolutions") is not None:
+        raise ValueError(f"{corpus}: its windows are {ds.manifest['window_revolutions']:g} shaft revolutions, so "
+                         f"their sample count varies with speed; the {input_kind} input needs windows of one "
+                         "sample count (window.length): use --input order_envelope or regenerate with window.length")
     t0 = time.perf_counter()
     X = prepare_inputs(ds, input_kind, speed_jitter=speed_jitter if input_kind == "order_envelope" else 0.0,
                        rng=np.random.default_rng([seed, 0x5EED]))
@@ -146,7 +158,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
         f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
     if input_kind == "order_envelope":
-        revs = float(ds.manifest["window_length"]) / float(ds.manifest["fs_hz"]) * float(np.median(ds.meta["shaft_hz"]))
+        revs = window_revolutions(ds)
         if revs < MIN_REVOLUTIONS:
             say(f"warning: windows span {revs:.1f} shaft revolutions (order resolution {1 / revs:.2f}); fault "
                 f"lines 0.4-1 order apart blur together: use windows of >= {MIN_REVOLUTIONS} revolutions")
@@ -189,7 +201,8 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     config = {"architecture": ARCHITECTURE, "input": input_kind, "transform": TRANSFORM_DEFAULTS[input_kind],
               "labels": labels, "classes": classes, "channel": ch,
               "in_channels": int(X.shape[1]), "input_shape": list(X.shape[1:]),
-              "window_length": int(ds.manifest["window_length"]), "fs_hz": ds.manifest["fs_hz"],
+              "window_length": ds.manifest["window_length"], "fs_hz": ds.manifest["fs_hz"],
+              "window_revolutions": ds.manifest.get("window_revolutions"),
               "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
               "speed_jitter": speed_jitter if input_kind == "order_envelope" else 0.0,
               "corpus_config_hash": ds.manifest.get("config_hash"),
