@@ -98,7 +98,9 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     tag = inp if seed == 0 else f"{inp}_seed{seed}"
     cfg = train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None)
     r = evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
+    reading = _reading(real, labels, d)
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
+            **_window_tables(r, reading, real), "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
             "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
             "recording_accuracy": r["per_recording"].get("accuracy"),
@@ -107,11 +109,63 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
             "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1}
 
 
+def _reading(real: Path, labels: str, d: Path) -> dict:
+    """The envelope reading (label-blind, ``rotorfault signatures``) of every real recording,
+    computed once per target and kept beside the corpus."""
+    from rotorfault.models.signatures import audit
+
+    cache = d / "reading.json"
+    if cache.exists() and cache.stat().st_mtime >= (real / "manifest.json").stat().st_mtime:
+        return json.loads(cache.read_text())
+    rep = audit(real, labels=labels)
+    cache.write_text(json.dumps(rep, indent=2) + "\n")
+    return rep
+
+
+def _window_tables(report: dict, reading: dict, real: Path) -> dict:
+    """From the per-recording window counts of an evaluation: balanced accuracy on the
+    recordings whose label the envelope reading sees, false alarms on every healthy
+    recording, and balanced accuracy per speed (the recordings' nominal rpm)."""
+    from rotorfault.datasets.corpus import CorpusDataset
+
+    votes = report["per_recording"].get("votes", [])
+    classes = report["classes"]
+    sees = {r["recording"] for r in reading["per_recording"] if r["verdict"] == r["label"]}
+    ds = CorpusDataset(real, verify=False)
+    rpm_col = "rpm_nominal" if "rpm_nominal" in ds.meta else "rpm"
+    rpm_of = dict(zip(ds.meta["run_id"], ds.meta[rpm_col]))
+
+    def balanced(vs):
+        per = {}
+        for v in vs:
+            n = sum(v["predicted"].values())
+            hit = v["predicted"].get(v["label"], 0)
+            a, b = per.get(v["label"], (0, 0))
+            per[v["label"]] = (a + hit, b + n)
+        return float(sum(a / b for a, b in per.values()) / len(per)) if per else float("nan")
+
+    healthy = [{"recording": v["recording"], "windows": sum(v["predicted"].values()),
+                "called_faulty": 1 - v["predicted"].get("normal", 0) / sum(v["predicted"].values())}
+               for v in votes if v["label"] == "normal"]
+    speeds: dict = {}
+    for v in votes:
+        speeds.setdefault(round(float(rpm_of.get(v["recording"], float("nan"))), -1), []).append(v)
+    return {"reading_balanced_accuracy": reading["window_balanced_accuracy"],
+            "seen_recordings": f"{sum(v['recording'] in sees for v in votes)}/{len(votes)}",
+            "balanced_accuracy_where_reading_sees": balanced([v for v in votes if v["recording"] in sees]),
+            "false_alarms": healthy,
+            "per_speed": {f"{k:.0f}": {"recordings": len(vs), "balanced_accuracy": balanced(vs),
+                                       "classes": sorted({v["label"] for v in vs})}
+                          for k, vs in sorted(speeds.items())},
+            "classes_scored": classes}
+
+
 def _markdown(rows) -> str:
     """One line per (target, input); with several seeds, mean [min, max] over them."""
-    lines = ["| rig (real data) | corpus config | classes | input | seeds | real windows | balanced accuracy "
-             "| macro-F1 | per-recording vote accuracy | held-out synthetic bal. acc. |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [("| rig (real data) | corpus config | classes | input | seeds | real windows | balanced accuracy "
+             "| macro-F1 | per-recording vote accuracy | held-out synthetic bal. acc. | envelope reading's bal. acc. "
+             "| bal. acc. on the recordings the reading sees | train time (s) |"),
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["target"], r["input"]), []).append(r)
@@ -125,7 +179,22 @@ def _markdown(rows) -> str:
         r = rs[0]
         lines.append(f"| {r['target']} | {r['config']} | {', '.join(r['classes'])} | {r['input']} | {len(rs)} | "
                      f"{r['real_windows']} | {stat(rs, 'balanced_accuracy')} | {stat(rs, 'macro_f1')} | "
-                     f"{stat(rs, 'recording_accuracy')} ({r['recordings']}) | {stat(rs, 'heldout_synthetic')} |")
+                     f"{stat(rs, 'recording_accuracy')} ({r['recordings']}) | {stat(rs, 'heldout_synthetic')} | "
+                     f"{r['reading_balanced_accuracy']:.3f} | {stat(rs, 'balanced_accuracy_where_reading_sees')} "
+                     f"({r['seen_recordings']} recordings) | {stat(rs, 'train_s')} |")
+    lines += ["", ("False alarms: share of each healthy recording's windows called faulty (mean over seeds; "
+              "target <= 5 %)."), "", "| rig | input | healthy recording | windows | called faulty |", "|---|---|---|---|---|"]
+    for (target, inp), rs in groups.items():
+        for j, h in enumerate(rs[0]["false_alarms"]):
+            share = sum(x["false_alarms"][j]["called_faulty"] for x in rs) / len(rs)
+            lines.append(f"| {target} | {inp} | {h['recording']} | {h['windows']} | {share:.1%} |")
+    lines += ["", ("Per speed (the recordings' nominal rpm): balanced accuracy over the classes recorded at "
+              "that speed (mean over seeds)."), "", "| rig | input | rpm | recordings | classes | balanced accuracy |",
+              "|---|---|---|---|---|---|"]
+    for (target, inp), rs in groups.items():
+        for rpm, v in rs[0]["per_speed"].items():
+            acc = sum(x["per_speed"][rpm]["balanced_accuracy"] for x in rs) / len(rs)
+            lines.append(f"| {target} | {inp} | {rpm} | {v['recordings']} | {', '.join(v['classes'])} | {acc:.3f} |")
     return "\n".join(lines)
 
 

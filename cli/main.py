@@ -97,6 +97,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="windows of R shaft revolutions at each run's speed, no overlap (replaces "
                         "window.length): the same order resolution at every speed")
     g.add_argument("--seed", type=int, help="corpus seed")
+    g.add_argument("--calibrate", metavar="HEALTHY",
+                   help="healthy recordings of the target machine (an imported corpus folder, or a rig "
+                        "manifest .toml): the noise floor's level and shape, its resonances, the 1x and "
+                        "electrical lines are estimated from them and the corpus is drawn around them")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.set_defaults(func=_generate)
 
@@ -227,6 +231,29 @@ def _is_record(path: Path) -> bool:
     return b"rotorfault.schema_version" in meta
 
 
+def _calibrated(config: dict, source: str) -> dict:
+    """``config`` calibrated to the healthy recordings ``source`` (corpus folder or rig manifest)."""
+    import tempfile
+
+    from rotorfault.datasets.calibration import apply, estimate
+    from rotorfault.datasets.importers import import_rig
+
+    path = Path(source)
+    if path.is_file() and path.suffix == ".toml":
+        with tempfile.TemporaryDirectory(prefix="rotorfault-calibrate-") as tmp:
+            import_rig(path, Path(tmp) / "healthy", window=1024)
+            cal = estimate(Path(tmp) / "healthy")
+    elif path.is_dir():
+        cal = estimate(path)
+    else:
+        raise ValueError(f"--calibrate: {source} is neither a corpus folder nor a rig manifest (.toml)")
+    res = ", ".join(f"{h:.0f} Hz (Q {q:.0f})" for h, q in zip(cal.resonances_hz, cal.resonance_q)) or "none"
+    print(f"calibrated to {cal.recordings} healthy recordings ({cal.windows} windows): floor {cal.rms_ms2:.3g} m/s2 "
+          f"RMS, resonances {res}, 1x {cal.shaft_1x_ms2:.3g} m/s2, "
+          + (f"{cal.line_hz:g} Hz line {cal.line_ms2:.3g} m/s2" if cal.line_hz else "no electrical line"))
+    return apply(config, cal)
+
+
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -258,6 +285,8 @@ def _generate(args) -> int:
                                  fs=args.fs, classes=args.classes, windows=args.windows,
                                  window_length=args.window_length, window_revolutions=args.window_revolutions,
                                  seed=args.seed)
+    if args.calibrate:
+        config = _calibrated(config, args.calibrate)
     plan = plan_corpus(config, Path(args.config).parent)  # validates everything before any output
     for w in plan.warnings:
         print(f"rotorfault generate: warning: {w}", file=sys.stderr)

@@ -181,7 +181,11 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
         ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0),
         *((key, 0.0) for key, _ in MACHINE_BACKGROUND))}
+    floor = ms.table("floor_spectrum", {})  # a machine's own noise-floor shape (``--calibrate``)
+    meas_ranges["floor"] = (tuple(floor.num_list("f_hz", [])), tuple(floor.num_list("amplitude", [])))
+    floor.done()
     ms.done()
+    top.value("calibration", None)  # what --calibrate estimated, recorded with the config
     rnd = top.table("randomise", {})
     rig_ranges = {k: rnd.value(k) for k in RIG_RANGES if k in rnd.data}
     rnd.done()
@@ -534,6 +538,7 @@ def _draw_measurement(rng, r, fs, units, spec):
     for key, field in MACHINE_BACKGROUND:
         m[field] = _draw(rng, r[key], f"measurement.{key}")
     m["background_resonances"] = round(m["background_resonances"])
+    m["floor_f_hz"], m["floor_amplitude"] = r["floor"]
     try:
         meas = Measurement(**m)
     except ValueError as exc:

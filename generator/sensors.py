@@ -45,6 +45,11 @@ class Measurement:
     impulse_amplitude: float = 0.0  # m/s^2 peak of those impacts
     background_resonances: int = 0  # structural resonances (1-10 kHz) that colour the noise floor
     line_sidebands: float = 0.0  # electrical line +- shaft sidebands, as a fraction of the line
+    # the noise floor's spectral shape, where it is known (calibration from a machine's healthy
+    # recordings): amplitude spectral density (any scale) at increasing frequencies (Hz); the
+    # floor keeps its RMS. Empty: white/pink, with background_resonances.
+    floor_f_hz: tuple[float, ...] = ()
+    floor_amplitude: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.units not in UNITS:
@@ -59,6 +64,10 @@ class Measurement:
             raise ValueError("noise_modulation must be in [0, 1]")
         if not 0 <= self.ball_pass_modulation <= 1:
             raise ValueError("ball_pass_modulation must be in [0, 1]")
+        if len(self.floor_f_hz) != len(self.floor_amplitude) or len(self.floor_f_hz) == 1 or (
+                self.floor_f_hz and (np.any(np.diff(self.floor_f_hz) <= 0) or min(self.floor_amplitude) < 0
+                                     or max(self.floor_amplitude) <= 0)):
+            raise ValueError("floor_f_hz must increase, with one amplitude >= 0 (not all 0) each, at least two")
         if min(self.shaft_harmonics, self.rub_impacts, self.impulse_rate_hz, self.impulse_amplitude,
                self.line_sidebands) < 0 or not 0 <= self.background_resonances <= 20:
             raise ValueError("machine background levels must be >= 0 and background_resonances 0-20")
@@ -76,7 +85,9 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     noise_rms = m.noise_rms if m.snr_db is None else max(m.noise_rms, sig_rms / 10 ** (m.snr_db / 20))
     noise = _noise(len(y), m.fs, noise_rms, m.pink_fraction, rng)
     t = np.arange(len(y)) / m.fs
-    if m.background_resonances > 0 and noise_rms > 0:
+    if m.floor_f_hz and noise_rms > 0:
+        noise = _shaped(noise, m.fs, m.floor_f_hz, m.floor_amplitude)
+    elif m.background_resonances > 0 and noise_rms > 0:
         noise = _resonant_floor(noise, m.fs, m.background_resonances, rng)
     noise = _modulated(noise, m.noise_modulation, m.shaft_hz, t, rng)  # cyclostationary at the shaft frequency
     noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, t, rng)  # a sound bearing's ball-pass line
@@ -163,6 +174,18 @@ def _resonance(x, fs, fn, q):
     wn = 2 * np.pi * fn
     b, a = scipy.signal.bilinear([wn**2], [1.0, wn / q, wn**2], fs=fs)
     return scipy.signal.lfilter(b, a, x)
+
+
+def _shaped(noise: np.ndarray, fs: float, f_hz, amplitude) -> np.ndarray:
+    """``noise`` given the amplitude spectral density ``amplitude`` at ``f_hz`` (interpolated
+    linearly, held flat beyond the ends), at the same RMS: a measured machine floor."""
+    rms = noise.std()
+    spec = np.fft.rfft(noise)
+    f = np.fft.rfftfreq(len(noise), 1.0 / fs)
+    spec *= np.interp(f, np.asarray(f_hz, float), np.asarray(amplitude, float))
+    spec[0] = 0
+    out = np.fft.irfft(spec, len(noise))
+    return rms * out / (out.std() + 1e-300)
 
 
 def _noise(n, fs, rms, pink_fraction, rng):

@@ -78,7 +78,10 @@ def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
     lies within slip of a shaft harmonic is read two ways, and the larger counts: its line
     searched away from the shaft harmonic's own bins, and the shaft harmonic's level against
     the neighbouring shaft harmonics (m-2, m-1, m+1, m+2): a fault line on top of harmonic m
-    lifts it above the comb it belongs to.
+    lifts it above the comb it belongs to. The second reading is for the fault's fundamental
+    only: a healthy machine's comb varies by 3x and more between neighbours at high harmonic
+    numbers (CWRU's healthy record: 3.5x at 16x shaft, where 3 x BPFI lies), so there it
+    would read comb variation as a fault.
     """
     df = f[1] - f[0]
     shaft = float(meta["shaft_hz"])
@@ -93,8 +96,9 @@ def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
                 continue
             m = round(f0 / shaft)
             if m >= 1 and abs(f0 - shaft * m) <= (tol + 1) * df:
-                best = max(best, _away_from_harmonic(a, f0, shaft * m, df, tol),
-                           _harmonic_excess(a, shaft, m, df))
+                best = max(best, _away_from_harmonic(a, f0, shaft * m, df, tol))
+                if h == 1:  # only the fundamental: a healthy comb's high harmonics vary by 3x and more
+                    best = max(best, _harmonic_excess(a, shaft, m, df))
                 continue
             best = max(best, peak_prominence(f, a, f0, tol_bins=tol, guard_bins=tol + 2, span_bins=tol + 17)[1])
         out[fault] = best

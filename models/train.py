@@ -121,6 +121,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         if log:
             log(msg)
 
+    t_start = time.perf_counter()
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     probe = CorpusDataset(corpus, verify=False)
@@ -207,7 +208,9 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
               "speed_jitter": speed_jitter if input_kind == "order_envelope" else 0.0,
               "corpus_config_hash": ds.manifest.get("config_hash"),
               "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
-              "heldout_balanced_accuracy": best, "history": history}
+              "heldout_balanced_accuracy": best, "history": history,
+              "train_s": round(time.perf_counter() - t_start, 1),  # wall time: reading, inputs and epochs
+              "torch_threads": torch.get_num_threads()}
     (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     _plot_curves(history, out / "curves.png")
     say(f"saved {final / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
