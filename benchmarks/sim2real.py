@@ -9,6 +9,10 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
+     [--calibrate]
+Besides the main table: the envelope reading's score and the CNN's on the recordings whose
+fault the reading sees, false alarms on every healthy recording, balanced accuracy per speed,
+and with --calibrate the same beside a corpus calibrated to half of the healthy recordings.
 With several seeds, each (target, input) is trained once per seed on the same corpus and
 the table gives the mean with the [min, max] over seeds: the spread is part of the result.
 """
@@ -51,6 +55,9 @@ def main() -> None:
     ap.add_argument("--seeds", default="0", help="training seeds, comma-separated")
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
+    ap.add_argument("--calibrate", action="store_true",
+                    help="where the rig has healthy recordings: also train on a corpus calibrated to half of "
+                         "them (generate --calibrate) and score both models on the other half and every fault")
     args = ap.parse_args()
     try:
         seeds = [int(x) for x in args.seeds.split(",")]
@@ -60,7 +67,7 @@ def main() -> None:
     if not (root / "MANIFEST.json").is_file():
         raise SystemExit(f"real rig data not found at {root}; set ROTORFAULT_RIGDATA")
     work = Path(args.work)
-    rows = []
+    rows, calibration_rows = [], []
     for name in args.targets.split(","):
         config, over, recipe, rkw, ikw, labels, folder = TARGETS[name]
         d = work / name
@@ -81,24 +88,98 @@ def main() -> None:
             for seed in seeds:
                 rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s))
                 print(json.dumps(rows[-1]))
-    table = _markdown(rows)
+        if args.calibrate and "normal" in json.loads((real / "manifest.json").read_text())["labels"]:
+            from rotorfault.datasets.calibration import apply, estimate
+
+            held, evaluated = _split_for_calibration(real, d)
+            cal_corpus = d / "corpus_calibrated"
+            if not (args.keep and (cal_corpus / "manifest.json").exists()):
+                if cal_corpus.exists():
+                    shutil.rmtree(cal_corpus)
+                cfg = apply_cli_overrides(load_toml(REPO / "configs" / config), windows=args.windows, **over)
+                generate(plan_corpus(apply(cfg, estimate(held)), REPO / "configs"), cal_corpus, progress=False)
+            for inp in args.inputs.split(","):
+                for seed in seeds:
+                    for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):
+                        row = _train_and_score(name, config, c, evaluated, d, inp, seed, labels, args.epochs, 0.0,
+                                               run_tag=f"{tag}_{inp}_seed{seed}")
+                        calibration_rows.append({**row, "calibration": tag})
+                        print(json.dumps(calibration_rows[-1]))
+    table = _markdown(rows) + ("\n\n" + _calibration_markdown(calibration_rows) if calibration_rows else "")
     out = HERE / "results"
     out.mkdir(exist_ok=True)
     (out / "sim2real.md").write_text(table + "\n")
-    (out / "sim2real.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "sim2real.json").write_text(json.dumps(rows + calibration_rows, indent=2) + "\n")
     print(table)
 
 
-def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s) -> dict:
+def _split_for_calibration(real: Path, d: Path) -> tuple[Path, Path]:
+    """Two disjoint corpora from the real one: healthy windows to calibrate on, and all the rest
+    to score. With several healthy recordings, every other one (by name) calibrates; with one,
+    the first half of its windows does."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from rotorfault.generator.storage import sha256_file, write_atomic, write_json_atomic
+
+    man = json.loads((real / "manifest.json").read_text())
+    t = pa.concat_tables([pq.read_table(real / s["file"]) for s in man["shards"]])
+    runs = t.column("run_id").to_numpy(zero_copy_only=False)
+    labels = t.column("label").to_numpy(zero_copy_only=False)
+    index = t.column("window_index").to_numpy()
+    healthy = sorted(set(runs[labels == "normal"]))
+    if len(healthy) >= 2:
+        held = np.isin(runs, healthy[::2])
+    else:
+        n = index[runs == healthy[0]].max() + 1
+        held = (runs == healthy[0]) & (index < n // 2)
+    out = []
+    for name, mask in (("calibration_healthy", held), ("evaluated", ~held)):
+        folder = d / name
+        if folder.exists():
+            shutil.rmtree(folder)
+        folder.mkdir(parents=True)
+        part = t.filter(pa.array(mask))
+        write_atomic(part, folder / "part-00000.parquet", row_group_size=64)
+        sub = part.column("label").to_numpy(zero_copy_only=False)
+        write_json_atomic({**man, "windows": part.num_rows, "runs": len(set(part.column("run_id").to_pylist())),
+                           "labels": {lab: int((sub == lab).sum()) for lab in sorted(set(sub))},
+                           "shards": [{"file": "part-00000.parquet", "rows": part.num_rows,
+                                       "runs": len(set(part.column("run_id").to_pylist())),
+                                       "sha256": sha256_file(folder / "part-00000.parquet")}]},
+                          folder / "manifest.json")
+        out.append(folder)
+    return out[0], out[1]
+
+
+def _calibration_markdown(rows) -> str:
+    """With and without --calibrate, on the same disjoint evaluation windows."""
+    lines = [("With `--calibrate` (half of the healthy recordings, or the first half of the only one, calibrate; "
+             "both models are scored on everything else; mean over seeds):"), "",
+             ("| rig | input | corpus | balanced accuracy | bal. acc. where the reading sees | false alarms (share of "
+             "healthy windows called faulty, per recording) |"), "|---|---|---|---|---|---|"]
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["target"], r["input"], r["calibration"]), []).append(r)
+    for (target, inp, tag), rs in groups.items():
+        ba = sum(x["balanced_accuracy"] for x in rs) / len(rs)
+        seen = sum(x["balanced_accuracy_where_reading_sees"] for x in rs) / len(rs)
+        fa = ", ".join(f"{sum(x['false_alarms'][j]['called_faulty'] for x in rs) / len(rs):.1%}"
+                       for j in range(len(rs[0]["false_alarms"])))
+        lines.append(f"| {target} | {inp} | {tag} | {ba:.3f} | {seen:.3f} | {fa} |")
+    return "\n".join(lines)
+
+
+def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s, run_tag=None) -> dict:
     """Train one model (synthetic only), then score it on the real corpus."""
     from rotorfault.models.evaluate import evaluate
     from rotorfault.models.train import train
 
     t1 = time.perf_counter()
-    tag = inp if seed == 0 else f"{inp}_seed{seed}"
+    tag = run_tag or (inp if seed == 0 else f"{inp}_seed{seed}")
     cfg = train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None)
     r = evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
-    reading = _reading(real, labels, d)
+    reading = _reading(real, labels, d, "reading" if run_tag is None else "reading_evaluated")
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
             **_window_tables(r, reading, real), "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
@@ -109,12 +190,12 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
             "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1}
 
 
-def _reading(real: Path, labels: str, d: Path) -> dict:
+def _reading(real: Path, labels: str, d: Path, name: str = "reading") -> dict:
     """The envelope reading (label-blind, ``rotorfault signatures``) of every real recording,
     computed once per target and kept beside the corpus."""
     from rotorfault.models.signatures import audit
 
-    cache = d / "reading.json"
+    cache = d / f"{name}.json"
     if cache.exists() and cache.stat().st_mtime >= (real / "manifest.json").stat().st_mtime:
         return json.loads(cache.read_text())
     rep = audit(real, labels=labels)
