@@ -8,7 +8,6 @@ make an RMS grow (sqrt of the rate)."""
 
 import numpy as np
 import pytest
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.signal import envelope_spectrum, peak_prominence
 from rotorfault.generator.simulate import simulate
