@@ -69,7 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command")
 
     s = sub.add_parser("simulate", help="simulate one record and write one Parquet row")
-    s.add_argument("config", help="simulation config (TOML), e.g. configs/examples/outer.toml")
+    s.add_argument("config", help="simulation config: a TOML path or a bundled name, e.g. examples/outer")
     s.add_argument("--out", required=True, help="output FILE.parquet")
     s.add_argument("--duration", type=float, help="record length in s (overrides measurement.duration_s)")
     s.add_argument("--seed", type=int, help="random seed (overrides seed)")
@@ -77,8 +77,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="override any config value, e.g. --set operating.rpm=1500")
     s.set_defaults(func=_simulate)
 
+    c = sub.add_parser("configs", help="list the bundled corpus configs (usable by name)")
+    c.set_defaults(func=_configs)
+
     g = sub.add_parser("generate", help="generate a labelled corpus of windows (Parquet shards)")
-    g.add_argument("config", help="corpus config (TOML), e.g. configs/quickstart.toml")
+    g.add_argument("config", help="corpus config: a TOML path or a bundled name (rotorfault configs), "
+                                  "e.g. rig_25k6")
     g.add_argument("--out", required=True, help="output directory or fsspec URL")
     g.add_argument("--backend", choices=("local", "dask"), default="local",
                    help="local process pool, or Dask distributed workers")
@@ -194,64 +198,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _simulate(args) -> int:
-    from rotorfault.generator.config import parse_simulation, resolve_config
-    from rotorfault.generator.output import file_is_ours
-    from rotorfault.generator.simulate import parameter_columns, simulate
-    from rotorfault.generator.storage import record_table, write_atomic
+    from rotorfault import api
 
-    out = Path(args.out)
-    if out.suffix != ".parquet":
-        raise ValueError(f"--out must be a .parquet file, got {out}")
-    if not out.parent.is_dir():
-        raise ValueError(f"--out folder does not exist: {out.parent}")
-    if not file_is_ours(out, _is_record):
-        raise ValueError(f"--out {out} exists and is not a rotorfault record; refusing to replace it")
-    overrides = list(args.set)
-    if args.duration is not None:
-        overrides.append(f"measurement.duration_s={args.duration}")
-    if args.seed is not None:
-        overrides.append(f"seed={args.seed}")
-    resolved = resolve_config(args.config, overrides)
-    spec, seed = parse_simulation(resolved)
     t0 = time.perf_counter()
-    record = simulate(spec, seed)
+    record = api.simulate(args.config, seed=args.seed, duration_s=args.duration, set=args.set, out=args.out)
     wall = time.perf_counter() - t0
-    scalars = {**record.meta, **parameter_columns(spec)}
-    write_atomic(record_table(record.channels, scalars, {"config": resolved}), out)
     n = len(next(iter(record.channels.values())))
-    print(f"{out}: label={scalars['label']} {n} samples at {record.fs:g} Hz, "
+    print(f"{args.out}: label={record.meta['label']} {n} samples at {record.fs:g} Hz, "
           f"{len(record.channels)} channels, {wall:.1f} s wall")
     return 0
-
-
-def _is_record(path: Path) -> bool:
-    import pyarrow.parquet as pq
-
-    meta = pq.read_schema(path).metadata or {}
-    return b"rotorfault.schema_version" in meta
-
-
-def _calibrated(config: dict, source: str) -> dict:
-    """``config`` calibrated to the healthy recordings ``source`` (corpus folder or rig manifest)."""
-    import tempfile
-
-    from rotorfault.datasets.calibration import apply, estimate
-    from rotorfault.datasets.importers import import_rig
-
-    path = Path(source)
-    if path.is_file() and path.suffix == ".toml":
-        with tempfile.TemporaryDirectory(prefix="rotorfault-calibrate-") as tmp:
-            import_rig(path, Path(tmp) / "healthy", window=1024)
-            cal = estimate(Path(tmp) / "healthy")
-    elif path.is_dir():
-        cal = estimate(path)
-    else:
-        raise ValueError(f"--calibrate: {source} is neither a corpus folder nor a rig manifest (.toml)")
-    res = ", ".join(f"{h:.0f} Hz (Q {q:.0f})" for h, q in zip(cal.resonances_hz, cal.resonance_q)) or "none"
-    print(f"calibrated to {cal.recordings} healthy recordings ({cal.windows} windows): floor {cal.rms_ms2:.3g} m/s2 "
-          f"RMS, resonances {res}, 1x {cal.shaft_1x_ms2:.3g} m/s2, "
-          + (f"{cal.line_hz:g} Hz line {cal.line_ms2:.3g} m/s2" if cal.line_hz else "no electrical line"))
-    return apply(config, cal)
 
 
 def _positive_float(text: str) -> float:
@@ -274,20 +229,35 @@ def _positive_int(text: str) -> int:
     return v
 
 
+def _configs(args) -> int:
+    from rotorfault import api
+
+    for name in api.bundled_configs():
+        first = next((ln.lstrip("# ").strip() for ln in api.config_path(name).read_text().splitlines()
+                      if ln.startswith("#")), "")
+        print(f"{name:16s} {first}")
+    print("examples (simulate): " + ", ".join(f"examples/{p.stem}" for p in
+                                               sorted((api.config_path("quickstart").parent / "examples").glob("*.toml"))))
+    return 0
+
+
 def _generate(args) -> int:
-    from rotorfault.generator.config import load_toml
+    from rotorfault import api
     from rotorfault.generator.corpus import generate
-    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 
     if args.seed is not None and args.seed < 0:
         raise ValueError("--seed must be >= 0")
-    config = apply_cli_overrides(load_toml(args.config), rig=args.rig, rpm=args.rpm, load_n=args.load_n,
-                                 fs=args.fs, classes=args.classes, windows=args.windows,
-                                 window_length=args.window_length, window_revolutions=args.window_revolutions,
-                                 seed=args.seed)
+    cal = None
     if args.calibrate:
-        config = _calibrated(config, args.calibrate)
-    plan = plan_corpus(config, Path(args.config).parent)  # validates everything before any output
+        cal = api.calibrate(args.calibrate)
+        res = ", ".join(f"{h:.0f} Hz (Q {q:.0f})" for h, q in zip(cal.resonances_hz, cal.resonance_q)) or "none"
+        print(f"calibrated to {cal.recordings} healthy recordings ({cal.windows} windows): floor "
+              f"{cal.rms_ms2:.3g} m/s2 RMS, resonances {res}, 1x {cal.shaft_1x_ms2:.3g} m/s2, "
+              + (f"{cal.line_hz:g} Hz line {cal.line_ms2:.3g} m/s2" if cal.line_hz else "no electrical line"))
+    # validates everything before any output
+    plan = api.plan(args.config, calibrate=cal, rig=args.rig, rpm=args.rpm, load_n=args.load_n, fs=args.fs,
+                    classes=args.classes, windows=args.windows, window_length=args.window_length,
+                    window_revolutions=args.window_revolutions, seed=args.seed)
     for w in plan.warnings:
         print(f"rotorfault generate: warning: {w}", file=sys.stderr)
     summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
@@ -331,34 +301,26 @@ def _report_text(r: dict) -> str:
 
 
 def _quickstart(args) -> int:
-    import importlib.resources as ir
-
-    from rotorfault.generator.config import load_toml
-    from rotorfault.generator.corpus import generate
-    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
-    from rotorfault.models.evaluate import evaluate
-    from rotorfault.models.train import train
+    from rotorfault import api
 
     work = Path(args.out)
     work.mkdir(parents=True, exist_ok=True)
-    config = load_toml(Path(str(ir.files("rotorfault.configs").joinpath("quickstart.toml"))))
+    config, _ = api.load_config("quickstart")
     print("1/4 generate the training corpus")
-    print(generate(plan_corpus(config), work / "corpus", workers=args.workers, overwrite=True).text())
+    print(api.generate(config, work / "corpus", workers=args.workers, overwrite=True).text())
     print("2/4 generate held-out synthetic runs (another seed)")
-    held = apply_cli_overrides(config, seed=int(config.get("seed", 0)) + 1000, windows=300)
-    print(generate(plan_corpus(held), work / "heldout", workers=args.workers, overwrite=True).text())
+    print(api.generate(config, work / "heldout", workers=args.workers, overwrite=True,
+                       seed=int(config.get("seed", 0)) + 1000, windows=300).text())
     print("3/4 train")
-    train(work / "corpus", work / "run", epochs=args.epochs)
+    api.train(work / "corpus", work / "run", epochs=args.epochs)
     print("4/4 evaluate")
-    print(_report_text(evaluate(work / "run", work / "heldout", work / "report_heldout.json")))
+    print(_report_text(api.evaluate(work / "run", work / "heldout", work / "report_heldout.json")))
     if args.real:
         real = Path(args.real)
         if real.suffix == ".toml":
-            from rotorfault.datasets.importers import import_rig
-
-            import_rig(real, work / "real", overwrite=True)  # evaluate re-cuts to the training duration
+            api.import_rig(real, work / "real", overwrite=True)  # evaluate re-cuts to the training duration
             real = work / "real"
-        print(_report_text(evaluate(work / "run", real, work / "report_real.json")))
+        print(_report_text(api.evaluate(work / "run", real, work / "report_real.json")))
     return 0
 
 

@@ -1,0 +1,63 @@
+"""The Python API (``import rotorfault as rf``): every workflow as a function, light to import,
+errors in Python terms, bundled configs by name; the module's examples run as doctests."""
+
+import doctest
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import rotorfault as rf
+from rotorfault.generator.config import ConfigError
+
+TINY = Path(__file__).parent / "data" / "tiny_corpus.toml"
+
+
+def test_import_is_light_and_lists_the_api():
+    code = ("import sys, rotorfault as rf; names = dir(rf); "
+            "heavy = [m for m in ('numba', 'torch', 'scipy', 'rotorfault.generator') if m in sys.modules]; "
+            "print(heavy, 'generate' in names and 'load_corpus' in names)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[] True"
+    with pytest.raises(AttributeError, match="no attribute 'nosuch'"):
+        rf.nosuch  # noqa: B018
+
+
+def test_module_examples_run():
+    import rotorfault.api
+
+    failed, tried = doctest.testmod(rotorfault.api)
+    assert tried >= 2 and failed == 0
+
+
+def test_generate_train_evaluate_from_python(tmp_path):
+    cfg, _ = rf.load_config(TINY)
+    summary = rf.generate(cfg, tmp_path / "c", seed=5, windows=24, workers=1)
+    assert summary.windows == 24
+    ds = rf.load_corpus(tmp_path / "c", labels="location")
+    x, y = ds[0]
+    assert x.shape[0] == 2 and 0 <= y < len(ds.classes)
+    run = rf.train(tmp_path / "c", tmp_path / "run", epochs=1, log=None)
+    assert run["classes"] == ds.classes
+    rep = rf.evaluate(tmp_path / "run", tmp_path / "c")
+    assert rep["windows"] == 24 and 0 <= rep["balanced_accuracy"] <= 1
+    reading = rf.signatures(tmp_path / "c")
+    assert reading["recordings"] == summary.runs
+
+
+def test_errors_speak_python_and_configs_come_by_name(tmp_path):
+    with pytest.raises(ConfigError, match="windows = 0 is out of range"):
+        rf.plan(TINY, windows=0)
+    with pytest.raises(FileNotFoundError, match="nor a bundled config"):
+        rf.plan("no_such_config")
+    assert rf.config_path("rig_25k6").name == "rig_25k6.toml"
+    assert {"quickstart", "rig_25k6", "cwru_6205_12k"} <= set(rf.bundled_configs())
+    plan = rf.plan("quickstart", windows=12)
+    assert plan.n_windows == 12
+    rec = rf.simulate("examples/outer", duration_s=0.1, out=tmp_path / "r.parquet")
+    assert rec.meta["label"] == "outer" and (tmp_path / "r.parquet").is_file()
+    (tmp_path / "mine.parquet").write_bytes(b"PAR1 not a record")
+    with pytest.raises(ValueError):
+        rf.simulate("examples/outer", duration_s=0.1, out=tmp_path / "mine.parquet")
+    assert (tmp_path / "mine.parquet").read_bytes() == b"PAR1 not a record"
