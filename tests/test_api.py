@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 import rotorfault as rf
 from rotorfault.generator.config import ConfigError
 
