@@ -62,7 +62,12 @@ def _fail(args, exc: BaseException, code: int, debug: bool) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rotorfault", description=__doc__)
+    p = argparse.ArgumentParser(
+        prog="rotorfault",
+        description="Physics-based synthetic vibration data for diagnosing rolling bearings and rotor "
+                    "misalignment: simulate records, generate labelled corpora, import real recordings, "
+                    "train diagnosers on synthetic data and evaluate them on real rigs.",
+        epilog="Start with: rotorfault quickstart. Every command has --help; the Python API is rotorfault.api.")
     p.add_argument("--version", action="version", version=f"rotorfault {__version__}")
     p.add_argument("--debug", action="store_true",
                    help="show the full traceback on errors (also: ROTORFAULT_DEBUG=1)")
@@ -95,7 +100,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--load-n", metavar="MIN:MAX", help="radial load range in N")
     g.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate")
     g.add_argument("--classes", help="comma-separated classes, e.g. normal,inner,outer,inner+outer")
-    g.add_argument("--windows", type=_positive_int, help="total windows, split evenly over classes")
+    g.add_argument("--windows", type=_positive_int, help="total windows, split over the classes by their weights")
     g.add_argument("--window-length", type=_positive_int, help="samples per window (replaces window.revolutions)")
     g.add_argument("--window-revolutions", type=_positive_float, metavar="R",
                    help="windows of R shaft revolutions at each run's speed, no overlap (replaces "
@@ -151,10 +156,12 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--input", choices=("time", "order_envelope"), default="order_envelope",
                    help="order_envelope (default: speed- and rate-independent, the input that "
                         "transfers to real rigs) or time (windows at the corpus rate)")
-    t.add_argument("--labels", default="location", help="label mapping: full, location, binary or a=b,c=d")
+    t.add_argument("--labels", default="location",
+                   help="label mapping: full, location (default: misalignment folded into the bearing "
+                        "label), binary or a=b,c=d")
     t.add_argument("--channel", help="channel to train on (default: the corpus's first)")
-    t.add_argument("--epochs", type=_positive_int, default=15)
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--epochs", type=_positive_int, default=15, help="training epochs (default 15)")
+    t.add_argument("--seed", type=int, default=0, help="seed of the split, initialisation and batches (default 0)")
     t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
@@ -172,14 +179,14 @@ def _parser() -> argparse.ArgumentParser:
     q = sub.add_parser("quickstart", help="generate a small corpus, train, evaluate (the main job, end to end)")
     q.add_argument("--out", default="quickstart", help="working directory (default ./quickstart)")
     q.add_argument("--real", help="also evaluate on this real corpus directory or rig manifest (TOML)")
-    q.add_argument("--workers", type=_positive_int)
-    q.add_argument("--epochs", type=_positive_int, default=12)
+    q.add_argument("--workers", type=_positive_int, help="worker processes (default: all cores)")
+    q.add_argument("--epochs", type=_positive_int, default=12, help="training epochs (default 12)")
     q.set_defaults(func=_quickstart)
 
     bf = sub.add_parser("bench-features", help="classic features + simple classifier vs the CNN, synthetic -> real")
     bf.add_argument("corpus", help="synthetic training corpus")
     bf.add_argument("data", help="evaluation corpus (e.g. imported real recordings)")
-    bf.add_argument("--labels", default="location")
+    bf.add_argument("--labels", default="location", help="label mapping (default location)")
     bf.add_argument("--run", help="a trained CNN run to put side by side")
     bf.set_defaults(func=_bench_features)
 

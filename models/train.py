@@ -155,7 +155,18 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         keep = vds.targets >= 0
         tr_idx, va_idx = np.arange(len(ds)), np.flatnonzero(keep)
         Xv, yv = prepare_inputs(vds, input_kind)[keep], vds.targets[keep]
-    say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {classes}, "
+    folded = sorted({(str(a), str(b)) for a, b in zip(ds.stored_labels, ds.mapped_labels) if a != b})
+    if folded:
+        say(f"labels {labels!r}: " + ", ".join(f"{a} -> {b}" for a, b in folded))
+    if len(yv) == 0:
+        raise ValueError(f"{corpus}: {len(set(ds.groups()))} runs are too few to hold any out for model selection "
+                         "(a run is never split); generate more windows (several runs per class) or pass --val")
+    small = np.bincount(yv[yv >= 0], minlength=len(classes))
+    if small.min() < 20:
+        say(f"warning: the held-out split has {int(small.min())} windows of its smallest class "
+            f"({', '.join(f'{c} {n}' for c, n in zip(classes, small))}): its balanced accuracy is noisy; "
+            "generate more windows or pass --val")
+    say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {[str(c) for c in classes]}, "
         f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
         f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
     if input_kind == "order_envelope":
