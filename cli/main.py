@@ -111,6 +111,9 @@ def _parser() -> argparse.ArgumentParser:
                         "manifest .toml): the noise floor's level and shape, its resonances, the 1x and "
                         "electrical lines are estimated from them and the corpus is drawn around them")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("--dry-run", action="store_true",
+                   help="validate and draw the plan, print what it would make (windows, simulated time, disk, "
+                        "memory), write nothing")
     g.set_defaults(func=_generate)
 
     i = sub.add_parser("info", help="summarise a corpus directory")
@@ -267,11 +270,39 @@ def _generate(args) -> int:
                     window_revolutions=args.window_revolutions, seed=args.seed)
     for w in plan.warnings:
         print(f"rotorfault generate: warning: {w}", file=sys.stderr)
+    if args.dry_run:
+        print(_plan_text(plan))
+        return 0
     summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
                        overwrite=args.overwrite, progress=not args.no_progress, backend=args.backend,
                        scheduler=args.scheduler)
     print(summary.text())
     return 0
+
+
+def _plan_text(plan) -> str:
+    """What a corpus would be, before anything is simulated (``generate --dry-run``)."""
+    from collections import Counter
+
+    from rotorfault.generator.corpus import estimated_corpus_bytes
+    from rotorfault.generator.sampling import worker_memory_bytes
+
+    runs = plan.runs
+    fs = runs[0].measurement.fs
+    lengths = [r.window_length for r in runs]
+    simulated = sum(r.spec.solver.duration + r.spec.solver.transient for r in runs)
+    rpm = [r.spec.operating.speed * 30 / 3.141592653589793 for r in runs]
+    labels = Counter()
+    for r in runs:
+        labels[r.label] += r.n_windows
+    lines = [f"plan: {plan.n_windows} windows from {len(runs)} runs in {plan.n_shards} shards, nothing written",
+             f"  windows {min(lengths)}-{max(lengths)} samples at {fs:g} Hz "
+             f"({min(lengths) / fs:.3g}-{max(lengths) / fs:.3g} s), {min(rpm):.0f}-{max(rpm):.0f} rpm",
+             f"  {simulated:.0f} s to simulate in all (transients included); about "
+             f"{estimated_corpus_bytes(plan) / 1e6:.0f} MB on disk; up to "
+             f"{max(worker_memory_bytes(r) for r in runs) / 2**30:.2f} GiB per worker"]
+    lines += [f"  {lab:32s} {n:8d} windows" for lab, n in sorted(labels.items())]
+    return "\n".join(lines)
 
 
 def _train(args) -> int:

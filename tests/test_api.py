@@ -60,3 +60,12 @@ def test_errors_speak_python_and_configs_come_by_name(tmp_path):
     with pytest.raises(ValueError):
         rf.simulate("examples/outer", duration_s=0.1, out=tmp_path / "mine.parquet")
     assert (tmp_path / "mine.parquet").read_bytes() == b"PAR1 not a record"
+
+
+def test_generate_dry_run_prints_the_plan_and_writes_nothing(tmp_path):
+    from helpers import cli
+
+    r = cli("generate", "quickstart", "--out", str(tmp_path / "c"), "--windows", "60", "--dry-run")
+    assert r.returncode == 0, r.stderr
+    assert "plan: 60 windows" in r.stdout and "nothing written" in r.stdout and "MB on disk" in r.stdout
+    assert not (tmp_path / "c").exists() and list(tmp_path.iterdir()) == []
