@@ -295,12 +295,13 @@ def _plan_text(plan) -> str:
     labels = Counter()
     for r in runs:
         labels[r.label] += r.n_windows
+    windows = (f"  windows {min(lengths)}-{max(lengths)} samples at {fs:g} Hz "
+               f"({min(lengths) / fs:.3g}-{max(lengths) / fs:.3g} s), {min(rpm):.0f}-{max(rpm):.0f} rpm")
+    cost = (f"  {simulated:.0f} s to simulate in all (transients included); about "
+            f"{estimated_corpus_bytes(plan) / 1e6:.0f} MB on disk; up to "
+            f"{max(worker_memory_bytes(r) for r in runs) / 2**30:.2f} GiB per worker")
     lines = [f"plan: {plan.n_windows} windows from {len(runs)} runs in {plan.n_shards} shards, nothing written",
-             f"  windows {min(lengths)}-{max(lengths)} samples at {fs:g} Hz "
-             f"({min(lengths) / fs:.3g}-{max(lengths) / fs:.3g} s), {min(rpm):.0f}-{max(rpm):.0f} rpm",
-             f"  {simulated:.0f} s to simulate in all (transients included); about "
-             f"{estimated_corpus_bytes(plan) / 1e6:.0f} MB on disk; up to "
-             f"{max(worker_memory_bytes(r) for r in runs) / 2**30:.2f} GiB per worker"]
+             windows, cost]
     lines += [f"  {lab:32s} {n:8d} windows" for lab, n in sorted(labels.items())]
     return "\n".join(lines)
 
