@@ -112,13 +112,13 @@ def overrides(cal: Calibration) -> dict:
     else:
         meas["line_amplitude_ms2"] = 0.0
     rnd: dict = {}
-    if cal.resonances_hz:  # impacts ring the strongest resonance; the sensor's sits at the next
+    if cal.resonances_hz:  # impacts ring the strongest structural resonance the floor shows
         f1, q1 = cal.resonances_hz[0], cal.resonance_q[0]
         rnd["housing_resonance_hz"] = [0.85 * f1, 1.15 * f1]
         rnd["housing_damping_ratio"] = [max(0.005, 0.5 / (2 * q1)), min(0.3, 2.0 / (2 * q1))]
-        f2, q2 = (cal.resonances_hz[1], cal.resonance_q[1]) if len(cal.resonances_hz) > 1 else (f1, q1)
-        meas["sensor_resonance_hz"] = [0.9 * f2, 1.1 * f2]
-        meas["sensor_q"] = [max(1.0, 0.7 * q2), max(1.5, 1.4 * q2)]
+    # the sensor's own mounted resonance is left as configured: it is the transducer's, above the
+    # machine's (a floor peak is structural; read as the sensor's, a low one would low-pass every
+    # impact: the first version did so, and CWRU's healthy windows were then called faulty)
     return {"measurement": meas, "randomise": rnd}
 
 

@@ -28,7 +28,8 @@ from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
-from rotorfault.generator.storage import (MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, corpus_owned, sha256_file,
+from rotorfault.generator.storage import (CARD, MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, corpus_owned, dataset_card,
+                                          sha256_file,
                                           shard_name, window_table, write_atomic, write_json_atomic)
 
 from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
@@ -232,6 +233,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                                      "estimated": sum(v == "estimated" for v in sources.values()),
                                      "exact": sum(v == "exact" for v in sources.values()),
                                      "unsure": [g for g, v in sources.items() if v.startswith("nominal")]})
+        (tmp / CARD).write_text(dataset_card(man))
         write_json_atomic(man, tmp / MANIFEST)
     return man
 

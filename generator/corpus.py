@@ -40,8 +40,8 @@ from .sensors import measure
 from .signal import frames
 from .simulate import describe, parameter_columns, simulate
 from .output import OutputError, claimed_files, output_lock, staged_folder
-from .storage import (MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_files, corpus_manifest,
-                      corpus_owned, json_bytes, read_manifest, shard_name, table_bytes, window_table)
+from .storage import (CARD, MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_files, corpus_manifest,
+                      corpus_owned, dataset_card, json_bytes, read_manifest, shard_name, table_bytes, window_table)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -515,10 +515,11 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards, hashes: dict) -> Non
                  "hop_revolutions": float(w.get("hop_revolutions", w["revolutions"])),
                  "window_length_range": [min(r.window_length for r in plan.runs),
                                          max(r.window_length for r in plan.runs)]}
-    store.write_atomic(MANIFEST, json_bytes(corpus_manifest(
-        "synthetic", plan.config, plan.n_windows, len(plan.runs), length, hop,
-        first.measurement.fs, first.channels, first.measurement.units, labels, entries,
-        config_hash=plan.config_hash, **extra)))
+    man = corpus_manifest("synthetic", plan.config, plan.n_windows, len(plan.runs), length, hop,
+                          first.measurement.fs, first.channels, first.measurement.units, labels, entries,
+                          config_hash=plan.config_hash, **extra)
+    store.write_atomic(CARD, dataset_card(man).encode())
+    store.write_atomic(MANIFEST, json_bytes(man))  # last: its presence means complete
 
 
 __all__ = ["generate", "simulate_run", "CorpusError", "GenerationInterrupted", "Summary", "read_manifest"]

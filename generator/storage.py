@@ -134,6 +134,85 @@ def corpus_manifest(origin: str, config: dict, windows: int, runs: int, window_l
 CARD = "README.md"  # the dataset card a corpus may carry
 
 
+COLUMN_NOTES = {
+    "run_id": "one simulated run or one real recording (or stitched group); never split across train and test",
+    "window_index": "position of the window in its run (int32)", "label": "fault class, e.g. normal, inner, "
+    "outer, ball, misalignment, inner+outer", "origin": "synthetic or real", "fs_hz": "sampling rate (Hz)",
+    "rpm": "shaft speed (rpm; for real data, estimated from the vibration unless exact)",
+    "shaft_hz": "shaft frequency (Hz)", "ftf_hz": "cage (fundamental train) frequency (Hz)",
+    "bpfo_hz": "ball-pass frequency, outer race (Hz)", "bpfi_hz": "ball-pass frequency, inner race (Hz)",
+    "bsf_hz": "ball spin frequency (Hz)", "load_n": "radial load (N)",
+    "snr_db": "achieved signal-to-disturbance ratio (dB; NaN for real data)", "seed": "physics seed of the run",
+    "units": "units of the signal channels", "hop_samples": "hop between windows of the run (samples)",
+    "rpm_nominal": "the speed the recording's metadata gave (rpm)", "speed_source": "estimated, exact, or nominal",
+}
+
+
+def dataset_card(man: dict) -> str:
+    """A dataset card (Markdown) for a corpus, from its manifest alone (so it is as deterministic
+    as the manifest): what it holds, its columns and units, how to load it, where it came from."""
+    origin = man.get("origin", "?")
+    if man.get("window_revolutions") is not None:
+        lo, hi = man.get("window_length_range", ["?", "?"])
+        window = (f"{man['window_revolutions']:g} shaft revolutions per window ({lo}-{hi} samples), hop "
+                  f"{man['hop_revolutions']:g} revolutions")
+    else:
+        window = f"{man.get('window_length')} samples per window, hop {man.get('hop')}"
+    cfg = man.get("config") or {}
+    if origin == "synthetic":
+        rig = cfg.get("rig", {})
+        what = ("Synthetic vibration from rotorfault's physics model (finite-element rotor on two ball bearings "
+                "with nonlinear Hertz contacts, localized race and ball defects, misalignment; Lu et al. 2025), "
+                f"bearing {rig.get('bearing', {}).get('name', rig.get('name', 'of the config'))}, corpus seed "
+                f"{cfg.get('seed')}, config hash {man.get('config_hash', '?')[:12]}.")
+        if cfg.get("calibration"):
+            what += (f" Calibrated to {cfg['calibration'].get('recordings')} healthy recordings of the target "
+                     "machine (`config.calibration` in manifest.json).")
+        licence = "Synthetic data: cite rotorfault and Lu et al. 2025 where you publish results on it."
+    else:
+        what = f"Real recordings imported by rotorfault from the rig manifest {cfg.get('manifest', '?')}."
+        licence = "Real recordings keep the licence and citation of the data set they came from."
+    labels = "\n".join(f"| {k} | {v} |" for k, v in man.get("labels", {}).items())
+    cols = "\n".join(f"- `{k}`: {v}" for k, v in COLUMN_NOTES.items())
+    fs = man.get("fs_hz")
+    return f"""# rotorfault corpus ({origin}): {man.get('windows')} windows
+
+{what}
+
+- {man.get('windows')} windows from {man.get('runs')} runs in {len(man.get('shards', []))} Parquet shards (zstd)
+- sampled at {fs} Hz; {window}
+- channels: {', '.join(man.get('channels', []))} (one float32 list per window), units {man.get('units')}
+- written by rotorfault {man.get('rotorfault_version')}, schema version {man.get('schema_version')};
+  `manifest.json` holds the resolved config and every shard's sha256
+
+| label | windows |
+|---|---|
+{labels}
+
+## Columns
+
+One row per window; besides the channels and every sampled physical parameter (SI, the unit in the name):
+
+{cols}
+
+## Loading
+
+```python
+import rotorfault as rf
+ds = rf.load_corpus("THIS_FOLDER", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
+import pyarrow.dataset as pads                             # or without rotorfault:
+table = pads.dataset("THIS_FOLDER", format="parquet", exclude_invalid_files=True).to_table(columns=["run_id", "label"])
+```
+
+Split by `run_id` (or `group` for real data), never by window: windows of one run overlap and share
+its physics.
+
+## Licence
+
+{licence}
+"""
+
+
 def corpus_owned(folder: Path, names: list[str]) -> set[str] | None:
     """The file names our corpus marker claims in the local ``folder`` (for
     ``output.claimed_files``); see :func:`corpus_files`."""

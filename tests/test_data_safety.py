@@ -88,7 +88,7 @@ def test_overwrite_replaces_only_when_the_new_corpus_is_complete(corpus, tmp_pat
     generate(plan_corpus(apply_cli_overrides(load_toml(TINY), seed=9)), out, overwrite=True, progress=False)
     man = json.loads((out / "manifest.json").read_text())
     assert man["config"]["seed"] == 9 and set(os.listdir(out)) <= {s["file"] for s in man["shards"]} | {
-        "manifest.json", ".rotorfault-plan.json"}
+        "manifest.json", ".rotorfault-plan.json", "README.md"}
 
 
 def _kill_a_worker(proc, timeout=60):
