@@ -36,34 +36,64 @@ def _plots_owned(folder: Path, names: list[str]) -> set[str] | None:
         return None
 
 
+SEVERITY_COLUMNS = (("outer_defect_length_m", "outer defect", 1e3, "mm"), ("inner_defect_length_m", "inner defect", 1e3,
+                    "mm"), ("ball_defect_length_m", "ball defect", 1e3, "mm"), ("misalignment_rad", "misalignment",
+                                                                                   180 / np.pi, "deg"))
+UNIT_TEXT = {"m/s2": "m/s²", "g": "g"}
+
+
+def _title(label: str, row: dict) -> str:
+    """What the window is: label, run, window, speed, load, rate, and the defect's size."""
+    parts = [f"{label}: run {row.get('run_id', '?')}, window {row.get('window_index', 0)}",
+             f"{row['rpm']:.0f} rpm", f"{row['fs_hz']:g} Hz"]
+    if isinstance(row.get("load_n"), (int, float)) and np.isfinite(row["load_n"]):
+        parts.insert(2, f"{row['load_n']:.0f} N")
+    for col, name, scale, unit in SEVERITY_COLUMNS:
+        v = row.get(col)
+        if isinstance(v, (int, float)) and np.isfinite(v) and v > 0:
+            parts.append(f"{name} {v * scale:.3g} {unit}")
+    return ", ".join(parts)
+
+
 def _draw(examples, out: Path) -> list[str]:
-    """One PNG per label in ``out``; returns the file names."""
+    """One PNG per label in ``out``: waveform, spectrum, low orders (shaft and misalignment
+    lines) and envelope spectrum with the characteristic-frequency markers; returns the file names."""
     from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
     names = []
     for label, (x, row, ch) in examples.items():
         fs = row["fs_hz"]
-        fig = Figure(figsize=(10, 9))
-        ax = fig.subplots(3, 1)
+        unit = UNIT_TEXT.get(row.get("units") or "m/s2", row.get("units"))
+        fig = Figure(figsize=(10, 12))
+        ax = fig.subplots(4, 1)
+        fig.suptitle(_title(label, row), fontsize=10)
         t = np.arange(len(x)) / fs
         ax[0].plot(t, x, lw=0.5)
-        ax[0].set(xlabel="time (s)", ylabel=ch, title=f"{label}  ({row['rpm']:.0f} rpm, {fs:g} Hz)")
+        ax[0].set(xlabel="time (s)", ylabel=f"{ch} ({unit})", title=f"one window, {len(x)} samples")
         f, a = amplitude_spectrum(x, fs)
         ax[1].semilogy(f, a + 1e-12, lw=0.5)
-        ax[1].set(xlabel="frequency (Hz)", ylabel="amplitude", xlim=(0, fs / 2))
+        ax[1].set(xlabel="frequency (Hz)", ylabel=f"amplitude ({unit})", xlim=(0, fs / 2), title="spectrum")
+        orders = f / row["shaft_hz"]
+        low = orders <= 10
+        ax[2].plot(orders[low], a[low], lw=0.8)
+        for k in range(1, 6):
+            ax[2].axvline(k, color="k", ls=":", lw=0.7, alpha=0.7, label="shaft harmonics 1x-5x" if k == 1 else None)
+        ax[2].set(xlabel="order (multiples of the shaft frequency)", ylabel=f"amplitude ({unit})", xlim=(0, 10),
+                  title="low orders: unbalance (1x) and misalignment (2x) lines")
+        ax[2].legend(loc="upper right", fontsize=8)
         fe, ae = envelope_spectrum(x, fs, (min(1000.0, 0.1 * fs), 0.45 * fs))
         top = 6 * max(row["bpfi_hz"], 2 * row["bsf_hz"])
         keep = fe <= top
-        ax[2].plot(fe[keep], ae[keep], lw=0.8)
+        ax[3].plot(fe[keep], ae[keep], lw=0.8)
         for key, name, color in MARKERS:
             for k in (1, 2, 3):
                 f0 = k * row[key]
                 if f0 < top:
-                    ax[2].axvline(f0, color=color, ls="--", lw=0.7, alpha=0.8,
-                                  label=name if k == 1 else None)
-        ax[2].set(xlabel="frequency (Hz)", ylabel="envelope amplitude", title="envelope spectrum",
-                  xlim=(0, top))
-        ax[2].legend(loc="upper right", fontsize=8)
+                    ax[3].axvline(f0, color=color, ls="--", lw=0.7, alpha=0.8,
+                                  label=f"{name} {row[key]:.1f} Hz and harmonics" if k == 1 else None)
+        ax[3].set(xlabel="frequency (Hz)", ylabel=f"envelope amplitude ({unit})",
+                  title=f"envelope spectrum (band {min(1000.0, 0.1 * fs):g} Hz - {0.45 * fs:g} Hz)", xlim=(0, top))
+        ax[3].legend(loc="upper right", fontsize=8)
         fig.tight_layout()
         name = f"{label.replace('+', '_')}.png"
         fig.savefig(out / name, dpi=110)
@@ -72,10 +102,15 @@ def _draw(examples, out: Path) -> list[str]:
 
 
 def _one_example_per_label(path: Path, channel):
+    channels = None
     if path.is_dir():
         files = sorted(path.glob("part-*.parquet"))
         if not files:
             raise ValueError(f"{path}: no part-*.parquet shards")
+        try:
+            channels = json.loads((path / "manifest.json").read_text())["channels"]
+        except (OSError, ValueError, KeyError):
+            channels = None
     elif path.suffix == ".parquet" and path.is_file():
         files = [path]
     else:
@@ -83,16 +118,17 @@ def _one_example_per_label(path: Path, channel):
     found = {}
     for f in files:
         table = pq.read_table(f)
-        signal_cols = [n for n in table.column_names if n.startswith("b") and "_housing_" in n]
+        signal_cols = channels or [n for n in table.column_names if n.startswith("b") and "_housing_" in n]
         if not signal_cols:
-            raise ValueError(f"{f}: no housing acceleration channel")
+            raise ValueError(f"{f}: no signal channel (a corpus's manifest lists them; a record has b*_housing_*)")
         ch = channel or signal_cols[0]
         if ch not in table.column_names:
             raise ValueError(f"{f}: no channel {ch!r} (has {', '.join(signal_cols)})")
         labels = table.column("label").to_pylist()
+        wanted = ("fs_hz", "rpm", "shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "run_id", "window_index",
+                  "load_n", "units", *(c for c, *_ in SEVERITY_COLUMNS))
         for i, lab in enumerate(labels):
             if lab not in found:
-                row = {k: table.column(k)[i].as_py() for k in ("fs_hz", "rpm", "shaft_hz", "ftf_hz",
-                                                               "bpfo_hz", "bpfi_hz", "bsf_hz")}
+                row = {k: table.column(k)[i].as_py() for k in wanted if k in table.column_names}
                 found[lab] = (np.asarray(table.column(ch)[i].as_py(), dtype=float), row, ch)
     return found

@@ -91,3 +91,14 @@ def test_no_healthy_windows_or_another_rate_is_refused(healthy, tmp_path):
     r = _cli("generate", "tests/data/tiny_corpus.toml", "--calibrate", str(tmp_path / "nothing"),
              "--out", str(tmp_path / "c"), "--no-progress")
     assert r.returncode == 2 and "neither a corpus folder nor a rig manifest" in r.stderr
+
+
+def test_plot_reads_imported_real_corpora_and_titles_say_what_the_window_is(healthy, tmp_path):
+    r = _cli("plot", str(healthy / "corpus"), "--out", str(tmp_path / "png"))
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in (tmp_path / "png").glob("*.png")) == ["normal.png", "outer.png"]
+    from rotorfault.generator.plots import _title
+
+    t = _title("outer", {"run_id": "run-1", "window_index": 3, "rpm": 1797.0, "fs_hz": 12000.0, "load_n": 500.0,
+                         "outer_defect_length_m": 0.0012})
+    assert t == "outer: run run-1, window 3, 1797 rpm, 500 N, 12000 Hz, outer defect 1.2 mm"
