@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from rotorfault.generator.storage import manifest_path
+
 REPO = Path(__file__).resolve().parent.parent
 TINY = REPO / "tests" / "data" / "tiny_corpus.toml"
 CONFIGS = sorted((REPO / "configs").glob("*.toml")) + sorted((REPO / "configs" / "examples").glob("*.toml"))
@@ -140,7 +142,7 @@ def ctrl_c(t: Tally, rng: random.Random, ref: Path, work: Path, n: int):
         # code ran: nothing was written and there is nothing to continue
         # or it came after generate had finished, while the interpreter was shutting down (the corpus
         # is complete: the resume check below must still find the reference)
-        unborn = proc.returncode == -signal.SIGINT and (not out.exists() or (out / "manifest.json").exists())
+        unborn = proc.returncode == -signal.SIGINT and (not out.exists() or manifest_path(out).exists())
         ok = dt < 2.0 and not tmp_left and "Traceback" not in res[1] and (
             proc.returncode == 0 or unborn or (proc.returncode == 130 and "--resume" in res[1]))
         r = cli("generate", str(TINY), "--out", str(out), "--resume", "--workers", "2", "--no-progress") \
@@ -170,9 +172,9 @@ def corruptions(t: Tally, rng: random.Random, ref: Path, work: Path, n: int):
         elif kind == "truncate":
             f.write_bytes(bytes(data[:rng.randrange(len(data))]))
         else:
-            man = json.loads((out / "manifest.json").read_text())
+            man = json.loads(manifest_path(out).read_text())
             man["shards"][rng.randrange(len(man["shards"]))]["sha256"] = "0" * 64
-            (out / "manifest.json").write_text(json.dumps(man))
+            manifest_path(out).write_text(json.dumps(man))
         try:
             CorpusDataset(out)
             detected = False

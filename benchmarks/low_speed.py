@@ -26,6 +26,8 @@ import shutil
 import time
 from pathlib import Path
 
+from rotorfault.generator.storage import manifest_path
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 CLASSES = "normal,inner,outer,ball"
@@ -38,7 +40,7 @@ def _corpus(out: Path, window: dict, rpm: str, windows: int, seed: int, keep: bo
     from rotorfault.generator.corpus import generate
     from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 
-    if keep and (out / "manifest.json").exists():
+    if keep and manifest_path(out).exists():
         return 0.0
     if out.exists():
         shutil.rmtree(out)

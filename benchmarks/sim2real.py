@@ -25,6 +25,8 @@ import shutil
 import time
 from pathlib import Path
 
+from rotorfault.generator.storage import manifest_path
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 
@@ -76,12 +78,12 @@ def main() -> None:
         d = work / name
         t0 = time.perf_counter()
         real = d / "real"
-        if not (args.keep and (real / "manifest.json").exists()):
+        if not (args.keep and manifest_path(real).exists()):
             d.mkdir(parents=True, exist_ok=True)
             (d / "rig.toml").write_text(make_manifest(recipe, root / folder, **rkw))
             import_rig(d / "rig.toml", real, overwrite=True, **ikw)
         corpus = d / "corpus"
-        if not (args.keep and (corpus / "manifest.json").exists()):
+        if not (args.keep and manifest_path(corpus).exists()):
             if corpus.exists():
                 shutil.rmtree(corpus)
             cfg = apply_cli_overrides(load_toml(REPO / "configs" / config), windows=args.windows, **over)
@@ -91,12 +93,12 @@ def main() -> None:
             for seed in seeds:
                 rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s))
                 print(json.dumps(rows[-1]))
-        if args.calibrate and "normal" in json.loads((real / "manifest.json").read_text())["labels"]:
+        if args.calibrate and "normal" in json.loads(manifest_path(real).read_text())["labels"]:
             from rotorfault.datasets.calibration import apply, estimate
 
             held, evaluated = _split_for_calibration(real, d)
             cal_corpus = d / "corpus_calibrated"
-            if not (args.keep and (cal_corpus / "manifest.json").exists()):
+            if not (args.keep and manifest_path(cal_corpus).exists()):
                 if cal_corpus.exists():
                     shutil.rmtree(cal_corpus)
                 cfg = apply_cli_overrides(load_toml(REPO / "configs" / config), windows=args.windows, **over)
@@ -125,7 +127,7 @@ def _split_for_calibration(real: Path, d: Path) -> tuple[Path, Path]:
     import pyarrow.parquet as pq
     from rotorfault.generator.storage import sha256_file, write_atomic, write_json_atomic
 
-    man = json.loads((real / "manifest.json").read_text())
+    man = json.loads(manifest_path(real).read_text())
     t = pa.concat_tables([pq.read_table(real / s["file"]) for s in man["shards"]])
     runs = t.column("run_id").to_numpy(zero_copy_only=False)
     labels = t.column("label").to_numpy(zero_copy_only=False)
@@ -150,7 +152,7 @@ def _split_for_calibration(real: Path, d: Path) -> tuple[Path, Path]:
                            "shards": [{"file": "part-00000.parquet", "rows": part.num_rows,
                                        "runs": len(set(part.column("run_id").to_pylist())),
                                        "sha256": sha256_file(folder / "part-00000.parquet")}]},
-                          folder / "manifest.json")
+                          folder / "_manifest.json")
         out.append(folder)
     return out[0], out[1]
 
@@ -199,7 +201,7 @@ def _reading(real: Path, labels: str, d: Path, name: str = "reading") -> dict:
     from rotorfault.models.signatures import audit
 
     cache = d / f"{name}.json"
-    if cache.exists() and cache.stat().st_mtime >= (real / "manifest.json").stat().st_mtime:
+    if cache.exists() and cache.stat().st_mtime >= manifest_path(real).stat().st_mtime:
         return json.loads(cache.read_text())
     rep = audit(real, labels=labels)
     cache.write_text(json.dumps(rep, indent=2) + "\n")

@@ -30,7 +30,7 @@ class CorpusDataset(Dataset):
 
     Parameters
     ----------
-    root : corpus directory (``manifest.json`` + ``part-*.parquet``)
+    root : corpus directory (``_manifest.json`` + ``part-*.parquet``)
     channels : channel columns to stack (default: all signal channels of the corpus)
     labels : a label mapping name (``full``, ``location``, ``binary``) or ``a=b`` pairs
     classes : the class order for label indices (default: sorted mapped labels); labels
@@ -104,6 +104,16 @@ class CorpusDataset(Dataset):
         """The raw selected channels of window ``k`` (position in the full corpus), (C, L)."""
         k = int(k)
         return self._memory[k] if self._memory is not None else self._read(k)
+
+    @property
+    def metadata(self):
+        """The selected windows' scalar columns as a pandas ``DataFrame`` (one row per window, in
+        dataset order; ``label_index`` added): for filtering, grouping and joining with results."""
+        import pandas as pd
+
+        frame = pd.DataFrame({c: self.meta[c][self.indices] for c in self.scalar_columns})
+        frame["label_index"] = self.targets[self.indices]
+        return frame
 
     def row_meta(self, k: int) -> dict:
         return {c: _py(self.meta[c][k]) for c in self.scalar_columns}

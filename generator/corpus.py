@@ -34,14 +34,31 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .output import OutputError, claimed_files, output_lock, staged_folder
 from .physics.solver import SimulationDiverged
 from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .signal import frames
 from .simulate import describe, parameter_columns, simulate
-from .output import OutputError, claimed_files, output_lock, staged_folder
-from .storage import (CARD, MANIFEST, PLAN_FILE, SHARD_GLOB, WINDOW_ROW_GROUP, Store, corpus_files, corpus_manifest,
-                      corpus_owned, dataset_card, json_bytes, read_manifest, shard_name, table_bytes, window_table)
+from .storage import (
+    CARD,
+    LEGACY_CARD,
+    LEGACY_MANIFEST,
+    MANIFEST,
+    PLAN_FILE,
+    SHARD_GLOB,
+    WINDOW_ROW_GROUP,
+    Store,
+    corpus_files,
+    corpus_manifest,
+    corpus_owned,
+    dataset_card,
+    json_bytes,
+    read_manifest,
+    shard_name,
+    table_bytes,
+    window_table,
+)
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
@@ -168,8 +185,9 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
     shards = [plan.runs[j * k:(j + 1) * k] for j in range(plan.n_shards)]
     done = {j for j, runs in enumerate(shards) if _shard_complete(store, shard_name(j), runs, hashes)}
     hashes = {n: h for n, h in hashes.items() if n in {shard_name(j) for j in done}}
-    if resume and len(done) < len(shards) and store.exists(MANIFEST):
-        store.remove(MANIFEST)  # a corrupt shard is being redone: the corpus is not complete meanwhile
+    for m in (MANIFEST, LEGACY_MANIFEST):
+        if resume and len(done) < len(shards) and store.exists(m):
+            store.remove(m)  # a corrupt shard is being redone: the corpus is not complete meanwhile
     todo = [r for j, runs in enumerate(shards) if j not in done for r in runs]
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     retried, pending = [], {}
@@ -380,7 +398,8 @@ def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: boo
                 if n in owned:
                     store.remove(n)
         else:
-            what = "an unfinished corpus of this config: add --resume" if same and MANIFEST not in entries \
+            complete = MANIFEST in entries or LEGACY_MANIFEST in entries
+            what = "an unfinished corpus of this config: add --resume" if same and not complete \
                 else "a corpus of this config: add --overwrite to redo it" if same \
                 else "another config's corpus: use --overwrite or a new directory"
             raise CorpusError(f"--out {store} is not empty ({what})")
@@ -399,13 +418,13 @@ def _write_plan(store: Store, plan: CorpusPlan, hashes: dict) -> None:
 def _recorded_hashes(store: Store) -> dict:
     """Shard checksums the plan (written after each shard) or the manifest recorded."""
     out = {}
-    for name in (MANIFEST, PLAN_FILE):
+    for name in (LEGACY_MANIFEST, MANIFEST, PLAN_FILE):
         if store.exists(name):
             try:
                 data = json.loads(store.read_bytes(name))
             except ValueError:
                 continue
-            if name == MANIFEST:
+            if name in (MANIFEST, LEGACY_MANIFEST):
                 out.update({s["file"]: s.get("sha256") for s in data.get("shards", []) if s.get("sha256")})
             else:
                 out.update(data.get("shards") or {})
@@ -520,6 +539,9 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards, hashes: dict) -> Non
                           config_hash=plan.config_hash, **extra)
     store.write_atomic(CARD, dataset_card(man).encode())
     store.write_atomic(MANIFEST, json_bytes(man))  # last: its presence means complete
+    for old in (LEGACY_MANIFEST, LEGACY_CARD):  # a corpus written before the rename, now rewritten
+        if store.exists(old):
+            store.remove(old)
 
 
-__all__ = ["generate", "simulate_run", "CorpusError", "GenerationInterrupted", "Summary", "read_manifest"]
+__all__ = ["CorpusError", "GenerationInterrupted", "Summary", "generate", "read_manifest", "simulate_run"]

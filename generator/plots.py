@@ -108,7 +108,9 @@ def _one_example_per_label(path: Path, channel):
         if not files:
             raise ValueError(f"{path}: no part-*.parquet shards")
         try:
-            channels = json.loads((path / "manifest.json").read_text())["channels"]
+            from .storage import manifest_path
+
+            channels = json.loads(manifest_path(path).read_text())["channels"]
         except (OSError, ValueError, KeyError):
             channels = None
     elif path.suffix == ".parquet" and path.is_file():

@@ -71,7 +71,10 @@ def replace_atomic(path: Path, data: bytes) -> None:
             tmp.unlink()
 
 
-MANIFEST = "manifest.json"
+# names Parquet readers skip (a leading "_" or "."), so that pd.read_parquet(DIR),
+# pq.read_table(DIR) and pyarrow.dataset.dataset(DIR) open a corpus folder as one data set
+MANIFEST = "_manifest.json"
+LEGACY_MANIFEST = "manifest.json"  # corpora written before: still read, replaced when rewritten
 PLAN_FILE = ".rotorfault-plan.json"
 SHARD_GLOB = "part-*.parquet"
 
@@ -131,7 +134,8 @@ def corpus_manifest(origin: str, config: dict, windows: int, runs: int, window_l
             "labels": dict(sorted(labels.items())), "shards": shards}
 
 
-CARD = "README.md"  # the dataset card a corpus may carry
+CARD = "_README.md"  # the dataset card a corpus carries
+LEGACY_CARD = "README.md"
 
 
 COLUMN_NOTES = {
@@ -167,7 +171,7 @@ def dataset_card(man: dict) -> str:
                 f"{cfg.get('seed')}, config hash {man.get('config_hash', '?')[:12]}.")
         if cfg.get("calibration"):
             what += (f" Calibrated to {cfg['calibration'].get('recordings')} healthy recordings of the target "
-                     "machine (`config.calibration` in manifest.json).")
+                     "machine (`config.calibration` in _manifest.json).")
         licence = "Synthetic data: cite rotorfault and Lu et al. 2025 where you publish results on it."
     else:
         what = f"Real recordings imported by rotorfault from the rig manifest {cfg.get('manifest', '?')}."
@@ -183,7 +187,8 @@ def dataset_card(man: dict) -> str:
 - sampled at {fs} Hz; {window}
 - channels: {', '.join(man.get('channels', []))} (one float32 list per window), units {man.get('units')}
 - written by rotorfault {man.get('rotorfault_version')}, schema version {man.get('schema_version')};
-  `manifest.json` holds the resolved config and every shard's sha256
+  `_manifest.json` holds the resolved config and every shard's sha256 (names starting with `_` or
+  `.` are skipped by Parquet readers, so `pandas.read_parquet(THIS_FOLDER)` reads the windows)
 
 | label | windows |
 |---|---|
@@ -201,7 +206,7 @@ One row per window; besides the channels and every sampled physical parameter (S
 import rotorfault as rf
 ds = rf.load_corpus("THIS_FOLDER", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
 import pyarrow.dataset as pads                             # or without rotorfault:
-table = pads.dataset("THIS_FOLDER", format="parquet", exclude_invalid_files=True).to_table(columns=["run_id", "label"])
+table = pads.dataset("THIS_FOLDER", format="parquet").to_table(columns=["run_id", "label"])
 ```
 
 Split by `run_id` (or `group` for real data), never by window: windows of one run overlap and share
@@ -225,11 +230,12 @@ def corpus_files(names: list[str], read) -> set[str] | None:
     slots for an unfinished corpus, plus their temporary names; None when neither a manifest
     nor a plan of ours is there."""
     shard_names: set[str] = set()
-    if MANIFEST in names:
-        try:
-            shard_names = {s["file"] for s in json.loads(read(MANIFEST))["shards"]}
-        except (OSError, ValueError, KeyError, TypeError):
-            return None
+    for m in (MANIFEST, LEGACY_MANIFEST):
+        if m in names:
+            try:
+                shard_names |= {s["file"] for s in json.loads(read(m))["shards"]}
+            except (OSError, ValueError, KeyError, TypeError):
+                return None
     if PLAN_FILE in names:
         try:
             plan = json.loads(read(PLAN_FILE))
@@ -237,9 +243,9 @@ def corpus_files(names: list[str], read) -> set[str] | None:
         except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
             return None
         shard_names |= {shard_name(j) for j in range(int(n))}
-    elif MANIFEST not in names:
+    elif MANIFEST not in names and LEGACY_MANIFEST not in names:
         return None
-    ours = shard_names | {MANIFEST, PLAN_FILE, CARD}
+    ours = shard_names | {MANIFEST, LEGACY_MANIFEST, PLAN_FILE, CARD, LEGACY_CARD}
     return ours | {n for n in names if n.startswith(".") and ".tmp-" in n and n[1:].split(".tmp-")[0] in ours}
 
 
@@ -294,9 +300,16 @@ def _repair_hint(manifest: dict, corpus_dir: Path) -> str:
             "(corrupt shards are simulated again)")
 
 
+def manifest_path(corpus_dir: str | Path) -> Path:
+    """The corpus's manifest file: ``_manifest.json``, or ``manifest.json`` in corpora written
+    before the rename (the new name where neither exists)."""
+    d = Path(corpus_dir)
+    return d / LEGACY_MANIFEST if not (d / MANIFEST).is_file() and (d / LEGACY_MANIFEST).is_file() else d / MANIFEST
+
+
 def read_manifest(corpus_dir: str | Path) -> dict:
     """The manifest of a complete corpus, or a clear error naming what is wrong."""
-    p = Path(corpus_dir) / MANIFEST
+    p = manifest_path(corpus_dir)
     if not p.is_file():
         raise ValueError(f"{corpus_dir}: no {MANIFEST}: not a complete rotorfault corpus "
                          "(an interrupted generate finishes with --resume)")
@@ -325,7 +338,7 @@ class Store:
             self.fs, self.root = fsspec.core.url_to_fs(text)
             self.local = None
         else:
-            self.fs, self.root = None, text[len("file://"):] if text.startswith("file://") else text
+            self.fs, self.root = None, text.removeprefix("file://")
             self.local = Path(self.root)
         self.url = text
 

@@ -69,3 +69,16 @@ def test_generate_dry_run_prints_the_plan_and_writes_nothing(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "plan: 60 windows" in r.stdout and "nothing written" in r.stdout and "MB on disk" in r.stdout
     assert not (tmp_path / "c").exists() and list(tmp_path.iterdir()) == []
+
+
+def test_reading_a_corpus_needs_neither_numba_nor_the_physics(tmp_path):
+    rf.generate(TINY, tmp_path / "c", workers=1)
+    code = ("import sys, rotorfault as rf; ds = rf.load_corpus(sys.argv[1], labels='location'); x, y = ds[3]; "
+            "m = ds.metadata; "
+            "bad = [n for n in sys.modules if n == 'numba' or n.startswith('numba.') or "
+            "n.startswith('rotorfault.generator.physics') or n in ('rotorfault.generator.simulate', "
+            "'rotorfault.generator.sampling', 'rotorfault.generator.config')]; "
+            "print(bad, len(ds), len(m), list(m.columns[:3]), int(m['label_index'].iloc[3]) == y)")
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "c")], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[] 24 24 ['run_id', 'window_index', 'label'] True"

@@ -63,7 +63,7 @@ def test_calibrated_corpus_is_drawn_around_the_estimates(healthy, tmp_path):
              "--no-progress")
     assert r.returncode == 0, r.stderr
     assert "calibrated to 2 healthy recordings" in r.stdout and "60 Hz line" in r.stdout
-    man = json.loads((out / "manifest.json").read_text())
+    man = json.loads((out / "_manifest.json").read_text())
     cal = man["config"]["calibration"]
     assert cal["recordings"] == 2 and abs(cal["resonances_hz"][0] / RES_HZ - 1) < 0.03
     import pyarrow.parquet as pq

@@ -39,7 +39,7 @@ def test_same_config_and_seed_is_bit_identical_for_any_worker_count(reference, t
 
 
 def test_schema_and_manifest(reference):
-    man = json.loads((reference / "manifest.json").read_text())
+    man = json.loads((reference / "_manifest.json").read_text())
     assert man["schema_version"] == "1" and man["windows"] == 24 and man["origin"] == "synthetic"
     assert man["labels"] == {"inner+misalignment": 8, "normal": 8, "outer": 8}
     assert man["config"]["rig"]["bearing"]["n_balls"] == 9  # resolved, not just a preset name
@@ -84,7 +84,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_corpus(reference, tmp_path
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)  # the whole group: the CLI and its worker
     proc.wait()
-    assert not (out / "manifest.json").exists()
+    assert not (out / "_manifest.json").exists()
     shards = list(out.glob("part-*.parquet"))
     assert 1 <= len(shards) < 6
     r = _cli("generate", str(TINY), "--out", str(out), "--no-progress")
@@ -168,4 +168,31 @@ def test_a_diverging_run_is_retried_then_reported_with_its_configuration(tmp_pat
     bad_plan = replace(plan, runs=(bad,) + plan.runs[1:])
     with pytest.raises(CorpusError, match=r"diverged twice.*configuration: rig=cwru_6205.*seed"):
         generate(bad_plan, tmp_path / "c", workers=1, progress=False)
-    assert not (tmp_path / "c" / "manifest.json").exists()
+    assert not (tmp_path / "c" / "_manifest.json").exists()
+
+
+def test_a_corpus_folder_opens_as_one_parquet_dataset_and_old_corpora_still_read(reference, tmp_path):
+    """The manifest and card carry names Parquet readers skip; a corpus written before the rename
+    (``manifest.json``) still reads, and rewriting it leaves only the new names."""
+    import shutil
+
+    import pandas as pd
+    import pyarrow.dataset as pads
+    from rotorfault.datasets.corpus import CorpusDataset
+
+    assert len(pd.read_parquet(reference)) == 24
+    assert pq.read_table(reference).num_rows == 24
+    assert pads.dataset(reference, format="parquet").count_rows() == 24
+    old = tmp_path / "old"
+    shutil.copytree(reference, old)
+    (old / "_manifest.json").rename(old / "manifest.json")
+    (old / "_README.md").unlink()
+    assert len(CorpusDataset(old)) == 24
+    r = _cli("info", str(old))
+    assert r.returncode == 0 and "24 windows" in r.stdout, r.stderr
+    r = _cli("generate", str(TINY), "--out", str(old), "--no-progress")
+    assert r.returncode != 0 and "--overwrite" in r.stderr  # recognised as a complete corpus of this config
+    r = _cli("generate", str(TINY), "--out", str(old), "--overwrite", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert not (old / "manifest.json").exists() and (old / "_manifest.json").exists()
+    assert _files(old) == _files(reference)

@@ -73,7 +73,7 @@ def test_fsspec_url_output(tmp_path):
     generate(_plan(), "memory://rotorfault-test/corpus", workers=2, progress=False)
     fs = fsspec.filesystem("memory")
     names = sorted(p.rsplit("/", 1)[-1] for p in fs.ls("/rotorfault-test/corpus", detail=False))
-    assert "manifest.json" in names and "part-00000.parquet" in names
+    assert "_manifest.json" in names and "part-00000.parquet" in names
     generate(_plan(), tmp_path / "local", workers=2, progress=False)
     assert fs.cat_file("/rotorfault-test/corpus/part-00000.parquet") == (tmp_path / "local" / "part-00000.parquet").read_bytes()
 

@@ -86,9 +86,9 @@ def test_overwrite_replaces_only_when_the_new_corpus_is_complete(corpus, tmp_pat
     assert proc.returncode != 0 and "--resume" in err
     assert _files(out) == before
     generate(plan_corpus(apply_cli_overrides(load_toml(TINY), seed=9)), out, overwrite=True, progress=False)
-    man = json.loads((out / "manifest.json").read_text())
+    man = json.loads((out / "_manifest.json").read_text())
     assert man["config"]["seed"] == 9 and set(os.listdir(out)) <= {s["file"] for s in man["shards"]} | {
-        "manifest.json", ".rotorfault-plan.json", "README.md"}
+        "_manifest.json", ".rotorfault-plan.json", "_README.md"}
 
 
 def _kill_a_worker(proc, timeout=60):
@@ -157,13 +157,13 @@ def test_bit_flip_is_detected_by_every_reader_and_repaired_by_resume(corpus, tmp
 
 def test_undecodable_parquet_is_one_clear_error(corpus, tmp_path):
     out = _copy(corpus, tmp_path / "c")
-    man = json.loads((out / "manifest.json").read_text())
+    man = json.loads((out / "_manifest.json").read_text())
     shard = out / "part-00000.parquet"
     data = shard.read_bytes()
     shard.write_bytes(data[:4] + b"\xff" * 60 + data[64:])  # the first page header damaged
     for s in man["shards"]:
         s.pop("sha256")  # even without checksums
-    (out / "manifest.json").write_text(json.dumps(man))
+    (out / "_manifest.json").write_text(json.dumps(man))
     for cmd in (["info", str(out)], ["train", str(out), "--out", str(tmp_path / "r"), "--epochs", "1"]):
         r = _cli(*cmd)
         assert r.returncode == 2 and "part-00000.parquet" in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -224,7 +224,7 @@ def test_absurd_plans_are_refused_with_the_estimate_and_nyquist_is_warned():
 
 def test_train_stops_on_non_finite_inputs(corpus, tmp_path):
     out = _copy(corpus, tmp_path / "c")
-    man = json.loads((out / "manifest.json").read_text())
+    man = json.loads((out / "_manifest.json").read_text())
     f = out / man["shards"][0]["file"]
     t = pq.read_table(f)
     ch = man["channels"][0]
@@ -234,7 +234,7 @@ def test_train_stops_on_non_finite_inputs(corpus, tmp_path):
     t = t.set_column(t.schema.get_field_index(ch), ch, col).replace_schema_metadata(t.schema.metadata)
     pq.write_table(t, f, compression="zstd", row_group_size=64)
     man["shards"][0].pop("sha256")
-    (out / "manifest.json").write_text(json.dumps(man))
+    (out / "_manifest.json").write_text(json.dumps(man))
     r = _cli("train", str(out), "--out", str(tmp_path / "run"), "--epochs", "1")
     assert r.returncode == 2 and "non-finite" in r.stderr and not (tmp_path / "run").exists()
 
@@ -267,7 +267,7 @@ def test_ctrl_c_stops_within_two_seconds_and_says_how_to_continue(tmp_path):
     t0 = time.monotonic()
     _, err = proc.communicate(timeout=30)
     assert time.monotonic() - t0 < 2.5
-    if proc.returncode == 0 or (proc.returncode == -signal.SIGINT and (out / "manifest.json").exists()):
+    if proc.returncode == 0 or (proc.returncode == -signal.SIGINT and (out / "_manifest.json").exists()):
         return  # finished before the signal (or it came during the interpreter's exit): nothing to check
     assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
     leftovers = [p.name for p in out.iterdir() if ".tmp-" in p.name]

@@ -29,7 +29,7 @@ def cwru12k(rigdata, tmp_path_factory):
 
 
 def test_cwru_import_shapes_rates_labels_and_defect_orders(cwru12k):
-    man = json.loads((cwru12k / "manifest.json").read_text())
+    man = json.loads((cwru12k / "_manifest.json").read_text())
     assert man["origin"] == "real" and man["fs_hz"] == 12000 and man["channels"] == ["de"]
     assert set(man["labels"]) == {"normal", "inner", "outer", "ball"}
     t = pq.read_table(cwru12k / man["shards"][0]["file"])
