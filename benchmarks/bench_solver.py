@@ -16,12 +16,11 @@ import time
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-
-from rotorfault.generator.config import parse_simulation, resolve_config  # noqa: E402
-from rotorfault.generator.physics.reference import solve_reference  # noqa: E402
-from rotorfault.generator.physics.solver import integrate, static_equilibrium  # noqa: E402
-from rotorfault.generator.simulate import build_model  # noqa: E402
+import numpy as np
+from rotorfault.generator.config import parse_simulation, resolve_config
+from rotorfault.generator.physics.reference import solve_reference
+from rotorfault.generator.physics.solver import integrate, static_equilibrium
+from rotorfault.generator.simulate import build_model
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(HERE, "..", "configs", "examples", "outer.toml")

@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 
 import numpy as np
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.simulate import simulate
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.signal
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.simulate import simulate
 from rotorfault.models.features import fuzzy_entropy

@@ -13,7 +13,6 @@ import math
 import os
 
 import numpy as np
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.physics.bearing import RingTilt, tilt_contact_geometry
 from rotorfault.generator.signal import amplitude_spectrum

@@ -191,6 +191,7 @@ def _parser() -> argparse.ArgumentParser:
     bf.add_argument("data", help="evaluation corpus (e.g. imported real recordings)")
     bf.add_argument("--labels", default="location", help="label mapping (default location)")
     bf.add_argument("--run", help="a trained CNN run to put side by side")
+    bf.add_argument("--out", help="also write the table to this Markdown file (replaces only a table of ours)")
     bf.set_defaults(func=_bench_features)
 
     sg = sub.add_parser("signatures", help="per recording: which fault lines its envelope spectrum shows, vs its label")
@@ -364,9 +365,24 @@ def _quickstart(args) -> int:
 
 
 def _bench_features(args) -> int:
+    from rotorfault.generator.output import OutputError, file_is_ours
     from rotorfault.models.features import bench_features
 
-    print(bench_features(args.corpus, args.data, labels=args.labels, run=args.run))
+    out = Path(args.out) if args.out else None
+    mark = "<!-- rotorfault bench-features -->"
+    if out is not None:
+        if not out.parent.is_dir():
+            raise OutputError(f"--out folder does not exist: {out.parent}")
+        if not file_is_ours(out, lambda p: p.read_text(errors="ignore").startswith(mark)):
+            raise OutputError(f"{out} exists and is not a bench-features table of ours; refusing to replace it")
+    print("bench-features: extracting features from both corpora and fitting the classifiers "
+          "(about a minute per 10 000 windows)...", file=sys.stderr, flush=True)
+    table = bench_features(args.corpus, args.data, labels=args.labels, run=args.run)
+    print(table)
+    if out is not None:
+        from rotorfault.generator.storage import replace_atomic
+
+        replace_atomic(out, (mark + "\n" + table + "\n").encode())
     return 0
 
 

@@ -10,17 +10,21 @@ from __future__ import annotations
 
 import os
 from collections import OrderedDict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import torch
+from rotorfault.generator.storage import (
+    CorpusIntegrityError,
+    decoding,
+    read_manifest,
+    verify_shards,
+)
 from torch.utils.data import Dataset
-
-from rotorfault.generator.storage import CorpusIntegrityError, decoding, read_manifest, verify_shards
 
 from .labels import get_mapping
 
@@ -152,7 +156,7 @@ class CorpusDataset(Dataset):
                 start = j
         return out
 
-    def subset(self, indices) -> "CorpusDataset":
+    def subset(self, indices) -> CorpusDataset:
         """The same dataset restricted to ``indices`` (positions in the full corpus)."""
         new = object.__new__(CorpusDataset)
         new.__dict__.update(self.__dict__)

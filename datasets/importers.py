@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-import tomllib
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -22,15 +21,31 @@ import numpy as np
 import pyarrow.parquet as pq
 import scipy.io
 import scipy.signal
-
-from rotorfault.generator.config import ConfigError, _parse_bearing, _Section, reject_non_finite, resolve_rig
+import tomllib
+from rotorfault.generator.config import (
+    ConfigError,
+    _parse_bearing,
+    _Section,
+    reject_non_finite,
+    resolve_rig,
+)
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
-from rotorfault.generator.storage import (CARD, MANIFEST, WINDOW_ROW_GROUP, corpus_manifest, corpus_owned, dataset_card,
-                                          sha256_file,
-                                          shard_name, window_table, write_atomic, write_json_atomic)
+from rotorfault.generator.storage import (
+    CARD,
+    MANIFEST,
+    WINDOW_ROW_GROUP,
+    corpus_manifest,
+    corpus_owned,
+    dataset_card,
+    sha256_file,
+    shard_name,
+    window_table,
+    write_atomic,
+    write_json_atomic,
+)
 
 from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
 
@@ -81,7 +96,7 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         raise ConfigError(f"{path}: {exc}") from None
     unknown = set(data) - {"defaults", "recording"}
     if unknown:
-        raise ConfigError(f"{path}: unknown top-level key {sorted(unknown)[0]} (accepted: defaults, recording)")
+        raise ConfigError(f"{path}: unknown top-level key {min(unknown)} (accepted: defaults, recording)")
     defaults = data.get("defaults", {})
     recs = data.get("recording", [])
     if not isinstance(recs, list) or not recs:
@@ -141,7 +156,7 @@ def read_signal(rec: Recording) -> np.ndarray:
         x = {"mat": _read_mat, "csv": _read_csv, "npy": _read_npy, "parquet": _read_parquet}[rec.format](rec)
     except ValueError:
         raise
-    except Exception as exc:  # unreadable file: name it
+    except Exception as exc:  # noqa: BLE001 - whatever a reader raises (scipy.io, csv, numpy), name the file
         raise ValueError(f"{rec.path}: cannot read as {rec.format}: {exc}") from None
     x = np.asarray(x)
     if x.dtype.kind not in "fiu":
@@ -318,8 +333,8 @@ def _write(tmp: Path, index: int, buf, units, ragged: bool = False) -> dict:
                **freqs, "load_n": r0.load_n, "snr_db": float("nan"), "seed": 0, "units": units,
                "source_file": files, "group": gname, "rpm_nominal": r0.rpm, "speed_source": source,
                "speed_confidence": est.confidence, "hop_samples": step}
-        for k in scalars:
-            scalars[k].extend(range(n) if k == "window_index" else [row[k]] * n)
+        for k, col in scalars.items():
+            col.extend(range(n) if k == "window_index" else [row[k]] * n)
         sigs.append(w)
     channel = buf[0][1][0].channel
     if ragged:

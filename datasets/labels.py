@@ -6,7 +6,7 @@ Stored labels: ``normal``, ``inner``, ``outer``, ``ball``, ``misalignment`` and 
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 FAULT_PARTS = ("inner", "outer", "ball")
 

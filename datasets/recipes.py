@@ -7,6 +7,7 @@ the file names and the data set's own documentation, never from the signals.
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 
@@ -148,7 +149,7 @@ def xjtu(root: Path, n_edge: int = 10, column: str = "Horizontal_vibration_signa
 def _toml(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, float) and v != v:
+    if isinstance(v, float) and math.isnan(v):
         return "nan"
     if isinstance(v, (int, float)):
         return repr(v)

@@ -25,7 +25,7 @@ def prewhiten(x: np.ndarray, fs: float | None = None, smooth_hz: float = 0.0) ->
     if smooth_hz > 0:
         if fs is None:
             raise ValueError("prewhiten: smooth_hz needs the sampling rate fs")
-        k = max(1, int(round(smooth_hz * x.shape[-1] / fs)))
+        k = max(1, round(smooth_hz * x.shape[-1] / fs))
         mag = scipy.ndimage.uniform_filter1d(mag, 2 * k + 1, axis=-1, mode="nearest")
     y = np.fft.irfft(spec / (mag + 1e-12 * mag.max(axis=-1, keepdims=True) + 1e-300), x.shape[-1], axis=-1)
     return y * (x.std(axis=-1, keepdims=True) / (y.std(axis=-1, keepdims=True) + 1e-300))

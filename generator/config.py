@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from .physics.assembly import Housing, RotorModel
 from .physics.bearing import RingTilt
@@ -190,7 +191,7 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
     return _build(SimulationSpec, "config", rig=rig, operating=operating, faults=faults, solver=solver), seed
 
 
-def parse_rig(s: "_Section", path: str = "rig") -> Rig:
+def parse_rig(s: _Section, path: str = "rig") -> Rig:
     """Rig table (user units) -> Rig (SI)."""
     name = s.string("name", "custom")
     s.string("description", "")
@@ -251,19 +252,19 @@ def parse_rig(s: "_Section", path: str = "rig") -> Rig:
     return _build(Rig, path, name=name, bearings=tuple(geometry for _ in nodes), rotor=rotor, unbalance=unb)
 
 
-def _parse_bearing(b: "_Section", path: str) -> BearingGeometry:
-    common = dict(
-        contact_angle=b.num("contact_angle_deg", 0.0, lambda v: 0 <= v < 60, "0-60 deg") * DEG,
-        inner_conformity=b.num("inner_conformity", 0.52, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
-        outer_conformity=b.num("outer_conformity", 0.53, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
-        width=b.num("width_mm", 10.0, lambda v: v > 0, "> 0 mm") * MM,
-        youngs_modulus=b.num("youngs_modulus_gpa", 208.0, lambda v: v > 0, "> 0 GPa") * 1e9,
-        poisson_ratio=b.num("poisson_ratio", 0.3, lambda v: 0 <= v < 0.5, "[0, 0.5)"),
-        hertz_exponent={"ball": HERTZ_BALL, "roller": HERTZ_ROLLER}[
+def _parse_bearing(b: _Section, path: str) -> BearingGeometry:
+    common = {
+        "contact_angle": b.num("contact_angle_deg", 0.0, lambda v: 0 <= v < 60, "0-60 deg") * DEG,
+        "inner_conformity": b.num("inner_conformity", 0.52, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
+        "outer_conformity": b.num("outer_conformity", 0.53, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
+        "width": b.num("width_mm", 10.0, lambda v: v > 0, "> 0 mm") * MM,
+        "youngs_modulus": b.num("youngs_modulus_gpa", 208.0, lambda v: v > 0, "> 0 GPa") * 1e9,
+        "poisson_ratio": b.num("poisson_ratio", 0.3, lambda v: 0 <= v < 0.5, "[0, 0.5)"),
+        "hertz_exponent": {"ball": HERTZ_BALL, "roller": HERTZ_ROLLER}[
             b.string("element", "ball", choices=("ball", "roller"))],
-        hertz_constant_override=b.num("hertz_constant", None, lambda v: v > 0, "> 0 N/m^n"),
-        race_roughness=b.num("race_roughness_um", 0.0, lambda v: 0 <= v <= 5, "0-5 um") * UM,
-    )
+        "hertz_constant_override": b.num("hertz_constant", None, lambda v: v > 0, "> 0 N/m^n"),
+        "race_roughness": b.num("race_roughness_um", 0.0, lambda v: 0 <= v <= 5, "0-5 um") * UM,
+    }
     n_balls = b.integer("n_balls", check=lambda v: v >= 3, accepted=">= 3")
     clearance = b.num("radial_clearance_um", 5.0) * UM
     if "inner_raceway_radius_mm" in b.data or "outer_raceway_radius_mm" in b.data:
@@ -360,7 +361,7 @@ class _Section:
             raise ConfigError(f"{self._key(key)} must be a list of integers, got {v!r}")
         return list(v)
 
-    def table(self, key, default=_REQUIRED) -> "_Section":
+    def table(self, key, default=_REQUIRED) -> _Section:
         return _Section(self.value(key, default), self._key(key))
 
     def array(self, key, default=_REQUIRED) -> list:

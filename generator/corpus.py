@@ -448,7 +448,7 @@ def _shard_complete(store: Store, name: str, runs, hashes: dict) -> bool:
             return False  # corrupt: simulated again
         meta = pq.ParquetFile(pa.BufferReader(data)).metadata
         return meta.num_rows == sum(r.n_windows for r in runs)
-    except Exception:  # unreadable: rewrite it
+    except Exception:  # noqa: BLE001 - unreadable in any way (truncated, bad thrift, bad page): rewrite it
         return False
 
 

@@ -68,5 +68,10 @@ def corpus_info(corpus_dir: str | Path, verify: bool = True) -> str:
             mm = pc.min_max(col)
             lo, hi = mm["min"].as_py(), mm["max"].as_py()
             if lo is not None:
-                lines.append(f"  {name:34s} {lo:12.6g} .. {hi:<12.6g}")
+                lines.append(f"  {name:34s} {lo:12.6g} .. {hi:<12.6g}" + NOTES.get(name, ""))
     return "\n".join(lines)
+
+
+# columns whose name a reader could take for a config setting of the same name
+NOTES = {"snr_db": "  (achieved: signal over all disturbances; the snr_db setting is the cap, column snr_cap_db)",
+         "snr_cap_db": "  (the drawn snr_db setting: the noise floor rises to keep the SNR at or below it)"}

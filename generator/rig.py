@@ -66,7 +66,7 @@ class BearingGeometry:
     def from_raceway_radii(
         cls, n_balls: int, inner_raceway_radius: float, outer_raceway_radius: float,
         radial_clearance: float, **kw,
-    ) -> "BearingGeometry":
+    ) -> BearingGeometry:
         """Build from the paper's raceway radii (Table 2): d = R_b - r_b - c0, D = r_b + R_b."""
         d = outer_raceway_radius - inner_raceway_radius - radial_clearance
         return cls(n_balls=n_balls, ball_diameter=d,

@@ -400,7 +400,7 @@ def _split(total: int, classes: dict[str, float]) -> dict[str, int]:
     """Windows per class, proportional to weight, summing exactly to ``total``."""
     wsum = sum(classes.values())
     raw = {c: total * w / wsum for c, w in classes.items()}
-    counts = {c: int(math.floor(v)) for c, v in raw.items()}
+    counts = {c: math.floor(v) for c, v in raw.items()}
     for c in sorted(classes, key=lambda c: raw[c] - counts[c], reverse=True)[: total - sum(counts.values())]:
         counts[c] += 1
     if any(v == 0 for v in counts.values()):
@@ -521,20 +521,20 @@ def _draw_measurement(rng, r, fs, units, spec):
     shaft_hz = spec.operating.rpm / 60.0
     snr = None if r["snr_db"] is None else _draw(rng, r["snr_db"], "measurement.snr_db")
     noise = 0.0 if r["noise_rms_ms2"] is None else _draw(rng, r["noise_rms_ms2"], "measurement.noise_rms_ms2")
-    teeth = int(round(_draw(rng, r["gear_teeth"], "measurement.gear_teeth")))
+    teeth = round(_draw(rng, r["gear_teeth"], "measurement.gear_teeth"))
     tone = _draw(rng, r["gear_tone_ms2"], "measurement.gear_tone_ms2")
     tones = () if teeth <= 0 or tone <= 0 else (teeth * shaft_hz, (teeth - 1) * shaft_hz, (teeth + 1) * shaft_hz)
     amps = () if not tones else (tone, tone / 3, tone / 3)
-    m = dict(fs=fs, gain=_draw(rng, r["sensor_gain"], "measurement.sensor_gain"),
-             resonance_hz=_draw(rng, r["sensor_resonance_hz"], "measurement.sensor_resonance_hz"),
-             resonance_q=_draw(rng, r["sensor_q"], "measurement.sensor_q"),
-             noise_rms=noise, snr_db=snr, shaft_hz=shaft_hz,
-             noise_modulation=_draw(rng, r["noise_modulation"], "measurement.noise_modulation"),
-             pink_fraction=_draw(rng, r["pink_fraction"], "measurement.pink_fraction"),
-             line_hz=_draw(rng, r["line_hz"], "measurement.line_hz"),
-             line_amplitude=_draw(rng, r["line_amplitude_ms2"], "measurement.line_amplitude_ms2"),
-             tones_hz=tones, tones_amplitude=amps, units=units,
-             bpfo_hz=characteristic_columns(spec.rig.bearings[spec.monitored_bearing], spec.operating.rpm)["bpfo_hz"])
+    m = {"fs": fs, "gain": _draw(rng, r["sensor_gain"], "measurement.sensor_gain"),
+             "resonance_hz": _draw(rng, r["sensor_resonance_hz"], "measurement.sensor_resonance_hz"),
+             "resonance_q": _draw(rng, r["sensor_q"], "measurement.sensor_q"),
+             "noise_rms": noise, "snr_db": snr, "shaft_hz": shaft_hz,
+             "noise_modulation": _draw(rng, r["noise_modulation"], "measurement.noise_modulation"),
+             "pink_fraction": _draw(rng, r["pink_fraction"], "measurement.pink_fraction"),
+             "line_hz": _draw(rng, r["line_hz"], "measurement.line_hz"),
+             "line_amplitude": _draw(rng, r["line_amplitude_ms2"], "measurement.line_amplitude_ms2"),
+             "tones_hz": tones, "tones_amplitude": amps, "units": units,
+             "bpfo_hz": characteristic_columns(spec.rig.bearings[spec.monitored_bearing], spec.operating.rpm)["bpfo_hz"]}
     for key, field in MACHINE_BACKGROUND:
         m[field] = _draw(rng, r[key], f"measurement.{key}")
     m["background_resonances"] = round(m["background_resonances"])

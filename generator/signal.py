@@ -43,7 +43,7 @@ def peak_prominence(f: np.ndarray, a: np.ndarray, f0: float, tol_bins: int = 1,
     ``span_bins`` either side, excluding ``guard_bins`` around the line.
     """
     df = f[1] - f[0]
-    i0 = int(round(f0 / df))
+    i0 = round(f0 / df)
     lo, hi = max(i0 - tol_bins, 1), min(i0 + tol_bins + 1, len(a))
     i = lo + int(np.argmax(a[lo:hi]))
     idx = np.r_[max(i - span_bins, 1):max(i - guard_bins, 1), i + guard_bins + 1:min(i + span_bins + 1, len(a))]

@@ -15,8 +15,13 @@ import numpy as np
 import scipy.signal
 
 from .physics.assembly import RotorModel, assemble, craig_bampton
-from .physics.bearing import (RingTilt, build_bearing_arrays, cage_slip_table, race_roughness_table,
-                              with_track_gates)
+from .physics.bearing import (
+    RingTilt,
+    build_bearing_arrays,
+    cage_slip_table,
+    race_roughness_table,
+    with_track_gates,
+)
 from .physics.faults import LocalDefect
 from .physics.loads import ShaftMisalignment, Unbalance, build_loads
 from .physics.solver import SimulationDiverged, integrate
@@ -184,8 +189,8 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
     model = build_model(spec, np.random.default_rng(seed))
     m = sv.oversample
     dt = 1.0 / (sv.fs * m)
-    n_out = int(round(sv.duration * sv.fs))
-    n_skip = int(round(sv.transient * sv.fs))
+    n_out = round(sv.duration * sv.fs)
+    n_skip = round(sv.transient * sv.fs)
     tail = 64  # output samples simulated past the end and dropped (filter edge)
     n_steps = (n_skip + n_out + tail) * m
     nodes = list(rig.rotor.bearing_nodes)

@@ -8,6 +8,8 @@ the order of a line is the diagnosis). CPU-friendly: 26 k / 152 k parameters.
 
 from __future__ import annotations
 
+import itertools
+
 import torch
 from torch import nn
 
@@ -24,7 +26,7 @@ class WDCNN(nn.Module):
             first = nn.Conv1d(in_channels, 16, kernel_size=9, stride=1, padding=4)
         layers = [first, nn.BatchNorm1d(16), nn.ReLU(), nn.MaxPool1d(2)]
         chans = [16, width, width * 2, width * 2]
-        for a, b in zip(chans[:-1], chans[1:]):
+        for a, b in itertools.pairwise(chans):
             layers += [nn.Conv1d(a, b, 3, padding=1), nn.BatchNorm1d(b), nn.ReLU(), nn.MaxPool1d(2)]
         self.features = nn.Sequential(*layers)
         # time windows: global average pooling (a fault is a fault wherever it sits in the

@@ -13,7 +13,6 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
-
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.generator.output import OutputError, file_is_ours, json_has_key, output_lock

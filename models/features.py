@@ -22,7 +22,6 @@ import scipy.signal
 import scipy.stats
 import torch
 from numba import njit
-
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.generator.signal import envelope_spectrum
 
@@ -63,14 +62,12 @@ def fuzzy_entropy(x, m=2, r1=0.2, r2=2.0, tau=1):
             d = 0.0
             for k in range(m):
                 v = abs(tm[i, k] - tm[j, k])
-                if v > d:
-                    d = v
+                d = max(d, v)
             phi_m += math.exp(-(d ** r2) / r1)
             d1 = 0.0
             for k in range(m + 1):
                 v = abs(tm1[i, k] - tm1[j, k])
-                if v > d1:
-                    d1 = v
+                d1 = max(d1, v)
             phi_m1 += math.exp(-(d1 ** r2) / r1)
     return math.log(phi_m) - math.log(phi_m1)
 
@@ -165,8 +162,8 @@ def bench_features(corpus: str | Path, data: str | Path, labels: str = "location
     if not known.any():
         raise ValueError(f"{data}: none of its labels ({sorted(set(test_ds.mapped_labels))}) is among the "
                          f"training classes {train_ds.classes}")
-    lines = [f"train {corpus} ({len(train_ds)} windows) -> test {data} ({int(known.sum())} scored windows), "
-             f"labels {labels}: {', '.join(train_ds.classes)}", "",
+    lines = [(f"train {corpus} ({len(train_ds)} windows) -> test {data} ({int(known.sum())} scored windows), "
+             f"labels {labels}: {', '.join(train_ds.classes)}"), "",
              "| extractor | balanced accuracy | macro-F1 | time per window (ms) |", "|---|---|---|---|"]
     for which in FEATURE_SETS:
         Xtr, _ = extract(train_ds, which)

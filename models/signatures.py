@@ -24,7 +24,6 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.transforms import prewhiten

@@ -18,12 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
-
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
 from rotorfault.generator.output import replaced_folder
+from torch import nn
 
 from .cnn import WDCNN
 from .metrics import confusion_matrix, summary

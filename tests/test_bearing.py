@@ -1,12 +1,16 @@
 """Bearing geometry, Hertz contact and ring tilt against independent results."""
 
+import itertools
 import math
 
 import numpy as np
 import pytest
-
 from rotorfault.generator.physics.bearing import (
-    RingTilt, allocate_ball_states, ball_states, build_bearing_arrays, contact_forces,
+    RingTilt,
+    allocate_ball_states,
+    ball_states,
+    build_bearing_arrays,
+    contact_forces,
     tilt_contact_geometry,
 )
 from rotorfault.generator.rig import BearingGeometry
@@ -51,7 +55,7 @@ def test_stribeck_load_distribution_at_zero_clearance():
     fr = 2000.0
     arrays = build_bearing_arrays([geom], [RingTilt()], [], 1.0, np.random.default_rng(0))
     arrays.bearing[0, 5] = -math.pi / 2
-    q, f, states = _static_ball_loads_arrays(arrays, geom, fr)
+    q, _, states = _static_ball_loads_arrays(arrays, geom, fr)
     sin_t = states[1][0, :9]
     # equilibrium: vertical components of the ball loads sum to the load
     assert np.sum(q * -sin_t[: len(q)]) == pytest.approx(fr, rel=1e-6)
@@ -106,7 +110,7 @@ def test_max_ball_load_rises_steeply_with_inner_ring_tilt():
         interference = np.clip(-c, 0, None)
         loads.append(PAPER.hertz_constant * interference.max() ** 1.5)
     assert loads[0] == 0.0  # positive clearance, no load: no contact without tilt
-    assert all(b > a for a, b in zip(loads[1:], loads[2:]))
+    assert all(b > a for a, b in itertools.pairwise(loads[1:]))
     assert loads[-1] > 300.0  # hundreds of newtons at 0.4 deg
     assert loads[-1] / loads[2] > 2.5  # steep, nonlinear growth
     alpha, _ = tilt_contact_geometry(PAPER, RingTilt(outer_x=math.radians(0.2)), np.linspace(0, 2 * np.pi, 721))

@@ -12,7 +12,7 @@ CONTRACT = ["fs_hz", "rpm", "shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz"
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "rotorfault", *args], capture_output=True, text=True, check=False)
 
 
 def test_simulate_writes_one_row_with_the_contract(tmp_path):

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pyarrow.dataset as pads
 import pytest
-
 from helpers import files as _files
 from rotorfault.generator.config import load_toml
 from rotorfault.generator.corpus import generate
@@ -80,7 +79,8 @@ def test_fsspec_url_output(tmp_path):
 
 def test_cli_dask_backend_prints_summary(tmp_path):
     r = subprocess.run([sys.executable, "-m", "rotorfault", "generate", str(TINY), "--out", str(tmp_path / "c"),
-                        "--backend", "dask", "--workers", "2", "--no-progress"], capture_output=True, text=True)
+                        "--backend", "dask", "--workers", "2", "--no-progress"], capture_output=True, text=True,
+                       check=False)
     assert r.returncode == 0, r.stderr
     assert "24 windows" in r.stdout
 

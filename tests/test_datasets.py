@@ -8,8 +8,6 @@ import pyarrow.parquet as pq
 import pytest
 import scipy.signal
 import torch
-from torch.utils.data import DataLoader
-
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.importers import import_rig, resample
 from rotorfault.datasets.labels import binary, location
@@ -18,6 +16,7 @@ from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import OrderEnvelope, Standardize, prewhiten
 from rotorfault.generator.config import ConfigError
 from rotorfault.generator.signal import envelope_spectrum
+from torch.utils.data import DataLoader
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +46,7 @@ def test_cwru_import_shapes_rates_labels_and_defect_orders(cwru12k):
 def test_cwru_outer_race_record_shows_bpfo_in_its_envelope(cwru12k):
     # independent physics check on real data: 130@6_0 (0.007 in, load zone)
     ds = CorpusDataset(cwru12k, with_meta=True)
-    k = [i for i in range(len(ds)) if "130@6_0" in ds.meta["source_file"][i]][0]
+    k = next(i for i in range(len(ds)) if "130@6_0" in ds.meta["source_file"][i])
     x, _, meta = ds[k]
     f, a = envelope_spectrum(x.numpy()[0], meta["fs_hz"], (2000, 5500))
     peak = f[(f > 20) & (f < 200)][np.argmax(a[(f > 20) & (f < 200)])]
@@ -148,7 +147,7 @@ def test_group_split_keeps_groups_apart_and_stratifies():
     for lab in ("normal", "inner", "outer"):
         n = np.sum(labels == lab)
         assert abs(np.sum(labels[b] == lab) - 0.25 * n) <= 10  # within one group of the target
-    a2, b2 = group_split(labels, groups, (0.75, 0.25), seed=3)
+    a2, _ = group_split(labels, groups, (0.75, 0.25), seed=3)
     np.testing.assert_array_equal(a, a2)
 
 
@@ -159,17 +158,18 @@ def test_label_mappings():
 
 
 def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
+    from pathlib import Path
+
     from rotorfault.generator.config import load_toml
     from rotorfault.generator.corpus import generate
     from rotorfault.generator.sampling import plan_corpus
-    from pathlib import Path
 
     tiny = Path(__file__).parent / "data" / "tiny_corpus.toml"
     out = tmp_path / "c"
     generate(plan_corpus(load_toml(tiny)), out, workers=2, progress=False)
     ds = CorpusDataset(out, channels=["b1_housing_y"], labels="location", transform=Standardize())
     assert ds.classes == ["inner", "normal", "outer"]
-    x, y = ds[0]
+    x, _y = ds[0]
     assert x.shape == (1, 1024) and x.dtype == torch.float32
     assert abs(float(x.mean())) < 1e-5 and float(x.std()) == pytest.approx(1.0, rel=1e-2)
     loader = DataLoader(ds, batch_size=5, num_workers=2, shuffle=True,
@@ -185,7 +185,7 @@ def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
     sub = ds.subset(te)
     assert len(sub) == len(te)
     withmeta = CorpusDataset(out, with_meta=True, transform=OrderEnvelope(n_orders=256))
-    x, y, meta = withmeta[0]
+    x, _, meta = withmeta[0]
     assert x.shape == (2, 256) and meta["origin"] == "synthetic"
     # pieces: the overlapping windows of each run (hop 512 of 1024) joined back into the
     # run's signal, which contains every window at its offset
@@ -239,7 +239,6 @@ def test_prewhitening_recovers_impacts_behind_a_resonance():
 
 def test_spectral_cnn_sees_where_a_line_is_time_cnn_does_not_care():
     import torch
-
     from rotorfault.models.cnn import WDCNN
 
     torch.manual_seed(0)

@@ -4,9 +4,11 @@ import math
 
 import numpy as np
 import pytest
-
 from rotorfault.generator.physics.faults import (
-    LocalDefect, flat_defect_drop, ring_defect_drop, roughness_profile,
+    LocalDefect,
+    flat_defect_drop,
+    ring_defect_drop,
+    roughness_profile,
 )
 from rotorfault.generator.rig import BearingGeometry
 
@@ -102,8 +104,15 @@ def test_track_gate_is_on_the_requested_share_of_the_time_and_smooth():
 def test_ball_spot_out_of_the_track_leaves_a_healthy_bearing():
     import dataclasses
 
-    from rotorfault.generator.physics.bearing import (D_GSTART, D_RATE, RingTilt, allocate_ball_states,
-                                                      ball_states, build_bearing_arrays, with_track_gates)
+    from rotorfault.generator.physics.bearing import (
+        D_GSTART,
+        D_RATE,
+        RingTilt,
+        allocate_ball_states,
+        ball_states,
+        build_bearing_arrays,
+        with_track_gates,
+    )
 
     geoms = [PAPER, PAPER]
     ball = LocalDefect("ball", 0, length=1e-3, depth=1e-4, track_fraction=0.5)

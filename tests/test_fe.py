@@ -1,7 +1,6 @@
 """Finite-element shaft against analytic beam theory and gyroscopic physics."""
 
 import numpy as np
-
 from rotorfault.generator.physics.assembly import Housing, RotorModel, assemble, natural_frequencies
 from rotorfault.generator.physics.shaft import Disk, Material, ShaftElement
 

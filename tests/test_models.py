@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rotorfault.datasets.importers import import_rig
 from rotorfault.generator.config import load_toml
 from rotorfault.generator.corpus import generate
@@ -92,6 +91,19 @@ def test_bench_features_prints_one_table(trained):
     assert len(lines) == 2 + 4 + 1  # header, rule, 4 extractor sets, the CNN
     assert "fuzzy" not in lines[0]
     assert all(float(ln.split("|")[2]) >= 0 for ln in lines[2:])
+
+
+def test_bench_features_out_writes_the_table_and_never_a_users_file(trained, tmp_path):
+    from helpers import cli
+
+    mine = tmp_path / "notes.md"
+    mine.write_text("my notes")
+    r = cli("bench-features", str(trained / "train"), str(trained / "test"), "--out", str(mine))
+    assert r.returncode == 2 and "not a bench-features table of ours" in r.stderr and mine.read_text() == "my notes"
+    r = cli("bench-features", str(trained / "train"), str(trained / "test"), "--out", str(tmp_path / "t.md"))
+    assert r.returncode == 0, r.stderr
+    table = (tmp_path / "t.md").read_text()
+    assert "| extractor |" in table and table.count("\n|") >= 5 and "extracting features" in r.stderr
 
 
 def test_a_run_of_another_architecture_is_refused_by_name(tmp_path):

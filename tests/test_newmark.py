@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from rotorfault.generator.physics.assembly import LinearSystem
 from rotorfault.generator.physics.bearing import RingTilt, build_bearing_arrays
 from rotorfault.generator.physics.solver import N_HARMONICS, Loads, integrate

@@ -6,9 +6,10 @@ agree with it within 1 % RMS at a fine step. The reduced (Craig-Bampton) model m
 agree with the full FE model.
 """
 
+import itertools
+
 import numpy as np
 import pytest
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.physics.reference import solve_reference
 from rotorfault.generator.physics.solver import integrate, static_equilibrium
@@ -54,7 +55,7 @@ def test_time_step_convergence_is_second_order(outer_case):
     m, q0, ref = outer_case
     errs = [_rel_rms(_newmark(m, q0, k)[:, 1], ref[:, 1]) for k in (4, 8, 16)]
     assert errs[0] > errs[1] > errs[2]
-    for coarse, fine in zip(errs, errs[1:]):
+    for coarse, fine in itertools.pairwise(errs):
         assert 3.0 < coarse / fine < 5.0  # halving dt divides the error by ~4
 
 

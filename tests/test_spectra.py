@@ -5,7 +5,6 @@ code's own output. Records are 1 s at 25.6 kHz (1 Hz bins) on the cwru_6205 rig.
 """
 
 import pytest
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.signal import amplitude_spectrum, envelope_spectrum, peak_prominence
 from rotorfault.generator.simulate import simulate

@@ -169,7 +169,7 @@ def craig_bampton(system: LinearSystem, boundary: np.ndarray, cutoff_hz: float) 
     in statics, and the retained modes cover the dynamics below the cutoff.
     """
     n = system.n_dof
-    boundary = np.asarray(sorted(set(int(b) for b in boundary)))
+    boundary = np.asarray(sorted({int(b) for b in boundary}))
     interior = np.setdiff1d(np.arange(n), boundary)
     Kii = system.K[np.ix_(interior, interior)]
     Kib = system.K[np.ix_(interior, boundary)]

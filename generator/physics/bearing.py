@@ -19,7 +19,14 @@ import numpy as np
 from numba import njit
 
 from ..rig import BearingGeometry
-from .faults import KIND_CODE, flat_defect_drop, profile_at, ring_defect_drop, roughness_profile, wrap_angle
+from .faults import (
+    KIND_CODE,
+    flat_defect_drop,
+    profile_at,
+    ring_defect_drop,
+    roughness_profile,
+    wrap_angle,
+)
 from .jit import NO_REFCOUNT
 
 TILT_TABLE_SIZE = 4096  # samples of c'(theta), cos(alpha(theta)) over one turn
@@ -225,7 +232,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
         pitch = two_pi / n
         if defect[k, D_HALF] < 0.5 * pitch:
             # shorter than the ball spacing: only the ball nearest the defect can be in it
-            j = int(math.floor(0.5 - psi0 / pitch))  # in [-n/2, n/2]: one wrap, no integer modulo
+            j = int(math.floor(0.5 - psi0 / pitch))  # noqa: RUF046 - an int for numba's typing; in [-n/2, n/2], no modulo
             j = j + n if j < 0 else (j - n if j >= n else j)
             psi = wrap_angle(psi0 + pitch * j)
             gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
@@ -281,8 +288,7 @@ def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
                 else:
                     q = cb * d**ex
                     dq = ex * q / d
-                if q > qm:
-                    qm = q
+                qm = max(qm, q)
                 ca = cos_a[b, j]
                 fx -= q * ca * c
                 fy -= q * ca * s

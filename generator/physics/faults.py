@@ -73,7 +73,7 @@ def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: i
     corr = defect.roughness_correlation or defect.length / 20.0
     cell = defect.length / (n_points - 1)
     sigma = max(corr / cell, 0.5)
-    half = int(math.ceil(3 * sigma))
+    half = math.ceil(3 * sigma)
     grid = np.arange(-half, half + 1)
     gx, gy = np.meshgrid(grid, grid)
     g = np.exp(-(gx**2 + gy**2) / (2 * sigma**2)) / (2 * math.pi * sigma**2)  # eq. 42

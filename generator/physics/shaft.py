@@ -123,7 +123,7 @@ class Disk:
             raise ValueError(f"disk at node {self.node} needs non-negative mass and inertias")
 
     @classmethod
-    def solid(cls, node: int, mass: float, diameter: float, thickness: float) -> "Disk":
+    def solid(cls, node: int, mass: float, diameter: float, thickness: float) -> Disk:
         r = 0.5 * diameter
         return cls(node, mass, 0.5 * mass * r**2, mass * (3 * r**2 + thickness**2) / 12.0)
 

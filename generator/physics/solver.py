@@ -16,8 +16,15 @@ import numpy as np
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import (B_CAGE, B_PHASE, BearingArrays, allocate_ball_states, ball_states, ball_states_rotated,
-                      contact_forces)
+from .bearing import (
+    B_CAGE,
+    B_PHASE,
+    BearingArrays,
+    allocate_ball_states,
+    ball_states,
+    ball_states_rotated,
+    contact_forces,
+)
 from .jit import NO_REFCOUNT
 
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
@@ -340,12 +347,10 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
                 for k in range(m):
                     s -= S[i, k] * f[k]
                 g[i] = -s
-                if abs(s) > err:
-                    err = abs(s)
+                err = max(err, abs(s))
             if err < tol:
                 converged = True
-                if it > worst:
-                    worst = it
+                worst = max(worst, it)
                 break
             for i in range(m):
                 for k in range(m):
@@ -371,8 +376,7 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
             q[i] = qlin[i]
         big = 0.0
         for i in range(m):
-            if abs(r[i]) > big:
-                big = abs(r[i])
+            big = max(big, abs(r[i]))
         if big > runaway:
             status[0], status[1] = 3, step
             return
