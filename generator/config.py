@@ -177,6 +177,7 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
                                                for k in ("inner_x", "inner_y", "outer_x", "outer_y")})
         s.done()
     mis = None
+    top.used.add("misalignment")  # accepted even where absent: an unknown key's hint lists it
     if "misalignment" in data:
         s = top.table("misalignment")
         mis = _build(ShaftMisalignment, "misalignment",

@@ -187,7 +187,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     ms.done()
     top.value("calibration", None)  # what --calibrate estimated, recorded with the config
     rnd = top.table("randomise", {})
-    rig_ranges = {k: rnd.value(k) for k in RIG_RANGES if k in rnd.data}
+    rig_ranges = {k: v for k in RIG_RANGES if (v := rnd.value(k, None)) is not None}  # all read: a typo's hint lists them
     rnd.done()
     sev = top.table("severity", {})
     severity = copy.deepcopy(DEFAULT_SEVERITY)
