@@ -1,8 +1,17 @@
-"""Corpus throughput: 4096-sample windows at 25.6 kHz on all cores, compile time included.
+"""Corpus throughput, in fresh processes on all cores (worker start-up and numba's cache load count).
 
-Generates ``configs/rig_25k6.toml`` (``--windows``, default 10 000) into a fresh
-temporary directory, in a fresh process (so numba's cache load and the worker start-up
-count), and prints as its last line ``windows_per_s=<x>``. Target: x >= 33.
+Two measurements, each printed with the config it ran:
+
+1. the general config as shipped (``configs/rig_25k6.toml``: windows of 16 shaft revolutions,
+   hop 8), ``--shipped-windows`` windows (default 2000): windows/s and simulated seconds per
+   wall second per worker;
+2. the reference figure: ``--windows`` (default 10 000) windows of 4096 samples at 25.6 kHz with
+   hop = length, the same config otherwise: its last line is ``windows_per_s=<x>``.
+
+For both, the share of wall time spent outside integration is estimated as 1 - (simulated s x
+the solver's wall s per simulated s, measured here on one core) / (wall s x workers).
+
+Run: python benchmarks/bench_generate.py [--windows 10000] [--shipped-windows 2000] [--workers N]
 """
 
 from __future__ import annotations
@@ -19,24 +28,72 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(HERE, "..", "configs", "rig_25k6.toml")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--windows", type=int, default=10000)
-    ap.add_argument("--workers", type=int, default=None)
-    args = ap.parse_args()
+def _plan_seconds(extra: list[str], windows: int) -> float:
+    """Simulated seconds (transients included) of the plan the command would run."""
+    import rotorfault as rf
+
+    over = {"windows": windows}
+    if "--window-length" in extra:
+        over["window_length"] = int(extra[extra.index("--window-length") + 1])
+    if "--fs" in extra:
+        over["fs"] = float(extra[extra.index("--fs") + 1])
+    plan = rf.plan(CONFIG, **over)
+    return sum(r.spec.solver.duration + r.spec.solver.transient for r in plan.runs)
+
+
+def _solver_s_per_s() -> float:
+    """Wall s per simulated s of one integration on one core (the rig of the config, 1800 rpm)."""
+    import numpy as np
+    from rotorfault.generator.config import parse_simulation, resolve_config
+    from rotorfault.generator.physics.solver import integrate, static_equilibrium
+    from rotorfault.generator.simulate import build_model
+
+    cfg = resolve_config(os.path.join(HERE, "..", "configs", "examples", "outer.toml"),
+                         ["rig='xjtu_uer204'", "operating.rpm=1800"])
+    spec, seed = parse_simulation(cfg)
+    m = build_model(spec, np.random.default_rng(seed))
+    dt = 1.0 / (spec.solver.fs * spec.solver.oversample)
+    q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
+    integrate(m.system, m.loads, m.bearings, m.omega, dt, 10, m.acc_dofs, m.disp_dofs, q0=q0)
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        integrate(m.system, m.loads, m.bearings, m.omega, dt, int(1.0 / dt), m.acc_dofs, m.disp_dofs, q0=q0)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _run(windows: int, extra: list[str], workers: int) -> float:
     out = tempfile.mkdtemp(prefix="rotorfault-bench-")
     try:
         cmd = [sys.executable, "-m", "rotorfault", "generate", CONFIG, "--out", os.path.join(out, "c"),
-               "--windows", str(args.windows), "--window-length", "4096", "--fs", "25600", "--no-progress"]
-        if args.workers:
-            cmd += ["--workers", str(args.workers)]
+               "--windows", str(windows), "--workers", str(workers), "--no-progress", *extra]
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True)
-        wall = time.perf_counter() - t0
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
     finally:
         shutil.rmtree(out, ignore_errors=True)
-    print(f"{args.windows} windows of 4096 samples at 25.6 kHz on {args.workers or os.cpu_count()} "
-          f"workers: {wall:.1f} s")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--windows", type=int, default=10000)
+    ap.add_argument("--shipped-windows", type=int, default=2000)
+    ap.add_argument("--workers", type=int, default=os.cpu_count())
+    args = ap.parse_args()
+    solver = _solver_s_per_s()
+    print(f"solver alone (xjtu_uer204 rig, 1800 rpm, one core): {solver:.4f} wall s per simulated s")
+    for what, windows, extra in (
+            ("configs/rig_25k6.toml as shipped (16-revolution windows, hop 8)", args.shipped_windows, []),
+            ("configs/rig_25k6.toml, 4096-sample windows at 25.6 kHz, hop = length",
+             args.windows, ["--window-length", "4096", "--fs", "25600"])):
+        simulated = _plan_seconds(extra, windows)
+        wall = _run(windows, extra, args.workers)
+        per_worker = simulated / wall / args.workers
+        outside = 1 - simulated * solver / (wall * args.workers)
+        print(f"{what}: {windows} windows on {args.workers} workers in {wall:.1f} s: "
+              f"{windows / wall:.1f} windows/s, {per_worker:.2f} simulated s per wall s per worker, "
+              f"about {outside:.0%} of the wall time outside integration")
     print(f"windows_per_s={args.windows / wall:.1f}")
 
 

@@ -26,7 +26,6 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-
 from rotorfault.generator.config import parse_simulation, resolve_config
 from rotorfault.generator.physics.reference import solve_reference
 from rotorfault.generator.physics.solver import integrate, static_equilibrium

@@ -127,7 +127,7 @@ def simulate_run(plan: RunPlan) -> dict:
 
 def _simulate_finite(spec, plan: RunPlan):
     """``simulate``, with a non-finite sample in any channel treated as a divergence."""
-    record = simulate(spec, plan.seed)
+    record = simulate(spec, plan.seed, channels=plan.channels)
     for ch in plan.channels:
         bad = int(np.sum(~np.isfinite(record.channels[ch])))
         if bad:

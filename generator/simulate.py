@@ -183,8 +183,9 @@ def build_model(spec: SimulationSpec, rng: np.random.Generator) -> Model:
                  system.shaft_node_dofs[nodes, :2].ravel())
 
 
-def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
-    """Simulate ``spec``; every random draw (roughness) comes from ``seed``."""
+def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | None = None) -> Record:
+    """Simulate ``spec``; every random draw (roughness) comes from ``seed``. ``channels``: decimate
+    and return only these (a corpus needs one or two of the ten; decimation was a fifth of a run)."""
     rig, op, sv = spec.rig, spec.operating, spec.solver
     model = build_model(spec, np.random.default_rng(seed))
     m = sv.oversample
@@ -212,19 +213,23 @@ def simulate(spec: SimulationSpec, seed: int = 0) -> Record:
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None
 
-    def out(x):
-        y = scipy.signal.resample_poly(x, 1, m, axis=0, window=("kaiser", 8.0)) if m > 1 else x
-        return y[n_skip:n_skip + n_out]
-
-    acc, disp, qmax = out(traj.acceleration), out(traj.displacement), out(traj.ball_load_max)
+    sources = {}  # channel -> (internal-rate array, column)
+    for b in range(len(nodes)):
+        sources[f"b{b + 1}_housing_x"] = (traj.acceleration, 2 * b)
+        sources[f"b{b + 1}_housing_y"] = (traj.acceleration, 2 * b + 1)
+    for b in range(len(nodes)):
+        sources[f"b{b + 1}_shaft_x"] = (traj.displacement, 2 * b)
+        sources[f"b{b + 1}_shaft_y"] = (traj.displacement, 2 * b + 1)
+        sources[f"b{b + 1}_ball_load_max"] = (traj.ball_load_max, b)
+    if channels is not None:
+        unknown = [c for c in channels if c not in sources]
+        if unknown:
+            raise ValueError(f"no channel {unknown[0]!r} on this rig (has {', '.join(sources)})")
+        sources = {c: sources[c] for c in channels}
     channels = {}
-    for b in range(len(nodes)):
-        channels[f"b{b + 1}_housing_x"] = acc[:, 2 * b]
-        channels[f"b{b + 1}_housing_y"] = acc[:, 2 * b + 1]
-    for b in range(len(nodes)):
-        channels[f"b{b + 1}_shaft_x"] = disp[:, 2 * b]
-        channels[f"b{b + 1}_shaft_y"] = disp[:, 2 * b + 1]
-        channels[f"b{b + 1}_ball_load_max"] = qmax[:, b]
+    for name, (x, col) in sources.items():  # per column: the same filter, the same samples
+        y = scipy.signal.resample_poly(x[:, col], 1, m, window=("kaiser", 8.0)) if m > 1 else x[:, col]
+        channels[name] = y[n_skip:n_skip + n_out]
     geom = rig.bearings[spec.monitored_bearing]
     meta = {"fs_hz": float(sv.fs), "rpm": op.rpm, **characteristic_columns(geom, op.rpm),
             "label": spec.faults.label, "seed": int(seed),
