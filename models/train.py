@@ -159,12 +159,12 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         say(f"labels {labels!r}: " + ", ".join(f"{a} -> {b}" for a, b in folded))
     if len(yv) == 0:
         raise ValueError(f"{corpus}: {len(set(ds.groups()))} runs are too few to hold any out for model selection "
-                         "(a run is never split); generate more windows (several runs per class) or pass --val")
+                         "(a run is never split); generate more windows (several runs per class) or give a validation corpus (val_corpus, --val)")
     small = np.bincount(yv[yv >= 0], minlength=len(classes))
     if small.min() < 20:
         say(f"warning: the held-out split has {int(small.min())} windows of its smallest class "
             f"({', '.join(f'{c} {n}' for c, n in zip(classes, small))}): its balanced accuracy is noisy; "
-            "generate more windows or pass --val")
+            "generate more windows or give a validation corpus (val_corpus, --val)")
     say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {[str(c) for c in classes]}, "
         f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
         f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
