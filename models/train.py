@@ -161,7 +161,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         raise ValueError(f"{corpus}: {len(set(ds.groups()))} runs are too few to hold any out for model selection "
                          "(a run is never split); generate more windows (several runs per class) or give a validation corpus (val_corpus, --val)")
     small = np.bincount(yv[yv >= 0], minlength=len(classes))
-    if small.min() < 20:
+    if small.min() < 10:  # below this the held-out balanced accuracy moves by 0.1 with one window
         say(f"warning: the held-out split has {int(small.min())} windows of its smallest class "
             f"({', '.join(f'{c} {n}' for c, n in zip(classes, small))}): its balanced accuracy is noisy; "
             "generate more windows or give a validation corpus (val_corpus, --val)")
