@@ -179,7 +179,7 @@ def dataset_card(man: dict) -> str:
     labels = "\n".join(f"| {k} | {v} |" for k, v in man.get("labels", {}).items())
     cols = "\n".join(f"- `{k}`: {v}" for k, v in COLUMN_NOTES.items())
     fs = man.get("fs_hz")
-    return f"""# rotorfault corpus ({origin}): {man.get('windows')} windows
+    return _card_front_matter(man, origin) + f"""# rotorfault corpus ({origin}): {man.get('windows')} windows
 
 {what}
 
@@ -216,6 +216,32 @@ its physics.
 
 {licence}
 """
+
+
+CARD_TYPES = {"run_id": "string", "window_index": "int32", "label": "string", "origin": "string",
+              "fs_hz": "float64", "rpm": "float64", "shaft_hz": "float64", "ftf_hz": "float64", "bpfo_hz": "float64",
+              "bpfi_hz": "float64", "bsf_hz": "float64", "load_n": "float64", "snr_db": "float64", "seed": "int64",
+              "units": "string"}
+
+
+def _card_front_matter(man: dict, origin: str) -> str:
+    """The card's YAML header in the Hugging Face dataset-card format (features of the contract
+    columns and the channels, one split, licence, size category, the Parquet files)."""
+    n = int(man.get("windows") or 0)
+    size = next((c for lim, c in ((1e3, "n<1K"), (1e4, "1K<n<10K"), (1e5, "10K<n<100K"), (1e6, "100K<n<1M"))
+                 if n < lim), "1M<n<10M")
+    lines = ["---", "license: other",  # the user's data, their licence (the text says whom to cite)
+             "task_categories:", "- other",
+             "tags:", "- vibration", "- bearing-fault-diagnosis", "- condition-monitoring", f"- {origin}",
+             "size_categories:", f"- {size}",
+             "configs:", "- config_name: default", "  data_files:", "  - split: train", "    path: part-*.parquet",
+             "dataset_info:", "  features:"]
+    for name, dtype in CARD_TYPES.items():
+        lines += [f"  - name: {name}", f"    dtype: {dtype}"]
+    for ch in man.get("channels", []):
+        lines += [f"  - name: {ch}", "    sequence: float32"]
+    lines += ["  splits:", "  - name: train", f"    num_examples: {n}", "---", ""]
+    return "\n".join(lines) + "\n"
 
 
 def corpus_owned(folder: Path, names: list[str]) -> set[str] | None:

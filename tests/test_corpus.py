@@ -196,3 +196,16 @@ def test_a_corpus_folder_opens_as_one_parquet_dataset_and_old_corpora_still_read
     assert r.returncode == 0, r.stderr
     assert not (old / "manifest.json").exists() and (old / "_manifest.json").exists()
     assert _files(old) == _files(reference)
+
+
+def test_dataset_card_has_a_front_matter_in_the_hub_format(reference):
+    import yaml
+
+    card = (reference / "_README.md").read_text()
+    assert card.startswith("---\n")
+    meta = yaml.safe_load(card.split("---\n")[1])
+    names = [f["name"] for f in meta["dataset_info"]["features"]]
+    assert {"run_id", "label", "rpm", "b1_housing_y", "b1_housing_x"} <= set(names)
+    assert meta["dataset_info"]["splits"][0]["num_examples"] == 24 and meta["size_categories"] == ["n<1K"]
+    assert meta["configs"][0]["data_files"][0]["path"] == "part-*.parquet"
+    assert "| outer | 8 |" in card and "rf.load_corpus" in card
