@@ -125,6 +125,9 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("input", help="corpus directory or a record .parquet from simulate")
     pl.add_argument("--out", required=True, help="output directory for PNG files")
     pl.add_argument("--channel", help="channel to plot (default: the first)")
+    pl.add_argument("--compare", metavar="CORPUS",
+                    help="another corpus (e.g. imported real recordings): per shared label, both side by side")
+    pl.add_argument("--compare-channel", help="channel of the --compare corpus (default: its first)")
     pl.set_defaults(func=_plot)
 
     im = sub.add_parser("import-rig", help="import real recordings described by a rig manifest")
@@ -440,7 +443,7 @@ def _info(args) -> int:
 def _plot(args) -> int:
     from rotorfault.generator.plots import plot_classes
 
-    for path in plot_classes(args.input, args.out, args.channel):
+    for path in plot_classes(args.input, args.out, args.channel, args.compare, args.compare_channel):
         print(path)
     return 0
 

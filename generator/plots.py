@@ -16,12 +16,21 @@ MARKERS = (("shaft_hz", "f_r", "k"), ("ftf_hz", "FTF", "tab:gray"), ("bpfo_hz", 
            ("bpfi_hz", "BPFI", "tab:blue"), ("bsf_hz", "BSF", "tab:green"))
 
 
-def plot_classes(input_path: str | Path, out_dir: str | Path, channel: str | None = None) -> list[Path]:
-    """One PNG per label found in ``input_path`` (a corpus dir or a record file)."""
+def plot_classes(input_path: str | Path, out_dir: str | Path, channel: str | None = None,
+                 compare: str | Path | None = None, compare_channel: str | None = None) -> list[Path]:
+    """One PNG per label found in ``input_path`` (a corpus dir or a record file); with ``compare``
+    (another corpus, e.g. real recordings), one PNG per label both hold, the two side by side."""
     examples = _one_example_per_label(Path(input_path), channel)
+    other = None
+    if compare is not None:
+        other = _one_example_per_label(Path(compare), compare_channel)
+        shared = sorted(set(examples) & set(other))
+        if not shared:
+            raise ValueError(f"{input_path} ({', '.join(sorted(examples))}) and {compare} "
+                             f"({', '.join(sorted(other))}) share no label to compare")
     out = Path(out_dir)
     with replaced_folder(out, _plots_owned, "plot folder") as tmp:
-        names = _draw(examples, tmp)
+        names = _draw(examples, tmp, other, (Path(input_path).name, Path(compare).name if compare else ""))
         (tmp / PLOT_INDEX).write_text(json.dumps({"rotorfault_plots": names}, indent=2) + "\n")
     return [out / n for n in names]
 
@@ -55,47 +64,61 @@ def _title(label: str, row: dict) -> str:
     return ", ".join(parts)
 
 
-def _draw(examples, out: Path) -> list[str]:
-    """One PNG per label in ``out``: waveform, spectrum, low orders (shaft and misalignment
-    lines) and envelope spectrum with the characteristic-frequency markers; returns the file names."""
+def _draw_column(ax, label: str, x, row: dict, ch: str) -> None:
+    """One window's four panels on ``ax`` (4 axes): waveform, spectrum, low orders (shaft and
+    misalignment lines) and envelope spectrum with the characteristic-frequency markers."""
+    fs = row["fs_hz"]
+    unit = UNIT_TEXT.get(row.get("units") or "m/s2", row.get("units"))
+    t = np.arange(len(x)) / fs
+    ax[0].plot(t, x, lw=0.5)
+    ax[0].set(xlabel="time (s)", ylabel=f"{ch} ({unit})", title=_title(label, row))
+    ax[0].title.set_fontsize(9)
+    f, a = amplitude_spectrum(x, fs)
+    ax[1].semilogy(f, a + 1e-12, lw=0.5)
+    ax[1].set(xlabel="frequency (Hz)", ylabel=f"amplitude ({unit})", xlim=(0, fs / 2),
+              title=f"spectrum of one window ({len(x)} samples)")
+    orders = f / row["shaft_hz"]
+    low = orders <= 10
+    ax[2].plot(orders[low], a[low], lw=0.8)
+    for k in range(1, 6):
+        ax[2].axvline(k, color="k", ls=":", lw=0.7, alpha=0.7, label="shaft harmonics 1x-5x" if k == 1 else None)
+    ax[2].set(xlabel="order (multiples of the shaft frequency)", ylabel=f"amplitude ({unit})", xlim=(0, 10),
+              title="low orders: unbalance (1x) and misalignment (2x) lines")
+    ax[2].legend(loc="upper right", fontsize=8)
+    band = (min(1000.0, 0.1 * fs), 0.45 * fs)
+    fe, ae = envelope_spectrum(x, fs, band)
+    top = 6 * max(row["bpfi_hz"], 2 * row["bsf_hz"])
+    keep = fe <= top
+    ax[3].plot(fe[keep], ae[keep], lw=0.8)
+    for key, name, color in MARKERS:
+        for k in (1, 2, 3):
+            f0 = k * row[key]
+            if f0 < top:
+                ax[3].axvline(f0, color=color, ls="--", lw=0.7, alpha=0.8,
+                              label=f"{name} {row[key]:.1f} Hz and harmonics" if k == 1 else None)
+    ax[3].set(xlabel="frequency (Hz)", ylabel=f"envelope amplitude ({unit})",
+              title=f"envelope spectrum (band {band[0]:g} Hz - {band[1]:g} Hz)", xlim=(0, top))
+    ax[3].legend(loc="upper right", fontsize=8)
+
+
+def _draw(examples, out: Path, compare=None, names_of=("", "")) -> list[str]:
+    """One PNG per label in ``out`` (with ``compare``: per label both corpora have, side by side);
+    returns the file names."""
     from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
     names = []
     for label, (x, row, ch) in examples.items():
-        fs = row["fs_hz"]
-        unit = UNIT_TEXT.get(row.get("units") or "m/s2", row.get("units"))
-        fig = Figure(figsize=(10, 12))
-        ax = fig.subplots(4, 1)
-        fig.suptitle(_title(label, row), fontsize=10)
-        t = np.arange(len(x)) / fs
-        ax[0].plot(t, x, lw=0.5)
-        ax[0].set(xlabel="time (s)", ylabel=f"{ch} ({unit})", title=f"one window, {len(x)} samples")
-        f, a = amplitude_spectrum(x, fs)
-        ax[1].semilogy(f, a + 1e-12, lw=0.5)
-        ax[1].set(xlabel="frequency (Hz)", ylabel=f"amplitude ({unit})", xlim=(0, fs / 2), title="spectrum")
-        orders = f / row["shaft_hz"]
-        low = orders <= 10
-        ax[2].plot(orders[low], a[low], lw=0.8)
-        for k in range(1, 6):
-            ax[2].axvline(k, color="k", ls=":", lw=0.7, alpha=0.7, label="shaft harmonics 1x-5x" if k == 1 else None)
-        ax[2].set(xlabel="order (multiples of the shaft frequency)", ylabel=f"amplitude ({unit})", xlim=(0, 10),
-                  title="low orders: unbalance (1x) and misalignment (2x) lines")
-        ax[2].legend(loc="upper right", fontsize=8)
-        fe, ae = envelope_spectrum(x, fs, (min(1000.0, 0.1 * fs), 0.45 * fs))
-        top = 6 * max(row["bpfi_hz"], 2 * row["bsf_hz"])
-        keep = fe <= top
-        ax[3].plot(fe[keep], ae[keep], lw=0.8)
-        for key, name, color in MARKERS:
-            for k in (1, 2, 3):
-                f0 = k * row[key]
-                if f0 < top:
-                    ax[3].axvline(f0, color=color, ls="--", lw=0.7, alpha=0.8,
-                                  label=f"{name} {row[key]:.1f} Hz and harmonics" if k == 1 else None)
-        ax[3].set(xlabel="frequency (Hz)", ylabel=f"envelope amplitude ({unit})",
-                  title=f"envelope spectrum (band {min(1000.0, 0.1 * fs):g} Hz - {0.45 * fs:g} Hz)", xlim=(0, top))
-        ax[3].legend(loc="upper right", fontsize=8)
+        if compare is not None and label not in compare:
+            continue
+        cols = 1 if compare is None else 2
+        fig = Figure(figsize=(10 * cols, 12))
+        ax = fig.subplots(4, cols, squeeze=False)
+        _draw_column(ax[:, 0], label, x, row, ch)
+        if compare is not None:
+            _draw_column(ax[:, 1], label, *compare[label])
+            fig.suptitle(f"{label}: {names_of[0]} (left) and {names_of[1]} (right)", fontsize=11)
         fig.tight_layout()
-        name = f"{label.replace('+', '_')}.png"
+        name = f"{label.replace('+', '_')}{'_compare' if compare is not None else ''}.png"
         fig.savefig(out / name, dpi=110)
         names.append(name)
     return names

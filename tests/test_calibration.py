@@ -102,3 +102,16 @@ def test_plot_reads_imported_real_corpora_and_titles_say_what_the_window_is(heal
     t = _title("outer", {"run_id": "run-1", "window_index": 3, "rpm": 1797.0, "fs_hz": 12000.0, "load_n": 500.0,
                          "outer_defect_length_m": 0.0012})
     assert t == "outer: run run-1, window 3, 1797 rpm, 500 N, 12000 Hz, outer defect 1.2 mm"
+
+
+def test_plot_compare_puts_a_synthetic_and_a_real_corpus_side_by_side(healthy, tmp_path):
+    import rotorfault as rf
+
+    rf.generate("tests/data/tiny_corpus.toml", tmp_path / "syn", workers=1)
+    r = _cli("plot", str(tmp_path / "syn"), "--compare", str(healthy / "corpus"), "--out", str(tmp_path / "png"))
+    assert r.returncode == 0, r.stderr
+    # tiny corpus: normal, outer, inner+misalignment; the imported one: normal, outer
+    assert sorted(p.name for p in (tmp_path / "png").glob("*.png")) == ["normal_compare.png", "outer_compare.png"]
+    r = _cli("plot", str(healthy / "corpus"), "--compare", str(tmp_path / "syn"), "--out", str(tmp_path / "x"),
+             "--channel", "nosuch")
+    assert r.returncode == 2 and "no channel 'nosuch'" in r.stderr
