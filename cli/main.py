@@ -143,6 +143,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="hop between windows in revolutions (default: --window-revolutions, no overlap)")
     im.add_argument("--units", choices=("m/s2", "g"), default="m/s2", help="output units (default m/s2)")
     im.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
+    im.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     im.add_argument("--speed", choices=("estimate", "exact"), default="estimate",
                     help="estimate (default): find each recording's shaft speed from its vibration, near the "
                          "manifest's rpm; exact: the manifest's rpm is the shaft's (a tachometer)")
@@ -178,6 +179,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("data", help="corpus directory (generate or import-rig)")
     e.add_argument("--out", help="REPORT.json (a confusion-matrix PNG is written beside it)")
     e.add_argument("--channel", help="channel of DATA to use (default: the model's, else the first)")
+    e.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     e.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     e.set_defaults(func=_evaluate)
@@ -204,6 +206,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="a line counts when it is this many times its neighbourhood (default 3)")
     sg.add_argument("--channel", help="channel of DATA (default: the first)")
     sg.add_argument("--out", help="REPORT.json")
+    sg.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     sg.set_defaults(func=_signatures)
 
     r = sub.add_parser("rigs", help="list the rig presets with their characteristic orders")
@@ -321,7 +324,8 @@ def _train(args) -> int:
 def _evaluate(args) -> int:
     from rotorfault.models.evaluate import evaluate
 
-    r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify)
+    r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify,
+                 progress=_bars(args))
     print(_report_text(r))
     return 0
 
@@ -395,11 +399,19 @@ def _signatures(args) -> int:
 
     if args.out and not Path(args.out).resolve().parent.is_dir():
         raise ValueError(f"--out folder does not exist: {Path(args.out).parent}")
-    report = audit(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel)
+    report = audit(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel,
+                   progress=_bars(args))
     print(markdown(report))
     if args.out:
         write_json_atomic(report, args.out)
     return 0
+
+
+def _bars(args) -> bool:
+    """Progress bars: on where stderr is a terminal, off with --no-progress."""
+    from rotorfault.generator.progress import interactive
+
+    return interactive() and not getattr(args, "no_progress", False)
 
 
 def _import_rig(args) -> int:
@@ -408,7 +420,7 @@ def _import_rig(args) -> int:
     man = import_rig(args.manifest, args.out, fs=args.fs, window=args.window, hop=args.hop,
                      units=args.units, overwrite=args.overwrite, speed=args.speed,
                      speed_tolerance=args.speed_tolerance, window_revolutions=args.window_revolutions,
-                     hop_revolutions=args.hop_revolutions)
+                     hop_revolutions=args.hop_revolutions, progress=_bars(args))
     print(f"{args.out}: {man['windows']} windows from {man['runs']} recordings/groups, "
           + ", ".join(f"{k} {v}" for k, v in man["labels"].items()))
     sp = man["speed"]

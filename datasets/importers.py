@@ -30,6 +30,7 @@ from rotorfault.generator.config import (
     resolve_rig,
 )
 from rotorfault.generator.output import replaced_folder
+from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
@@ -185,7 +186,7 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
 def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int = 4096,
                hop: int | None = None, units: str = "m/s2", overwrite: bool = False, speed: str = "estimate",
                speed_tolerance: float = DEFAULT_TOLERANCE, window_revolutions: float | None = None,
-               hop_revolutions: float | None = None) -> dict:
+               hop_revolutions: float | None = None, progress: bool = False) -> dict:
     """Write the recordings of ``manifest`` as a corpus in ``out_dir``; returns its manifest.
 
     ``speed = "estimate"`` (default) finds each recording's shaft speed from its vibration,
@@ -219,11 +220,12 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     with replaced_folder(out_dir, corpus_owned, "corpus", overwrite) as tmp:
         # pass 1: every recording read and checked, its speed found and its windows counted
         plans = _window_counts(groups, fs, window, hop, speed, speed_tolerance, window_revolutions,
-                               hop_revolutions)
+                               hop_revolutions, progress)
         ragged = window_revolutions is not None
         shards, buf, labels = [], [], {}
         sources = {}
-        for gname, members, n, est, source, length, step in plans:
+        for gname, members, n, est, source, length, step in bar(plans, len(plans), "write", "recording",
+                                                                 progress):
             x, rate = _load_group(members, fs)
             sources[gname if len(members) > 1 else members[0].rel] = source  # per recording (run_id)
             if members[0].units == "g" and units == "m/s2":
@@ -254,12 +256,12 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
 
 
 # --- helpers ----------------------------------------------------------------------------
-def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_revolutions) -> list:
+def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_revolutions, progress=False) -> list:
     """``(group, members, windows, speed estimate, speed source, window length, hop)`` per
     group, after reading every recording and finding its speed: a recording shorter than one
     window stops the import before anything is written."""
     plans = []
-    for gname, members in groups:
+    for gname, members in bar(groups, len(groups), "read", "recording", progress):
         x, rate = _load_group(members, fs)
         nominal = members[0].rpm / 60.0
         if speed == "exact" or members[0].speed_exact:

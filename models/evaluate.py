@@ -31,7 +31,7 @@ REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only
 
 
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
-             channel: str | None = None, verify: bool = True) -> dict:
+             channel: str | None = None, verify: bool = True, progress: bool = False) -> dict:
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
     (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours."""
     out_png = None
@@ -80,11 +80,11 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             else:
                 reframed = cut[3]
     if cut is None:
-        X = prepare_inputs(ds, cfg["input"], cfg["transform"])
+        X = prepare_inputs(ds, cfg["input"], cfg["transform"], progress=progress)
         stored, runs = ds.stored_labels, ds.meta["run_id"]
     else:
         windows, stored, runs, _ = cut
-        X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
+        X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"], progress=progress)
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])

@@ -27,6 +27,7 @@ import numpy as np
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.transforms import prewhiten
+from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.signal import envelope_spectrum, peak_prominence
 
 from .metrics import confusion_matrix, summary
@@ -40,7 +41,7 @@ SEGMENT_S = 1.0  # spectrum segments of 1 s: 1 Hz lines
 SLIP = 0.02  # real lines sit up to ~2 % off the kinematic frequency (rolling-element slip)
 
 
-def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S) -> dict:
+def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S, progress: bool = False) -> dict:
     """Per recording (``run_id``): the mean linear envelope spectrum of its segments.
 
     The windows are joined back into their continuous signals (``CorpusDataset.pieces``)
@@ -54,7 +55,7 @@ def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S) -> dict:
     for ks, x in ds.pieces():
         by_run[ds.meta["run_id"][ks[0]]].append((ks, x[0].astype(np.float64)))
     out = {}
-    for run, pieces in by_run.items():
+    for run, pieces in bar(by_run.items(), len(by_run), "read", "recording", progress):
         meta = ds.row_meta(pieces[0][0][0])
         fs = float(meta["fs_hz"])
         # one segment length per recording (same bins): segment_s, or its longest piece
@@ -130,7 +131,8 @@ def _harmonic_excess(a: np.ndarray, shaft: float, m: int, df: float) -> float:
     return here / (float(np.median(ref)) + 1e-30)
 
 
-def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None) -> dict:
+def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None,
+          progress: bool = False) -> dict:
     """Envelope-analysis verdict per recording of ``data``, then compared with the labels.
 
     Returns a report: per recording (label, verdict, line scores, windows), the verdict's
@@ -145,7 +147,7 @@ def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, ch
     for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):
         if col not in ds.meta:
             raise ValueError(f"{data}: no {col!r} column; the audit needs the speed and bearing metadata")
-    spectra = recording_spectra(ds)  # label-blind: verdicts first
+    spectra = recording_spectra(ds, progress=progress)  # label-blind: verdicts first
     verdicts = {}
     for run, (f, a, meta, n) in spectra.items():
         scores = line_scores(f, a, meta)

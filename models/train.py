@@ -22,6 +22,7 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
 from rotorfault.generator.output import replaced_folder
+from rotorfault.generator.progress import progress as bar
 from torch import nn
 
 from .cnn import WDCNN
@@ -40,7 +41,8 @@ ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved 
 
 
 def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None,
-                   speed_jitter: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
+                   speed_jitter: float = 0.0, rng: np.random.Generator | None = None,
+                   progress: bool = False) -> np.ndarray:
     """All windows of ``ds`` through the input transform (the kind's defaults, or the
     parameters saved with a model): (n, channels, length) float32. ``speed_jitter`` (a
     fraction) tells the transform a shaft speed off by up to that much, uniformly drawn per
@@ -51,7 +53,8 @@ def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = 
             m["shaft_hz"] = m["shaft_hz"] * (1 + rng.uniform(-speed_jitter, speed_jitter))
         return m
 
-    return transform_windows(((ds.window(k), meta(k)) for k in ds.indices), len(ds.indices), input_kind, transform)
+    return transform_windows(((ds.window(k), meta(k)) for k in ds.indices), len(ds.indices), input_kind, transform,
+                             progress)
 
 
 def window_revolutions(ds: CorpusDataset) -> float:
@@ -62,11 +65,12 @@ def window_revolutions(ds: CorpusDataset) -> float:
     return float(ds.manifest["window_length"]) / float(ds.manifest["fs_hz"]) * float(np.median(ds.meta["shaft_hz"]))
 
 
-def transform_windows(windows, n: int, input_kind: str, transform: dict | None = None) -> np.ndarray:
+def transform_windows(windows, n: int, input_kind: str, transform: dict | None = None,
+                      progress: bool = False) -> np.ndarray:
     """``n`` pairs ``(signal[channels, length], meta)`` through the input transform."""
     tr = make_transform(input_kind, transform)
     out = None
-    for j, (w, meta) in enumerate(windows):
+    for j, (w, meta) in enumerate(bar(windows, n, "inputs", "window", progress)):
         x = tr(w, meta)
         if out is None:
             out = np.empty((n,) + x.shape, dtype=np.float32)
