@@ -185,6 +185,11 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
     shards = [plan.runs[j * k:(j + 1) * k] for j in range(plan.n_shards)]
     done = {j for j, runs in enumerate(shards) if _shard_complete(store, shard_name(j), runs, hashes)}
     hashes = {n: h for n, h in hashes.items() if n in {shard_name(j) for j in done}}
+    unrecorded = [shard_name(j) for j in sorted(done) if shard_name(j) not in hashes]
+    for name in unrecorded:  # renamed into place whole, but killed before the plan recorded its checksum
+        hashes[name] = hashlib.sha256(store.read_bytes(name)).hexdigest()
+    if unrecorded:
+        _write_plan(store, plan, hashes)  # the plan an uninterrupted run ends with
     for m in (MANIFEST, LEGACY_MANIFEST):
         if resume and len(done) < len(shards) and store.exists(m):
             store.remove(m)  # a corrupt shard is being redone: the corpus is not complete meanwhile

@@ -209,3 +209,24 @@ def test_dataset_card_has_a_front_matter_in_the_hub_format(reference):
     assert meta["dataset_info"]["splits"][0]["num_examples"] == 24 and meta["size_categories"] == ["n<1K"]
     assert meta["configs"][0]["data_files"][0]["path"] == "part-*.parquet"
     assert "| outer | 8 |" in card and "rf.load_corpus" in card
+
+
+def test_resume_records_a_shard_that_was_renamed_into_place_just_before_the_kill(reference, tmp_path):
+    """The kill can land between a shard's rename and the plan's update: resume must keep the shard,
+    record its checksum and end with the plan (and corpus) of an uninterrupted run. This race made
+    the SIGKILL test above fail now and then (the plan lacked one checksum)."""
+    import shutil
+
+    cut = tmp_path / "cut"
+    shutil.copytree(reference, cut)
+    (cut / "_manifest.json").unlink()
+    (cut / "_README.md").unlink()
+    plan = json.loads((cut / ".rotorfault-plan.json").read_text())
+    names = sorted(plan["shards"])
+    plan["shards"].pop(names[2])  # on disk, whole, but its checksum never recorded
+    for n in names[3:]:  # not written yet
+        plan["shards"].pop(n)
+        (cut / n).unlink()
+    (cut / ".rotorfault-plan.json").write_text(json.dumps(plan))
+    generate(plan_corpus(load_toml(TINY)), cut, workers=1, resume=True, progress=False)
+    assert _files(cut) == _files(reference)
