@@ -19,7 +19,7 @@ import math
 import sys
 
 import numpy as np
-from rotorfault.generator.config import _Section, parse_rig, resolve_rig, rig_presets
+from rotorfault.generator.config import rig_from, rig_presets
 from rotorfault.generator.physics.assembly import RotorModel, assemble
 
 N_MODES = 6
@@ -100,7 +100,7 @@ def main(argv=None) -> int:
     rs = _ross()
     worst_all = 0.0
     for name in rig_presets():
-        rotor = parse_rig(_Section(resolve_rig(name), "rig"), "rig").rotor
+        rotor = rig_from(name).rotor
         rows = []
         for kb, what in ((0.0, "free-free"), (args.kb, f"on {args.kb:.0e} N/m bearings")):
             M, K, G, dofs = ours(rotor, kb)

@@ -40,6 +40,10 @@ def _run(args, debug: bool) -> int:
         if debug:
             traceback.print_exc()
         return 130
+    except BrokenPipeError:  # output piped into head, less...: stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
     except (ValueError, FileNotFoundError) as exc:  # ConfigError, OutputError, integrity and bad input
         return _fail(args, exc, 2, debug)
     except OSError as exc:  # disk full, read-only, not a directory, permission
@@ -461,10 +465,10 @@ def _plot(args) -> int:
 
 
 def _rigs(args) -> int:
-    from rotorfault.generator.config import _Section, parse_rig, resolve_rig, rig_presets
+    from rotorfault.generator.config import rig_from, rig_presets
 
     for name in rig_presets():
-        rig = parse_rig(_Section(resolve_rig(name), "rig"))
+        rig = rig_from(name)
         orders = rig.bearings[0].characteristic_orders()
         print(f"{name:12s} " + " ".join(f"{k}={v:.4f}" for k, v in orders.items())
               + f"  housing {rig.rotor.housings[0].natural_frequency_hz:.0f} Hz")

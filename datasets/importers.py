@@ -24,8 +24,7 @@ import scipy.signal
 import tomllib
 from rotorfault.generator.config import (
     ConfigError,
-    _parse_bearing,
-    _Section,
+    bearing_from,
     reject_non_finite,
     resolve_rig,
 )
@@ -385,10 +384,7 @@ def _bearing(value, where) -> BearingGeometry:
             table = dict(value)
         else:
             raise ConfigError(f"bearing must be a preset name or a table, got {value!r}")
-        s = _Section(table, "bearing")
-        g = _parse_bearing(s, "bearing")
-        s.done()
-        return g
+        return bearing_from(table, "bearing")
     except ConfigError as exc:
         raise ConfigError(f"{where}: {exc}") from None
 

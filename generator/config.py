@@ -192,6 +192,19 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
     return _build(SimulationSpec, "config", rig=rig, operating=operating, faults=faults, solver=solver), seed
 
 
+def rig_from(value: Any, base_dir: Path | None = None) -> Rig:
+    """A rig (preset name, rig TOML path, or table) parsed and validated: the public way in."""
+    return parse_rig(_Section(resolve_rig(value, base_dir), "rig"), "rig")
+
+
+def bearing_from(table: dict, path: str = "bearing") -> BearingGeometry:
+    """A bearing table (user units) parsed and validated, unknown keys refused."""
+    s = _Section(table, path)
+    geom = _parse_bearing(s, path)
+    s.done()
+    return geom
+
+
 def parse_rig(s: _Section, path: str = "rig") -> Rig:
     """Rig table (user units) -> Rig (SI)."""
     name = s.string("name", "custom")

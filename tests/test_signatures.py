@@ -91,11 +91,11 @@ def test_fault_orders_next_to_shaft_harmonics_are_read_not_skipped(tmp_path):
     """An insert bearing whose BPFO (3.08) and BPFI (4.92) lie within slip of 3x and 5x, on a
     machine that also rubs once per revolution (envelope lines at every shaft harmonic): the
     outer-race recording reads outer, the rubbing healthy one reads normal."""
-    from rotorfault.generator.config import _parse_bearing, _Section, resolve_rig
+    from rotorfault.generator.config import bearing_from, resolve_rig
     from rotorfault.generator.rig import characteristic_columns
 
     rpm = 2100.0
-    geom = _parse_bearing(_Section(resolve_rig("xjtu_uer204")["bearing"], "bearing"), "bearing")
+    geom = bearing_from(resolve_rig("xjtu_uer204")["bearing"])
     bpfo = characteristic_columns(geom, rpm)["bpfo_hz"]
     assert abs(bpfo / (rpm / 60) - 3) < 0.1  # the case this test is about
     rng = np.random.default_rng(3)
