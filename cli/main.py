@@ -302,7 +302,7 @@ def _plan_text(plan) -> str:
     fs = runs[0].measurement.fs
     lengths = [r.window_length for r in runs]
     simulated = sum(r.spec.solver.duration + r.spec.solver.transient for r in runs)
-    rpm = [r.spec.operating.speed * 30 / 3.141592653589793 for r in runs]
+    rpm = [r.spec.operating.rpm for r in runs]
     labels = Counter()
     for r in runs:
         labels[r.label] += r.n_windows

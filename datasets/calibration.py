@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import scipy.ndimage
 import scipy.signal
+from rotorfault.generator.signal import amplitude_spectrum
 
 from .corpus import CorpusDataset
 
@@ -86,9 +87,11 @@ def estimate(corpus: str | Path, channel: str | None = None) -> Calibration:
     res_hz, res_q = _resonances(f, floor, fs)
     pts = np.geomspace(max(f[1], 5.0), 0.5 * fs, FLOOR_POINTS)
     amp = np.sqrt(np.interp(pts, f, floor))
-    shaft = [_line(x, fs, float(ds.meta["shaft_hz"][ks[0]]), 0.02) for ks, x in pieces]
-    lines = {hz: float(np.median([_line(x, fs, hz, 0.005) for _, x in pieces])) for hz in LINES_HZ}
-    prominent = {hz: v for hz, v in lines.items() if v > 5 * _floor_amplitude(pieces, fs, hz)}
+    # line amplitudes from one spectrum per piece (its first 20 s at most)
+    spectra = [amplitude_spectrum(x[:int(20 * fs)], fs) for _, x in pieces]
+    shaft = [_line(fa, float(ds.meta["shaft_hz"][ks[0]]), 0.02) for (ks, _), fa in zip(pieces, spectra)]
+    lines = {hz: float(np.median([_line(fa, hz, 0.005) for fa in spectra])) for hz in LINES_HZ}
+    prominent = {hz: v for hz, v in lines.items() if v > 5 * _floor_amplitude(spectra, hz)}
     line_hz = max(prominent, key=prominent.get) if prominent else None
     runs = len(set(ds.meta["run_id"][healthy]))
     return Calibration(str(Path(corpus).resolve()), runs, len(healthy), fs, rms, res_hz, res_q,
@@ -156,24 +159,18 @@ def _resonances(f, floor, fs, count: int = 3):
     return tuple(hz), tuple(q)
 
 
-def _line(x, fs, hz, tol):
-    """Amplitude (signal units) of the largest line within ``tol`` (fraction) of ``hz``."""
-    n = min(len(x), int(20 * fs))
-    w = np.hanning(n)
-    a = 2 * np.abs(np.fft.rfft((x[:n] - x[:n].mean()) * w)) / w.sum()
-    f = np.fft.rfftfreq(n, 1 / fs)
+def _line(spectrum, hz, tol):
+    """Amplitude (signal units) of the largest line within ``tol`` (fraction) of ``hz`` in an
+    amplitude ``spectrum`` ``(f Hz, a)``."""
+    f, a = spectrum
     sel = (f >= hz * (1 - tol) - 0.5 * (f[1] - f[0])) & (f <= hz * (1 + tol) + 0.5 * (f[1] - f[0]))
     return float(a[sel].max()) if sel.any() else 0.0
 
 
-def _floor_amplitude(pieces, fs, hz):
-    """Median line amplitude 2-10 Hz either side of ``hz``: what a line must stand above."""
+def _floor_amplitude(spectra, hz):
+    """Median amplitude 2-10 Hz either side of ``hz`` in the ``spectra``: what a line must stand above."""
     vals = []
-    for _, x in pieces:
-        n = min(len(x), int(20 * fs))
-        w = np.hanning(n)
-        a = 2 * np.abs(np.fft.rfft((x[:n] - x[:n].mean()) * w)) / w.sum()
-        f = np.fft.rfftfreq(n, 1 / fs)
+    for f, a in spectra:
         sel = (np.abs(f - hz) >= 2) & (np.abs(f - hz) <= 10)
         if sel.any():
             vals.append(float(np.median(a[sel])))

@@ -9,7 +9,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .storage import decoding, read_manifest, verify_shards
+from .storage import decoding, read_manifest, verify_shards, window_description
 
 CONDITION_COLUMNS = ("rpm", "load_n")
 
@@ -34,12 +34,7 @@ def corpus_info(corpus_dir: str | Path, verify: bool = True) -> str:
             tables.append(pq.read_table(f, columns=scalar))
     table = pa.concat_tables(tables)
     size = sum(f.stat().st_size for f in files)
-    if man.get("window_revolutions") is not None:
-        lo, hi = man.get("window_length_range", ["?", "?"])
-        window = (f"window {man['window_revolutions']:g} shaft revolutions ({lo}-{hi} samples, hop "
-                  f"{man['hop_revolutions']:g} revolutions)")
-    else:
-        window = f"window {man['window_length']} (hop {man['hop']})"
+    window = window_description(man)
     fs = man["fs_hz"]
     fs = f"{fs:g} Hz" if isinstance(fs, (int, float)) else f"{', '.join(f'{v:g}' for v in fs)} Hz"
     head = (f"{corpus_dir}: {table.num_rows} windows, {man['runs']} runs, {len(files)} shards, "

@@ -118,19 +118,13 @@ def apply_cli_overrides(config: dict, *, rig=None, rpm=None, load_n=None, fs=Non
         c["windows"] = windows
     if window_length is not None and window_revolutions is not None:
         raise ConfigError("--window-length and --window-revolutions exclude each other")
-    if window_length is not None:
-        w = c.setdefault("window", {})
-        if "revolutions" in w:
-            for key in ("revolutions", "hop_revolutions"):
-                w.pop(key, None)
-        w["length"] = window_length
-    if window_revolutions is not None:
-        w = c.setdefault("window", {})
-        if "length" in w:
-            for key in ("length", "hop"):
-                w.pop(key, None)
-        w["revolutions"] = window_revolutions
-        w.pop("hop_revolutions", None)
+    for value, key, replaced in ((window_length, "length", ("revolutions", "hop_revolutions")),
+                                 (window_revolutions, "revolutions", ("length", "hop", "hop_revolutions"))):
+        if value is not None:
+            w = c.setdefault("window", {})
+            for old in replaced:
+                w.pop(old, None)
+            w[key] = value
     if seed is not None:
         c["seed"] = seed
     return c
@@ -296,7 +290,7 @@ def _check_worker_memory(run: RunPlan) -> float:
     if need > have:
         simulated = run.spec.solver.duration + run.spec.solver.transient
         raise ConfigError(f"run {run.index} simulates {simulated:.1f} s (window length or revolutions, hop and "
-                          f"per_run at {run.spec.operating.speed * 30 / math.pi:.0f} rpm), which needs about {need / 2**30:.1f} GiB "
+                          f"per_run at {run.spec.operating.rpm:.0f} rpm), which needs about {need / 2**30:.1f} GiB "
                           f"in a worker; this machine has {have / 2**30:.1f} GiB available: use shorter windows "
                           "or fewer windows per run")
     return have

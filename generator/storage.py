@@ -152,16 +152,20 @@ COLUMN_NOTES = {
 }
 
 
+def window_description(man: dict) -> str:
+    """How a corpus's windows are cut, from its manifest: samples, or shaft revolutions."""
+    if man.get("window_revolutions") is not None:
+        lo, hi = man.get("window_length_range", ["?", "?"])
+        return (f"{man['window_revolutions']:g} shaft revolutions per window ({lo}-{hi} samples), hop "
+                f"{man['hop_revolutions']:g} revolutions")
+    return f"{man.get('window_length')} samples per window, hop {man.get('hop')}"
+
+
 def dataset_card(man: dict) -> str:
     """A dataset card (Markdown) for a corpus, from its manifest alone (so it is as deterministic
     as the manifest): what it holds, its columns and units, how to load it, where it came from."""
     origin = man.get("origin", "?")
-    if man.get("window_revolutions") is not None:
-        lo, hi = man.get("window_length_range", ["?", "?"])
-        window = (f"{man['window_revolutions']:g} shaft revolutions per window ({lo}-{hi} samples), hop "
-                  f"{man['hop_revolutions']:g} revolutions")
-    else:
-        window = f"{man.get('window_length')} samples per window, hop {man.get('hop')}"
+    window = window_description(man)
     cfg = man.get("config") or {}
     if origin == "synthetic":
         rig = cfg.get("rig", {})
