@@ -35,6 +35,7 @@ from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
 from rotorfault.generator.storage import (
     CARD,
+    CONTRACT_COLUMNS,
     MANIFEST,
     WINDOW_ROW_GROUP,
     corpus_manifest,
@@ -318,10 +319,8 @@ def _load_group(members, fs):
 
 def _write(tmp: Path, index: int, buf, units, ragged: bool = False) -> dict:
     """One shard of imported windows (``ragged``: windows in revolutions, of varying length)."""
-    scalars = {k: [] for k in ("run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz",
-                               "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed",
-                               "units", "source_file", "group", "rpm_nominal", "speed_source",
-                               "speed_confidence") + (("hop_samples",) if ragged else ())}
+    scalars = {k: [] for k in (*CONTRACT_COLUMNS, "source_file", "group", "rpm_nominal", "speed_source",
+                               "speed_confidence", *(("hop_samples",) if ragged else ()))}
     sigs = []
     for gname, members, w, rate, est, source, step in buf:
         n = len(w)

@@ -42,6 +42,7 @@ from .signal import frames
 from .simulate import describe, parameter_columns, simulate
 from .storage import (
     CARD,
+    CONTRACT_COLUMNS,
     LEGACY_CARD,
     LEGACY_MANIFEST,
     MANIFEST,
@@ -479,8 +480,7 @@ def estimated_corpus_bytes(plan: CorpusPlan) -> int:
 
 def _column_order(plan: CorpusPlan) -> list[str]:
     """Scalar columns, identical in every shard: contract first, then parameters sorted."""
-    first = ["run_id", "window_index", "label", "origin", "fs_hz", "rpm", "shaft_hz", "ftf_hz", "bpfo_hz",
-             "bpfi_hz", "bsf_hz", "load_n", "snr_db", "seed", "units"]
+    first = list(CONTRACT_COLUMNS)
     params = set()
     for r in plan.runs:
         params |= set(r.params)

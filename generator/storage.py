@@ -222,7 +222,8 @@ its physics.
 """
 
 
-CARD_TYPES = {"run_id": "string", "window_index": "int32", "label": "string", "origin": "string",
+# the columns every corpus row carries first, synthetic or imported, with their types (the card's too)
+CONTRACT_COLUMNS = {"run_id": "string", "window_index": "int32", "label": "string", "origin": "string",
               "fs_hz": "float64", "rpm": "float64", "shaft_hz": "float64", "ftf_hz": "float64", "bpfo_hz": "float64",
               "bpfi_hz": "float64", "bsf_hz": "float64", "load_n": "float64", "snr_db": "float64", "seed": "int64",
               "units": "string"}
@@ -240,7 +241,7 @@ def _card_front_matter(man: dict, origin: str) -> str:
              "size_categories:", f"- {size}",
              "configs:", "- config_name: default", "  data_files:", "  - split: train", "    path: part-*.parquet",
              "dataset_info:", "  features:"]
-    for name, dtype in CARD_TYPES.items():
+    for name, dtype in CONTRACT_COLUMNS.items():
         lines += [f"  - name: {name}", f"    dtype: {dtype}"]
     for ch in man.get("channels", []):
         lines += [f"  - name: {ch}", "    sequence: float32"]
