@@ -43,7 +43,6 @@ def _plan_seconds(extra: list[str], windows: int) -> float:
 
 def _solver_s_per_s() -> float:
     """Wall s per simulated s of one integration on one core (the rig of the config, 1800 rpm)."""
-    import numpy as np
     from rotorfault.generator.config import parse_simulation, resolve_config
     from rotorfault.generator.physics.solver import integrate, static_equilibrium
     from rotorfault.generator.simulate import build_model
@@ -51,7 +50,7 @@ def _solver_s_per_s() -> float:
     cfg = resolve_config(os.path.join(HERE, "..", "configs", "examples", "outer.toml"),
                          ["rig='xjtu_uer204'", "operating.rpm=1800"])
     spec, seed = parse_simulation(cfg)
-    m = build_model(spec, np.random.default_rng(seed))
+    m = build_model(spec, seed)
     dt = 1.0 / (spec.solver.fs * spec.solver.oversample)
     q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
     integrate(m.system, m.loads, m.bearings, m.omega, dt, 10, m.acc_dofs, m.disp_dofs, q0=q0)

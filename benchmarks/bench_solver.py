@@ -38,7 +38,7 @@ CONFIG = os.path.join(HERE, "..", "configs", "examples", "outer.toml")
 def bench(rig: str, seconds: float, ivp_seconds: float, repeats: int) -> tuple[float, float]:
     """(min Newmark wall s per simulated s, min LSODA wall s per simulated s) for one rig."""
     spec, seed = parse_simulation(resolve_config(CONFIG, [f"rig='{rig}'", "operating.rpm=1500"]))
-    m = build_model(spec, np.random.default_rng(seed))
+    m = build_model(spec, seed)
     fs, k = spec.solver.fs, spec.solver.oversample
     dt = 1.0 / (fs * k)
     q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)

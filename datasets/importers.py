@@ -34,18 +34,12 @@ from rotorfault.generator.rig import BearingGeometry, characteristic_columns
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
 from rotorfault.generator.storage import (
-    CARD,
     CONTRACT_COLUMNS,
-    MANIFEST,
-    WINDOW_ROW_GROUP,
+    Store,
     corpus_manifest,
     corpus_owned,
-    dataset_card,
-    sha256_file,
-    shard_name,
-    window_table,
-    write_atomic,
-    write_json_atomic,
+    finish_corpus,
+    write_shard,
 )
 
 from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
@@ -218,6 +212,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     # the output is checked (and locked) first; the old corpus (ours) is replaced only when this
     # one is complete
     with replaced_folder(out_dir, corpus_owned, "corpus", overwrite) as tmp:
+        store = Store(tmp)
         # pass 1: every recording read and checked, its speed found and its windows counted
         plans = _window_counts(groups, fs, window, hop, speed, speed_tolerance, window_revolutions,
                                hop_revolutions, progress)
@@ -235,10 +230,10 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
             buf.append((gname, members, frames(x, n, length, step).astype(np.float32), rate, est, source, step))
             labels[members[0].label] = labels.get(members[0].label, 0) + n
             if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
-                shards.append(_write(tmp, len(shards), buf, units, ragged))
+                shards.append(_write(store, len(shards), buf, units, ragged))
                 buf = []
         if buf:
-            shards.append(_write(tmp, len(shards), buf, units, ragged))
+            shards.append(_write(store, len(shards), buf, units, ragged))
         extra = {} if not ragged else {
             "window_revolutions": float(window_revolutions), "hop_revolutions": float(hop_revolutions),
             "window_length_range": [min(p[5] for p in plans), max(p[5] for p in plans)]}
@@ -250,8 +245,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                                      "estimated": sum(v == "estimated" for v in sources.values()),
                                      "exact": sum(v == "exact" for v in sources.values()),
                                      "unsure": [g for g, v in sources.items() if v.startswith("nominal")]})
-        (tmp / CARD).write_text(dataset_card(man))
-        write_json_atomic(man, tmp / MANIFEST)
+        finish_corpus(store, man)
     return man
 
 
@@ -317,8 +311,9 @@ def _load_group(members, fs):
     return x, members[0].fs_hz
 
 
-def _write(tmp: Path, index: int, buf, units, ragged: bool = False) -> dict:
-    """One shard of imported windows (``ragged``: windows in revolutions, of varying length)."""
+def _write(store: Store, index: int, buf, units, ragged: bool = False) -> dict:
+    """Shard ``index`` of imported windows (``ragged``: windows in revolutions, of varying
+    length) through the one corpus writer (``storage.write_shard``); returns its entry."""
     scalars = {k: [] for k in (*CONTRACT_COLUMNS, "source_file", "group", "rpm_nominal", "speed_source",
                                "speed_confidence", *(("hop_samples",) if ragged else ()))}
     sigs = []
@@ -337,13 +332,8 @@ def _write(tmp: Path, index: int, buf, units, ragged: bool = False) -> dict:
             col.extend(range(n) if k == "window_index" else [row[k]] * n)
         sigs.append(w)
     channel = buf[0][1][0].channel
-    if ragged:
-        table = window_table(scalars, {channel: [x for w in sigs for x in w]}, ragged=True)
-    else:
-        table = window_table(scalars, {channel: np.concatenate(sigs)})
-    path = tmp / shard_name(index)
-    write_atomic(table, path, row_group_size=WINDOW_ROW_GROUP)
-    return {"file": path.name, "rows": table.num_rows, "runs": len(buf), "sha256": sha256_file(path)}
+    signals = [x for w in sigs for x in w] if ragged else np.concatenate(sigs)
+    return write_shard(store, index, scalars, {channel: signals}, ragged, len(buf))
 
 
 def _flag(v, where) -> bool:

@@ -41,24 +41,20 @@ from .sensors import measure
 from .signal import frames
 from .simulate import describe, parameter_columns, simulate
 from .storage import (
-    CARD,
     CONTRACT_COLUMNS,
-    LEGACY_CARD,
     LEGACY_MANIFEST,
     MANIFEST,
     PLAN_FILE,
     SHARD_GLOB,
-    WINDOW_ROW_GROUP,
     Store,
     corpus_files,
     corpus_manifest,
     corpus_owned,
-    dataset_card,
+    finish_corpus,
     json_bytes,
     read_manifest,
     shard_name,
-    table_bytes,
-    window_table,
+    write_shard,
 )
 
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
@@ -218,7 +214,7 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
                 pending.setdefault(j, []).append(res)
                 if len(pending[j]) == len(shards[j]):
                     name = shard_name(j)
-                    hashes[name] = _write_shard(store, name, pending.pop(j), keys, in_revolutions(plan))
+                    hashes[name] = _write_shard(store, j, pending.pop(j), keys, in_revolutions(plan))
                     _write_plan(store, plan, hashes)  # the checksum --resume verifies against
                 windows_done += plan_run.n_windows
                 if bar is not None:
@@ -496,8 +492,9 @@ def in_revolutions(plan: CorpusPlan) -> bool:
     return (plan.config.get("window") or {}).get("revolutions") is not None
 
 
-def _write_shard(store: Store, name: str, results: list[dict], keys: list[str], ragged: bool = False) -> str:
-    """Write one shard (``ragged``: windows of varying length, as lists); returns its sha256."""
+def _write_shard(store: Store, index: int, results: list[dict], keys: list[str], ragged: bool = False) -> str:
+    """Write shard ``index`` from simulated runs (``ragged``: windows of varying length, as
+    lists) through the one corpus writer (``storage.write_shard``); returns its sha256."""
     scalars = {k: [] for k in keys}
     channels = {}
     for res in results:
@@ -512,12 +509,10 @@ def _write_shard(store: Store, name: str, results: list[dict], keys: list[str], 
         for ch, x in res["channels"].items():
             channels.setdefault(ch, []).append(x)
     if ragged:
-        table = window_table(scalars, {ch: [w for x in xs for w in x] for ch, xs in channels.items()}, ragged=True)
+        channels = {ch: [w for x in xs for w in x] for ch, xs in channels.items()}
     else:
-        table = window_table(scalars, {ch: np.concatenate(xs) for ch, xs in channels.items()})
-    data = table_bytes(table, WINDOW_ROW_GROUP)
-    store.write_atomic(name, data)
-    return hashlib.sha256(data).hexdigest()
+        channels = {ch: np.concatenate(xs) for ch, xs in channels.items()}
+    return write_shard(store, index, scalars, channels, ragged, len(results))["sha256"]
 
 
 def _write_manifest(store: Store, plan: CorpusPlan, shards, hashes: dict) -> None:
@@ -542,11 +537,7 @@ def _write_manifest(store: Store, plan: CorpusPlan, shards, hashes: dict) -> Non
     man = corpus_manifest("synthetic", plan.config, plan.n_windows, len(plan.runs), length, hop,
                           first.measurement.fs, first.channels, first.measurement.units, labels, entries,
                           config_hash=plan.config_hash, **extra)
-    store.write_atomic(CARD, dataset_card(man).encode())
-    store.write_atomic(MANIFEST, json_bytes(man))  # last: its presence means complete
-    for old in (LEGACY_MANIFEST, LEGACY_CARD):  # a corpus written before the rename, now rewritten
-        if store.exists(old):
-            store.remove(old)
+    finish_corpus(store, man)
 
 
 __all__ = ["CorpusError", "GenerationInterrupted", "Summary", "generate", "read_manifest", "simulate_run"]

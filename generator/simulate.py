@@ -153,7 +153,8 @@ class Record:
 
 @dataclass(frozen=True)
 class Model:
-    """Everything the integrators need for one spec: system, loads, bearings, output DOFs."""
+    """Everything the integrators need for one spec and seed: system, loads, bearings (with
+    every seeded draw: defect and race roughness, track gates, cage slip), output DOFs, steps."""
 
     system: object  # LinearSystem (reduced or full)
     loads: object  # Loads, full DOFs
@@ -161,10 +162,15 @@ class Model:
     omega: float  # rad/s
     acc_dofs: np.ndarray  # housing (x, y) per bearing
     disp_dofs: np.ndarray  # journal (x, y) per bearing
+    dt: float  # s, internal step
+    n_steps: int  # internal steps: transient + record + filter tail
+    n_skip: int  # output samples of transient dropped
+    n_out: int  # output samples kept
 
 
-def build_model(spec: SimulationSpec, rng: np.random.Generator) -> Model:
-    """Assemble, reduce and pack ``spec``; roughness draws come from ``rng``."""
+def build_model(spec: SimulationSpec, seed: int = 0) -> Model:
+    """Assemble, reduce and pack ``spec``: the whole model that ``simulate(spec, seed)`` runs,
+    every random draw from ``seed`` (benchmarks and the reference solver use this too)."""
     rig, op, sv = spec.rig, spec.operating, spec.solver
     full = assemble(rig.rotor)
     loads = build_loads(
@@ -177,38 +183,40 @@ def build_model(spec: SimulationSpec, rng: np.random.Generator) -> Model:
     if sv.reduction_cutoff > 0:
         boundary = np.concatenate([full.shaft_node_dofs[nodes, :2].ravel(), full.housing_dofs.ravel()])
         system = craig_bampton(full, boundary, sv.reduction_cutoff)
-    tilts = spec.faults.tilts or tuple(RingTilt() for _ in rig.bearings)
-    arrays = build_bearing_arrays(rig.bearings, tilts, spec.faults.defects, op.speed, rng)
-    return Model(system, loads, arrays, op.speed, system.housing_dofs.ravel(),
-                 system.shaft_node_dofs[nodes, :2].ravel())
-
-
-def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | None = None) -> Record:
-    """Simulate ``spec``; every random draw (roughness) comes from ``seed``. ``channels``: decimate
-    and return only these (a corpus needs one or two of the ten; decimation was a fifth of a run)."""
-    rig, op, sv = spec.rig, spec.operating, spec.solver
-    model = build_model(spec, np.random.default_rng(seed))
     m = sv.oversample
     dt = 1.0 / (sv.fs * m)
     n_out = round(sv.duration * sv.fs)
     n_skip = round(sv.transient * sv.fs)
     tail = 64  # output samples simulated past the end and dropped (filter edge)
     n_steps = (n_skip + n_out + tail) * m
-    nodes = list(rig.rotor.bearing_nodes)
-    bearings = model.bearings
+    tilts = spec.faults.tilts or tuple(RingTilt() for _ in rig.bearings)
+    # each kind of draw has its own stream, so that turning one on leaves the others put
+    bearings = build_bearing_arrays(rig.bearings, tilts, spec.faults.defects, op.speed,
+                                    np.random.default_rng(seed))
     if any(g.race_roughness > 0 for g in rig.bearings):
         race = race_roughness_table(rig.bearings, np.random.default_rng([seed, 0xACE]))
         bearings = dataclasses.replace(bearings, race=race)
     if any(d.track_fraction < 1.0 for d in spec.faults.defects):
         bearings = with_track_gates(bearings, spec.faults.defects, (n_steps + 1) * dt,
-                                    np.random.default_rng([seed, 0xBA11]))  # own stream, like the slip
+                                    np.random.default_rng([seed, 0xBA11]))
     if op.cage_slip > 0:
-        slip_rng = np.random.default_rng([seed, 0x511B])  # its own stream: roughness draws stay put
         table, sdt = cage_slip_table(len(nodes), (n_steps + 1) * dt, rig.bearings[0].cage_ratio() * op.rpm / 60,
-                                     op.cage_slip, op.slip_bandwidth, slip_rng)
+                                     op.cage_slip, op.slip_bandwidth, np.random.default_rng([seed, 0x511B]))
         bearings = dataclasses.replace(bearings, slip=table, slip_dt=sdt)
+    return Model(system, loads, bearings, op.speed, system.housing_dofs.ravel(),
+                 system.shaft_node_dofs[nodes, :2].ravel(), dt, n_steps, n_skip, n_out)
+
+
+def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | None = None) -> Record:
+    """Simulate ``spec``; every random draw (roughness) comes from ``seed``. ``channels``: decimate
+    and return only these (a corpus needs one or two of the ten; decimation was a fifth of a run)."""
+    rig, op, sv = spec.rig, spec.operating, spec.solver
+    model = build_model(spec, seed)
+    m = sv.oversample
+    n_skip, n_out = model.n_skip, model.n_out
+    nodes = list(rig.rotor.bearing_nodes)
     try:
-        traj = integrate(model.system, model.loads, bearings, op.speed, dt, n_steps,
+        traj = integrate(model.system, model.loads, model.bearings, op.speed, model.dt, model.n_steps,
                          model.acc_dofs, model.disp_dofs, newton_tol=sv.newton_tol)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None

@@ -7,6 +7,7 @@ in the same folder and renamed when complete, so a crash never leaves a half fil
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -424,6 +425,29 @@ def table_bytes(table: pa.Table, row_group_size: int | None = None) -> bytes:
     strings = [f.name for f in table.schema if pa.types.is_string(f.type) or pa.types.is_large_string(f.type)]
     pq.write_table(table, sink, compression="zstd", row_group_size=row_group_size, use_dictionary=strings)
     return sink.getvalue().to_pybytes()
+
+
+def write_shard(store: Store, index: int, scalars: dict[str, list], channels: dict, ragged: bool = False,
+                runs: int | None = None) -> dict:
+    """Shard ``index`` of a corpus (synthetic or imported alike) through ``store``: one
+    ``window_table`` as Parquet, written atomically; returns its manifest entry (file,
+    rows, runs, sha256 of the bytes written)."""
+    table = window_table(scalars, channels, ragged)
+    data = table_bytes(table, WINDOW_ROW_GROUP)
+    name = shard_name(index)
+    store.write_atomic(name, data)
+    return {"file": name, "rows": table.num_rows, "runs": runs, "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def finish_corpus(store: Store, man: dict) -> None:
+    """Close a corpus (synthetic or imported alike): its dataset card, then its manifest, last,
+    because the manifest's presence is what says a corpus is complete; a manifest or card of
+    the layout before the rename is removed."""
+    store.write_atomic(CARD, dataset_card(man).encode())
+    store.write_atomic(MANIFEST, json_bytes(man))
+    for old in (LEGACY_MANIFEST, LEGACY_CARD):
+        if store.exists(old):
+            store.remove(old)
 
 
 def json_bytes(obj) -> bytes:

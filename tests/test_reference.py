@@ -6,6 +6,7 @@ agree with it within 1 % RMS at a fine step. The reduced (Craig-Bampton) model m
 agree with the full FE model.
 """
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -22,7 +23,7 @@ T = 0.01  # s: short, impacts included (outer defect, 1800 rpm)
 @pytest.fixture(scope="module")
 def outer_case():
     spec, seed = parse_simulation(resolve_config("configs/examples/outer.toml"))
-    m = build_model(spec, np.random.default_rng(seed))
+    m = build_model(spec, seed)
     q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
     t_out = np.arange(1, int(T * FS) + 1) / FS
     ref, _, _ = solve_reference(m.system, m.loads, m.bearings, m.omega, q0, t_out,
@@ -70,3 +71,26 @@ def test_reduced_model_agrees_with_full_model():
     for ch in ("b1_housing_y", "b1_shaft_y"):
         a, b = reduced.channels[ch], full.channels[ch]
         assert a.std() == pytest.approx(b.std(), rel=0.01)
+
+
+def test_the_whole_model_simulate_runs_matches_solve_ivp():
+    """build_model gives what simulate integrates, cage slip and race roughness included, and
+    the reference integrator solves that same model: Newmark at x16 within 1 % of it."""
+    spec, seed = parse_simulation(resolve_config(
+        "configs/examples/outer.toml",
+        ["operating.cage_slip=0.02", "measurement.duration_s=0.01", "measurement.transient_s=0"]))
+    rough = tuple(dataclasses.replace(g, race_roughness=0.3e-6) for g in spec.rig.bearings)
+    spec = dataclasses.replace(spec, rig=dataclasses.replace(spec.rig, bearings=rough))
+    m = build_model(spec, seed)
+    assert m.bearings.slip.shape[1] > 1 and m.bearings.race.any()
+    q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
+    t_out = np.arange(1, int(T * FS) + 1) / FS
+    ref, _, _ = solve_reference(m.system, m.loads, m.bearings, m.omega, q0, t_out, m.acc_dofs, m.disp_dofs,
+                                rtol=1e-8)
+    acc = _newmark(m, q0, 16)
+    assert _rel_rms(acc[:, 1], ref[:, 1]) < 0.01
+    # and the smooth-race, slip-free reference differs from it: the extra terms are in play
+    smooth = dataclasses.replace(m.bearings, slip=np.zeros((0, 0)), race=np.zeros((0, 2, 0)))
+    ref0, _, _ = solve_reference(m.system, m.loads, smooth, m.omega, q0, t_out, m.acc_dofs, m.disp_dofs,
+                                 rtol=1e-8)
+    assert _rel_rms(ref0[:, 1], ref[:, 1]) > 0.02

@@ -167,6 +167,29 @@ def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
                         rough, cos_t, sin_t, gap, cos_a, np.zeros((0, 2, 0)))
 
 
+@njit(cache=True)
+def ball_states_at(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, slip, slip_dt, race,
+                   cos_t, sin_t, gap, cos_a):
+    """``ball_states`` of the whole model at time t (s): cage slip (interpolated in ``slip``,
+    ``slip_dt`` s apart, as the Newmark kernel does) and race roughness included. The
+    reference integrator uses it, so that it solves the model ``simulate`` runs."""
+    nb = bearing.shape[0]
+    cage_c = np.empty(nb)
+    cage_s = np.empty(nb)
+    cage_slip = np.zeros(nb)
+    has_slip = slip.shape[0] == nb and slip.shape[1] > 1
+    for b in range(nb):
+        if has_slip:
+            x = t / slip_dt
+            i0 = min(int(x), slip.shape[1] - 2)
+            w = x - i0
+            cage_slip[b] = (1.0 - w) * slip[b, i0] + w * slip[b, i0 + 1]
+        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
+        cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
+    ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
+                        rough, cos_t, sin_t, gap, cos_a, race)
+
+
 @njit(cache=True, **NO_REFCOUNT)
 def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
                         rough, cos_t, sin_t, gap, cos_a, race):

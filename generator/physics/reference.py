@@ -12,7 +12,7 @@ import scipy.integrate
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import BearingArrays, allocate_ball_states, ball_states, contact_forces
+from .bearing import BearingArrays, allocate_ball_states, ball_states_at, contact_forces
 from .solver import Loads
 
 
@@ -37,7 +37,8 @@ def solve_reference(system: LinearSystem, loads: Loads, bearings: BearingArrays,
     def rhs(t, y):
         calls[0] += 1
         return _rhs(t, y, n, omega, A, B, MP, Pt, f0, fc, fs, bearings.bearing, bearings.tilt_clearance,
-                    bearings.tilt_cos, bearings.defect, bearings.rough, *states, *work)
+                    bearings.tilt_cos, bearings.defect, bearings.rough, bearings.slip, bearings.slip_dt,
+                    bearings.race, *states, *work)
 
     y0 = np.concatenate([q0, np.zeros(n)])
     if atol is None:
@@ -52,11 +53,12 @@ def solve_reference(system: LinearSystem, loads: Loads, bearings: BearingArrays,
 
 @njit(cache=True)
 def _rhs(t, y, n, omega, A, B, MP, Pt, f0, fc, fs, bearing, tilt_clearance, tilt_cos, defect, rough,
-         cos_t, sin_t, gap, cos_a, f, jac, qmax):
+         slip, slip_dt, race, cos_t, sin_t, gap, cos_a, f, jac, qmax):
     q = y[:n]
     v = y[n:]
     r = Pt @ np.ascontiguousarray(q)
-    ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, cos_t, sin_t, gap, cos_a)
+    ball_states_at(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, slip, slip_dt, race,
+                   cos_t, sin_t, gap, cos_a)
     contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
     acc = A @ np.ascontiguousarray(q) + B @ np.ascontiguousarray(v) + MP @ f + f0
     for h in range(fc.shape[0]):
