@@ -195,5 +195,13 @@ def signatures(data: str | Path, labels: str = "location", threshold: float = 3.
     return audit(data, labels=labels, threshold=threshold, channel=channel)
 
 
-__all__ = ["bundled_configs", "calibrate", "config_path", "evaluate", "generate", "import_rig", "load_config",
-           "load_corpus", "plan", "signatures", "simulate", "train"]
+def export_hub(corpus: str | Path, dest: str | Path, copy: bool = False) -> Path:
+    """A checked corpus laid out for the Hugging Face Hub in the new folder ``dest``: the dataset
+    card as ``README.md``, the shards and manifest under ``data/`` (``rotorfault.generator.export``)."""
+    from rotorfault.generator.export import export_hub as _export_hub
+
+    return _export_hub(corpus, dest, copy)
+
+
+__all__ = ["bundled_configs", "calibrate", "config_path", "evaluate", "export_hub", "generate", "import_rig",
+           "load_config", "load_corpus", "plan", "signatures", "simulate", "train"]

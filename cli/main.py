@@ -125,6 +125,13 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("--no-verify", action="store_true", help="skip checking the shards' sha256")
     i.set_defaults(func=_info)
 
+    eh = sub.add_parser("export-hub", help="lay a corpus out for the Hugging Face Hub: README.md (the dataset "
+                                           "card) and data/ (shards and manifest), in a new folder")
+    eh.add_argument("corpus")
+    eh.add_argument("dest", help="a new (or empty) folder")
+    eh.add_argument("--copy", action="store_true", help="copy the shards (default: hard links where possible)")
+    eh.set_defaults(func=_export_hub)
+
     pl = sub.add_parser("plot", help="per class: waveform, spectrum and envelope spectrum (PNG)")
     pl.add_argument("input", help="corpus directory or a record .parquet from simulate")
     pl.add_argument("--out", required=True, help="output directory for PNG files")
@@ -453,6 +460,15 @@ def _info(args) -> int:
     from rotorfault.generator.inspect import corpus_info
 
     print(corpus_info(args.corpus, verify=not args.no_verify))
+    return 0
+
+
+def _export_hub(args) -> int:
+    import rotorfault as rf
+
+    dest = rf.export_hub(args.corpus, args.dest, copy=args.copy)
+    print(f"{dest}: README.md (dataset card) and data/ (shards, manifest); "
+          f"datasets.load_dataset(\"parquet\", data_dir=\"{dest}\") reads it")
     return 0
 
 

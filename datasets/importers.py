@@ -31,6 +31,7 @@ from rotorfault.generator.config import (
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
+from rotorfault.generator.schema import canonical_label
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
 from rotorfault.generator.storage import (
@@ -45,7 +46,6 @@ from rotorfault.generator.storage import (
 from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
 
 FORMATS = ("mat", "csv", "npy", "parquet")
-LABEL_PARTS = ("inner", "outer", "ball", "misalignment")
 RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "bearing",
                   "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
 SPEED_MODES = ("estimate", "exact")
@@ -354,13 +354,10 @@ def _format_from_suffix(path: Path, where: str) -> str:
 def _check_label(label, where) -> str:
     if not isinstance(label, str):
         raise ConfigError(f"{where}: missing or non-string label")
-    if label in ("normal", "fault"):
-        return label
-    parts = label.split("+")
-    if any(p not in LABEL_PARTS for p in parts) or len(set(parts)) != len(parts):
-        raise ConfigError(f"{where}: unknown label {label!r} (accepted: normal, fault, or '+'-joined "
-                          f"{', '.join(LABEL_PARTS)})")
-    return "+".join(p for p in LABEL_PARTS if p in parts)
+    try:
+        return canonical_label(label, allow_unknown=True)
+    except ValueError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
 
 
 def _bearing(value, where) -> BearingGeometry:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-FAULT_PARTS = ("inner", "outer", "ball")
+from rotorfault.generator.schema import FAULT_PARTS
 
 
 def full(label: str) -> str:

@@ -15,6 +15,7 @@ from typing import Any
 
 import tomllib
 
+from .limits import config_spec, field_default
 from .physics.assembly import Housing, RotorModel
 from .physics.bearing import RingTilt
 from .physics.faults import DEFECT_KINDS, LocalDefect
@@ -130,26 +131,27 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
     nb = len(rig.bearings)
     op_s = top.table("operating")
     rpm = op_s.num("rpm", check=lambda v: 1 <= v <= 100000, accepted="1-100000 rpm")
-    operating = Operating(
+    operating = _build(
+        Operating, "operating",
         speed=rpm * 2 * math.pi / 60,
-        radial_load=op_s.num("radial_load_n", 0.0, lambda v: 0 <= v <= 15000, "0-15000 N"),
+        radial_load=op_s.num("radial_load_n", **config_spec(Operating, "radial_load", unit="N")),
         radial_load_bearing=op_s.integer("load_bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1,
-        radial_load_angle=op_s.num("load_angle_deg", -90.0) * DEG,
-        torque=op_s.num("torque_nm", 0.0, lambda v: v >= 0, ">= 0 N m"),
-        gravity=op_s.boolean("gravity", True),
-        cage_slip=op_s.num("cage_slip", 0.0, lambda v: 0 <= v <= 0.1, "0-0.1 (fraction of the cage speed)"),
-        slip_bandwidth=op_s.num("slip_bandwidth_hz", 20.0, lambda v: v > 0, "> 0 Hz"),
+        radial_load_angle=op_s.num("load_angle_deg", field_default(Operating, "radial_load_angle") / DEG) * DEG,
+        torque=op_s.num("torque_nm", **config_spec(Operating, "torque")),
+        gravity=op_s.boolean("gravity", field_default(Operating, "gravity")),
+        cage_slip=op_s.num("cage_slip", **config_spec(Operating, "cage_slip", unit="(fraction of the cage speed)")),
+        slip_bandwidth=op_s.num("slip_bandwidth_hz", **config_spec(Operating, "slip_bandwidth")),
     )
     op_s.done()
     ms = top.table("measurement", {})
     sv = top.table("solver", {})
     solver = _build(SolverSettings, "measurement/solver",
-                    fs=ms.num("fs_hz", 25600.0, lambda v: 1000 <= v <= 1e6, "1 kHz - 1 MHz"),
-                    duration=ms.num("duration_s", 1.0, lambda v: v > 0, "> 0 s"),
-                    transient=ms.num("transient_s", 0.1, lambda v: v >= 0, ">= 0 s"),
-                    min_internal_rate=sv.num("internal_rate_hz", 153600.0, lambda v: v > 0, "> 0 Hz"),
+                    fs=ms.num("fs_hz", **config_spec(SolverSettings, "fs")),
+                    duration=ms.num("duration_s", **config_spec(SolverSettings, "duration")),
+                    transient=ms.num("transient_s", **config_spec(SolverSettings, "transient")),
+                    min_internal_rate=sv.num("internal_rate_hz", **config_spec(SolverSettings, "min_internal_rate")),
                     modal_cutoff=sv.num("modal_cutoff_hz", None),
-                    newton_tol=sv.num("newton_tol_m", 1e-12, lambda v: v > 0, "> 0 m"))
+                    newton_tol=sv.num("newton_tol_m", **config_spec(SolverSettings, "newton_tol")))
     ms.done()
     sv.done()
     defects = []
@@ -159,14 +161,15 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
         defects.append(_build(
             LocalDefect, s.path, kind=kind,
             bearing=s.integer("bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1,
-            length=s.num("length_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
-            depth=s.num("depth_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
-            edge_radius=s.num("edge_radius_mm", 0.0, lambda v: v >= 0, ">= 0 mm") * MM,
-            angle=s.num("angle_deg", -90.0) * DEG,
-            roughness_rms=s.num("roughness_um", 0.0, lambda v: v >= 0, ">= 0 um") * UM,
-            roughness_correlation=s.num("roughness_correlation_mm", 0.0, lambda v: v >= 0, ">= 0 mm") * MM,
-            ball_index=s.integer("ball", 0, lambda v: v >= 0, ">= 0"),
-            track_fraction=s.num("track_fraction", 1.0, lambda v: 0 < v <= 1, "in (0, 1]"),
+            length=s.num("length_mm", **config_spec(LocalDefect, "length", MM, "mm")) * MM,
+            depth=s.num("depth_mm", **config_spec(LocalDefect, "depth", MM, "mm")) * MM,
+            edge_radius=s.num("edge_radius_mm", **config_spec(LocalDefect, "edge_radius", MM, "mm")) * MM,
+            angle=s.num("angle_deg", field_default(LocalDefect, "angle") / DEG) * DEG,
+            roughness_rms=s.num("roughness_um", **config_spec(LocalDefect, "roughness_rms", UM, "um")) * UM,
+            roughness_correlation=s.num("roughness_correlation_mm",
+                                        **config_spec(LocalDefect, "roughness_correlation", MM, "mm")) * MM,
+            ball_index=s.integer("ball", **config_spec(LocalDefect, "ball_index")),
+            track_fraction=s.num("track_fraction", **config_spec(LocalDefect, "track_fraction")),
         ))
         s.done()
     tilts = [RingTilt() for _ in range(nb)]
@@ -222,9 +225,10 @@ def parse_rig(s: _Section, path: str = "rig") -> Rig:
     else:
         raise ConfigError(f"{path}.shaft.diameter_mm must be a positive number or a list of {n_el}")
     material = _build(Material, f"{path}.shaft",
-                      youngs_modulus=shaft_s.num("youngs_modulus_gpa", 208.0) * 1e9,
-                      poisson_ratio=shaft_s.num("poisson_ratio", 0.3),
-                      density=shaft_s.num("density_kg_m3", 7850.0))
+                      youngs_modulus=shaft_s.num("youngs_modulus_gpa",
+                                                 **config_spec(Material, "youngs_modulus", 1e9, "GPa")) * 1e9,
+                      poisson_ratio=shaft_s.num("poisson_ratio", **config_spec(Material, "poisson_ratio")),
+                      density=shaft_s.num("density_kg_m3", **config_spec(Material, "density")))
     elements = tuple(ShaftElement(length / n_el, d, material) for d in diameters)
     nodes = shaft_s.int_list("bearing_nodes")
     for nd in nodes:
@@ -238,8 +242,8 @@ def parse_rig(s: _Section, path: str = "rig") -> Rig:
                                 ds.num("diameter_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM,
                                 ds.num("thickness_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM))
         ds.done()
-    alpha = shaft_s.num("rayleigh_alpha", 2.0, lambda v: v >= 0, ">= 0 1/s")
-    beta = shaft_s.num("rayleigh_beta", 5e-7, lambda v: v >= 0, ">= 0 s")
+    alpha = shaft_s.num("rayleigh_alpha", **config_spec(RotorModel, "rayleigh_alpha"))
+    beta = shaft_s.num("rayleigh_beta", **config_spec(RotorModel, "rayleigh_beta"))
     shaft_s.done()
 
     bearing_s = s.table("bearing")
@@ -247,11 +251,11 @@ def parse_rig(s: _Section, path: str = "rig") -> Rig:
     bearing_s.done()
     hs = s.table("housing")
     housing = _build(Housing, f"{path}.housing",
-                     mass=hs.num("mass_kg", check=lambda v: v > 0, accepted="> 0 kg"),
-                     stiffness=hs.num("stiffness_n_m", check=lambda v: v > 0, accepted="> 0 N/m"),
-                     damping=hs.num("damping_n_s_m", check=lambda v: v >= 0, accepted=">= 0 N s/m"))
+                     mass=hs.num("mass_kg", **config_spec(Housing, "mass", required=True)),
+                     stiffness=hs.num("stiffness_n_m", **config_spec(Housing, "stiffness", required=True)),
+                     damping=hs.num("damping_n_s_m", **config_spec(Housing, "damping", required=True)))
     hs.done()
-    ring = s.num("ring_damping_n_s_m", 200.0, lambda v: v >= 0, ">= 0 N s/m")
+    ring = s.num("ring_damping_n_s_m", **config_spec(RotorModel, "ring_damping"))
     unb = None
     if "unbalance" in s.data:
         us = s.table("unbalance")
@@ -267,20 +271,21 @@ def parse_rig(s: _Section, path: str = "rig") -> Rig:
 
 
 def _parse_bearing(b: _Section, path: str) -> BearingGeometry:
+    G = BearingGeometry  # defaults and ranges: the dataclass's own (limits.config_spec)
     common = {
-        "contact_angle": b.num("contact_angle_deg", 0.0, lambda v: 0 <= v < 60, "0-60 deg") * DEG,
-        "inner_conformity": b.num("inner_conformity", 0.52, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
-        "outer_conformity": b.num("outer_conformity", 0.53, lambda v: 0.5 < v < 0.6, "(0.5, 0.6)"),
-        "width": b.num("width_mm", 10.0, lambda v: v > 0, "> 0 mm") * MM,
-        "youngs_modulus": b.num("youngs_modulus_gpa", 208.0, lambda v: v > 0, "> 0 GPa") * 1e9,
-        "poisson_ratio": b.num("poisson_ratio", 0.3, lambda v: 0 <= v < 0.5, "[0, 0.5)"),
+        "contact_angle": b.num("contact_angle_deg", **config_spec(G, "contact_angle", DEG, "deg")) * DEG,
+        "inner_conformity": b.num("inner_conformity", **config_spec(G, "inner_conformity")),
+        "outer_conformity": b.num("outer_conformity", **config_spec(G, "outer_conformity")),
+        "width": b.num("width_mm", **config_spec(G, "width", MM, "mm")) * MM,
+        "youngs_modulus": b.num("youngs_modulus_gpa", **config_spec(G, "youngs_modulus", 1e9, "GPa")) * 1e9,
+        "poisson_ratio": b.num("poisson_ratio", **config_spec(G, "poisson_ratio")),
         "hertz_exponent": {"ball": HERTZ_BALL, "roller": HERTZ_ROLLER}[
             b.string("element", "ball", choices=("ball", "roller"))],
-        "hertz_constant_override": b.num("hertz_constant", None, lambda v: v > 0, "> 0 N/m^n"),
-        "race_roughness": b.num("race_roughness_um", 0.0, lambda v: 0 <= v <= 5, "0-5 um") * UM,
+        "hertz_constant_override": b.num("hertz_constant", **config_spec(G, "hertz_constant_override")),
+        "race_roughness": b.num("race_roughness_um", **config_spec(G, "race_roughness", UM, "um")) * UM,
     }
     n_balls = b.integer("n_balls", check=lambda v: v >= 3, accepted=">= 3")
-    clearance = b.num("radial_clearance_um", 5.0) * UM
+    clearance = b.num("radial_clearance_um", field_default(G, "radial_clearance") / UM) * UM
     if "inner_raceway_radius_mm" in b.data or "outer_raceway_radius_mm" in b.data:
         ri = b.num("inner_raceway_radius_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM
         ro = b.num("outer_raceway_radius_mm", check=lambda v: v > ri / MM, accepted="> inner radius") * MM

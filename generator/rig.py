@@ -7,7 +7,9 @@ learning code. Everything is SI: metres, radians, newtons, hertz.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+from .limits import check_ranges, within
 
 HERTZ_BALL = 1.5  # load-deflection exponent of a point (ball) contact
 HERTZ_ROLLER = 10.0 / 9.0  # line (roller) contact, Palmgren
@@ -25,16 +27,19 @@ class BearingGeometry:
     n_balls: int
     ball_diameter: float  # m
     pitch_diameter: float  # m
-    contact_angle: float = 0.0  # rad, nominal
-    inner_conformity: float = 0.52  # f_i = groove radius / ball diameter
-    outer_conformity: float = 0.53  # f_o
+    contact_angle: float = field(default=0.0, metadata=within(0.0, math.radians(60), hi_open=True, unit="rad"))
+    # f_i, f_o = groove radius / ball diameter
+    inner_conformity: float = field(default=0.52, metadata=within(0.5, 0.6, lo_open=True, hi_open=True))
+    outer_conformity: float = field(default=0.53, metadata=within(0.5, 0.6, lo_open=True, hi_open=True))
     radial_clearance: float = 5e-6  # m (c0)
-    width: float = 0.01  # m, bearing width (misalignment lever arm)
-    youngs_modulus: float = 208e9  # Pa
-    poisson_ratio: float = 0.3
+    width: float = field(default=0.01, metadata=within(0.0, None, lo_open=True, unit="m"))  # misalignment lever arm
+    youngs_modulus: float = field(default=208e9, metadata=within(0.0, None, lo_open=True, unit="Pa"))
+    poisson_ratio: float = field(default=0.3, metadata=within(0.0, 0.5, hi_open=True))
     hertz_exponent: float = HERTZ_BALL
-    hertz_constant_override: float | None = None  # N/m^n; computed when None
-    race_roughness: float = 0.0  # m RMS, distributed roughness of both raceways (surface finish)
+    hertz_constant_override: float | None = field(default=None, metadata=within(0.0, None, lo_open=True,
+                                                                                unit="N/m^n"))  # computed when None
+    # m RMS, distributed roughness of both raceways (surface finish)
+    race_roughness: float = field(default=0.0, metadata=within(0.0, 5e-6, unit="m"))
 
     def __post_init__(self) -> None:
         if self.n_balls < 3:
@@ -44,12 +49,7 @@ class BearingGeometry:
                 "bearing geometry needs 0 < ball_diameter < pitch_diameter, got "
                 f"ball_diameter={self.ball_diameter} m, pitch_diameter={self.pitch_diameter} m"
             )
-        if not 0 <= self.contact_angle < math.radians(60):
-            raise ValueError(f"bearing.contact_angle must be in [0, 60) deg, got {self.contact_angle} rad")
-        for name in ("inner_conformity", "outer_conformity"):
-            f = getattr(self, name)
-            if not 0.5 < f < 0.6:
-                raise ValueError(f"bearing.{name} must be in (0.5, 0.6), got {f}")
+        check_ranges(self, "bearing")
         if abs(self.radial_clearance) > 0.05 * self.ball_diameter:
             raise ValueError(
                 f"bearing.radial_clearance {self.radial_clearance} m is implausible "
@@ -57,10 +57,6 @@ class BearingGeometry:
             )
         if self.hertz_exponent not in (HERTZ_BALL, HERTZ_ROLLER):
             raise ValueError(f"bearing.hertz_exponent must be 1.5 or 10/9, got {self.hertz_exponent}")
-        if not 0 <= self.race_roughness <= 5e-6:
-            raise ValueError(f"bearing.race_roughness must be within 0-5 um, got {self.race_roughness} m")
-        if self.hertz_constant_override is not None and self.hertz_constant_override <= 0:
-            raise ValueError("bearing.hertz_constant must be positive")
 
     @classmethod
     def from_raceway_radii(

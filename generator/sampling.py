@@ -31,22 +31,19 @@ from .config import (
     reject_non_finite,
     resolve_rig,
 )
+from .limits import config_spec
 from .physics.faults import DEFECT_KINDS
+from .physics.kinds import KINDS
 from .rig import characteristic_columns
+from .schema import canonical_label
 from .sensors import UNITS, Measurement
-from .simulate import LABEL_ORDER, SimulationSpec
+from .simulate import SimulationSpec, SolverSettings
 
-COMPONENTS = ("normal",) + LABEL_ORDER
 MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
 CHANNELS = ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y")
 
-DEFAULT_SEVERITY = {
-    "outer": {"length_mm": [0.2, 2.5], "depth_mm": [0.05, 0.5], "edge_radius_mm": [0.0, 0.1],
-              "roughness_um": [0.0, 2.0], "angle_deg": [-110.0, -70.0], "bearing": 1},
-    "inner": {"length_mm": [0.2, 2.5], "depth_mm": [0.05, 0.5], "edge_radius_mm": [0.0, 0.1],
-              "roughness_um": [0.0, 2.0], "angle_deg": [0.0, 360.0], "bearing": 1},
-    "ball": {"length_mm": [0.2, 1.5], "depth_mm": [0.05, 0.3], "edge_radius_mm": [0.0, 0.05],
-             "roughness_um": [0.0, 1.0], "angle_deg": [0.0, 360.0], "bearing": 1, "track_fraction": 1.0},
+DEFAULT_SEVERITY = {  # each defect kind's from its module (physics/kinds), then misalignment
+    **{name: dict(kind.severity) for name, kind in KINDS.items()},
     "misalignment": {"kinds": list(MISALIGNMENT_KINDS), "tilt_deg": [0.05, 0.3],
                      "angle_deg": [0.05, 0.3], "bearing": 1},
 }
@@ -141,21 +138,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     total = top.integer("windows", check=lambda v: v >= 1, accepted=">= 1")
     classes = _parse_classes(top.value("classes"))
     rig = top.value("rig")
-    w = top.table("window", {})
-    revolutions = w.num("revolutions", None, lambda v: 1 <= v <= 10000, "1 - 10000 shaft revolutions")
-    if revolutions is None:
-        length = w.integer("length", 4096, lambda v: 64 <= v <= 2**20, "64 - 1048576 samples")
-        hop = w.integer("hop", length, lambda v: v >= 1, ">= 1 sample")
-        hop_revolutions = None
-    else:  # windows of a number of shaft revolutions: their sample count follows each run's speed
-        for key in ("length", "hop"):
-            if key in w.data:
-                raise ConfigError(f"window.{key} and window.revolutions exclude each other: windows are "
-                                  "either a number of samples or a number of shaft revolutions")
-        hop_revolutions = w.num("hop_revolutions", revolutions, lambda v: v > 0, "> 0 revolutions")
-        length = hop = None
-    per_run = w.integer("per_run", 4, lambda v: 1 <= v <= 10000, "1 - 10000")
-    w.done()
+    length, hop, revolutions, hop_revolutions, per_run = _parse_window(top.table("window", {}))
     runs_per_shard = top.integer("runs_per_shard", 16, lambda v: 1 <= v <= 100000, ">= 1")
     op = top.table("operating")
     ranges_op = {k: op.value(k, d) for k, d in (("rpm", _REQUIRED), ("load_n", 0.0), ("torque_nm", 0.0),
@@ -163,7 +146,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
                                                 ("duration_s", None), ("cage_slip", 0.0))}
     op.done()
     ms = top.table("measurement", {})
-    fs = ms.num("fs_hz", 25600.0, lambda v: 1000 <= v <= 1e6, "1 kHz - 1 MHz")
+    fs = ms.num("fs_hz", **config_spec(SolverSettings, "fs"))
     channels = tuple(ms.value("channels", ["b1_housing_y"]))
     for ch in channels:
         if ch not in CHANNELS:
@@ -183,18 +166,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     rnd = top.table("randomise", {})
     rig_ranges = {k: v for k in RIG_RANGES if (v := rnd.value(k, None)) is not None}  # all read: a typo's hint lists them
     rnd.done()
-    sev = top.table("severity", {})
-    severity = copy.deepcopy(DEFAULT_SEVERITY)
-    for comp in list(sev.data):
-        if comp not in DEFAULT_SEVERITY:
-            raise ConfigError(f"unknown key severity.{comp} (accepted: {', '.join(DEFAULT_SEVERITY)})")
-        s = _Section(sev.value(comp), f"severity.{comp}")
-        for k in s.data:
-            if k not in DEFAULT_SEVERITY[comp]:
-                raise ConfigError(f"unknown key severity.{comp}.{k} (accepted: {', '.join(DEFAULT_SEVERITY[comp])})")
-            severity[comp][k] = s.value(k)
-        s.done()
-    sev.done()
+    severity = _parse_severity(top.table("severity", {}))
     top.done()
 
     fixed_duration = None
@@ -204,19 +176,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     if revolutions is None:
         window.samples(None)  # a fixed window that the run cannot hold is refused before any draw
     transient = _fixed_number(ranges_op["transient_s"], "operating.transient_s")
-    counts = _split(total, classes)
-    labels = []  # interleave classes so that shards mix them, deterministically
-    runs_of = {c: math.ceil(n / per_run) for c, n in counts.items()}
-    if sum(runs_of.values()) > MAX_RUNS:
-        raise ConfigError(f"windows = {total} with window.per_run = {per_run} is {sum(runs_of.values())} runs; "
-                          f"a plan holds at most {MAX_RUNS} (about {MAX_RUNS * PLAN_BYTES_PER_RUN / 1e9:.0f} GB "
-                          "of plan in memory): split the corpus, or raise per_run")
-    left = dict(counts)
-    for r in range(max(runs_of.values(), default=0)):
-        for c in classes:
-            if r < runs_of[c]:
-                labels.append((c, min(per_run, left[c])))
-                left[c] -= min(per_run, left[c])
+    labels = _interleave(_split(total, classes), classes, per_run, total)
     children = np.random.SeedSequence(seed).spawn(len(labels))
     runs = []
     for i, ((label, nw), ss) in enumerate(zip(labels, children)):
@@ -240,6 +200,59 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
             worst = worker_memory_bytes(runs[-1])
             _check_worker_memory(runs[-1])
     return CorpusPlan(config, config_hash(config), tuple(runs), runs_per_shard, _nyquist_warnings(runs, fs))
+
+
+def _parse_window(w: _Section):
+    """``[window]``: (length, hop, revolutions, hop_revolutions, per_run); a window is either a
+    number of samples or a number of shaft revolutions (its sample count follows each run's speed)."""
+    revolutions = w.num("revolutions", None, lambda v: 1 <= v <= 10000, "1 - 10000 shaft revolutions")
+    if revolutions is None:
+        length = w.integer("length", 4096, lambda v: 64 <= v <= 2**20, "64 - 1048576 samples")
+        hop = w.integer("hop", length, lambda v: v >= 1, ">= 1 sample")
+        hop_revolutions = None
+    else:
+        for key in ("length", "hop"):
+            if key in w.data:
+                raise ConfigError(f"window.{key} and window.revolutions exclude each other: windows are "
+                                  "either a number of samples or a number of shaft revolutions")
+        hop_revolutions = w.num("hop_revolutions", revolutions, lambda v: v > 0, "> 0 revolutions")
+        length = hop = None
+    per_run = w.integer("per_run", 4, lambda v: 1 <= v <= 10000, "1 - 10000")
+    w.done()
+    return length, hop, revolutions, hop_revolutions, per_run
+
+
+def _parse_severity(sev: _Section) -> dict:
+    """``[severity.<kind>]`` over the defaults (each defect kind's own, and misalignment's)."""
+    severity = copy.deepcopy(DEFAULT_SEVERITY)
+    for comp in list(sev.data):
+        if comp not in DEFAULT_SEVERITY:
+            raise ConfigError(f"unknown key severity.{comp} (accepted: {', '.join(DEFAULT_SEVERITY)})")
+        s = _Section(sev.value(comp), f"severity.{comp}")
+        for k in s.data:
+            if k not in DEFAULT_SEVERITY[comp]:
+                raise ConfigError(f"unknown key severity.{comp}.{k} (accepted: {', '.join(DEFAULT_SEVERITY[comp])})")
+            severity[comp][k] = s.value(k)
+        s.done()
+    sev.done()
+    return severity
+
+
+def _interleave(counts: dict, classes, per_run: int, total: int) -> list[tuple[str, int]]:
+    """(label, windows) per run, classes interleaved so that shards mix them, deterministically."""
+    labels = []
+    runs_of = {c: math.ceil(n / per_run) for c, n in counts.items()}
+    if sum(runs_of.values()) > MAX_RUNS:
+        raise ConfigError(f"windows = {total} with window.per_run = {per_run} is {sum(runs_of.values())} runs; "
+                          f"a plan holds at most {MAX_RUNS} (about {MAX_RUNS * PLAN_BYTES_PER_RUN / 1e9:.0f} GB "
+                          "of plan in memory): split the corpus, or raise per_run")
+    left = dict(counts)
+    for r in range(max(runs_of.values(), default=0)):
+        for c in classes:
+            if r < runs_of[c]:
+                labels.append((c, min(per_run, left[c])))
+                left[c] -= min(per_run, left[c])
+    return labels
 
 
 MAX_RUNS = 2_000_000
@@ -378,12 +391,10 @@ def _parse_classes(value: Any) -> dict[str, float]:
     for name, w in value.items():
         if not isinstance(name, str):
             raise ConfigError(f"classes: {name!r} is not a label")
-        parts = name.split("+")
-        bad = [p for p in parts if p not in COMPONENTS]
-        if bad or (len(parts) > 1 and "normal" in parts) or len(set(parts)) != len(parts):
-            raise ConfigError(f"classes: unknown class {name!r} (accepted: normal, or '+'-joined "
-                              f"{', '.join(LABEL_ORDER)}, e.g. inner+outer)")
-        canonical = "+".join(p for p in COMPONENTS if p in parts)
+        try:
+            canonical = canonical_label(name)
+        except ValueError as exc:
+            raise ConfigError(f"classes: {exc}") from None
         if isinstance(w, bool) or not isinstance(w, (int, float)) or w <= 0:
             raise ConfigError(f"classes.{name}: weight must be a number > 0, got {w!r}")
         out[canonical] = float(w)
@@ -475,14 +486,15 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: Wind
     parts = label.split("+")
     defects = []
     for kind in DEFECT_KINDS:
-        if kind in parts:
+        if KINDS[kind].label in parts:
             s = severity[kind]
             key = f"severity.{kind}"
             d = {"kind": kind, "bearing": int(_draw(rng, s["bearing"], f"{key}.bearing"))}
             for k in ("length_mm", "depth_mm", "edge_radius_mm", "roughness_um", "angle_deg"):
                 d[k] = _draw(rng, s[k], f"{key}.{k}")
-            if kind == "ball":
+            if KINDS[kind].on_ball:
                 d["ball"] = int(rng.integers(0, 3))
+            if KINDS[kind].intermittent:
                 d["track_fraction"] = _draw(rng, s["track_fraction"], f"{key}.track_fraction")
             defects.append(d)
     if defects:

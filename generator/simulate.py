@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.signal
 
+from .limits import check_ranges, within
 from .physics.assembly import RotorModel, assemble, craig_bampton
 from .physics.bearing import (
     RingTilt,
@@ -22,12 +23,12 @@ from .physics.bearing import (
     race_roughness_table,
     with_track_gates,
 )
-from .physics.faults import LocalDefect
+from .physics.faults import DEFECT_KINDS, LocalDefect
+from .physics.kinds import KINDS
 from .physics.loads import ShaftMisalignment, Unbalance, build_loads
 from .physics.solver import SimulationDiverged, integrate
 from .rig import BearingGeometry, characteristic_columns
-
-LABEL_ORDER = ("inner", "outer", "ball", "misalignment")
+from .schema import canonical_label
 
 
 @dataclass(frozen=True)
@@ -47,26 +48,21 @@ class Rig:
 
 @dataclass(frozen=True)
 class Operating:
-    """Operating point: speed (rad/s), radial load (N) on one bearing, torque (N m)."""
+    """Operating point: speed (rad/s), radial load (N) on one bearing, torque (N m).
+    Defaults and ranges are said once, here (``limits``); the config parser takes them."""
 
-    speed: float  # rad/s
-    radial_load: float = 0.0  # N
+    speed: float = field(metadata=within(0.0, None, lo_open=True, unit="rad/s"))
+    radial_load: float = field(default=0.0, metadata=within(0.0, 15e3, unit="N"))
     radial_load_bearing: int = 0  # 0-based
     radial_load_angle: float = -math.pi / 2  # rad, direction of the load on the journal
-    torque: float = 0.0  # N m, transmitted (drives the misalignment load)
+    torque: float = field(default=0.0, metadata=within(0.0, unit="N m"))  # transmitted (drives misalignment)
     gravity: bool = True
-    cage_slip: float = 0.0  # RMS fractional fluctuation of the cage speed (0.01 = 1 %)
-    slip_bandwidth: float = 20.0  # Hz, bandwidth of that fluctuation
+    # RMS fractional fluctuation of the cage speed (0.01 = 1 %), and its bandwidth
+    cage_slip: float = field(default=0.0, metadata=within(0.0, 0.1))
+    slip_bandwidth: float = field(default=20.0, metadata=within(0.0, None, lo_open=True, unit="Hz"))
 
     def __post_init__(self) -> None:
-        if not self.speed > 0:
-            raise ValueError(f"operating speed must be > 0, got {self.speed} rad/s")
-        if not 0 <= self.radial_load <= 15e3:
-            raise ValueError(f"radial load must be within 0-15 kN, got {self.radial_load} N")
-        if self.torque < 0:
-            raise ValueError("torque must be >= 0 N m")
-        if not 0 <= self.cage_slip <= 0.1 or self.slip_bandwidth <= 0:
-            raise ValueError(f"cage slip must be within 0-0.1 (10 %) and its bandwidth > 0, got {self.cage_slip}")
+        check_ranges(self, "operating")
 
     @property
     def rpm(self) -> float:
@@ -83,29 +79,28 @@ class Faults:
 
     @property
     def label(self) -> str:
-        """Label vocabulary: normal, inner, outer, ball, misalignment, joined by '+'."""
-        parts = {d.kind for d in self.defects}
+        """The canonical label (``schema.canonical_label``): normal, or its parts joined by '+'."""
+        parts = {KINDS[d.kind].label for d in self.defects}
         if any(t.any for t in self.tilts) or (self.misalignment and self.misalignment.angle > 0):
             parts.add("misalignment")
-        return "+".join(p for p in LABEL_ORDER if p in parts) or "normal"
+        return canonical_label(parts)
 
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Output rate (Hz), record length and transient (s), internal rate, reduction."""
+    """Output rate (Hz), record length and transient (s), internal rate, reduction.
+    Defaults and ranges are said once, here (``limits``); the config parser takes them."""
 
-    fs: float = 25600.0
-    duration: float = 1.0
-    transient: float = 0.1
-    min_internal_rate: float = 153600.0  # Hz; chosen by the convergence study (docs/MODEL.md)
+    fs: float = field(default=25600.0, metadata=within(1e3, 1e6, unit="Hz"))
+    duration: float = field(default=1.0, metadata=within(0.0, None, lo_open=True, unit="s"))
+    transient: float = field(default=0.1, metadata=within(0.0, unit="s"))
+    # Hz; chosen by the convergence study (docs/MODEL.md)
+    min_internal_rate: float = field(default=153600.0, metadata=within(0.0, None, lo_open=True, unit="Hz"))
     modal_cutoff: float | None = None  # Hz; None: 1.5 x output Nyquist; <= 0: full FE model
-    newton_tol: float = 1e-12  # m
+    newton_tol: float = field(default=1e-12, metadata=within(0.0, None, lo_open=True, unit="m"))
 
     def __post_init__(self) -> None:
-        if not 1000 <= self.fs <= 1e6:
-            raise ValueError(f"measurement.fs_hz must be within 1 kHz-1 MHz, got {self.fs}")
-        if not self.duration > 0 or self.transient < 0:
-            raise ValueError("duration must be > 0 s and transient >= 0 s")
+        check_ranges(self, "solver")
         if self.min_internal_rate < self.fs:
             raise ValueError("solver internal rate must be at least the output rate")
 
@@ -280,15 +275,15 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
         "ring_damping_n_s_m": rig.rotor.ring_damping,
         "unbalance_kg_m": rig.unbalance.amount if rig.unbalance else 0.0,
     }
-    for kind in ("outer", "inner", "ball"):
+    for kind in DEFECT_KINDS:
         d = next((d for d in f.defects if d.kind == kind), None)
         cols[f"{kind}_defect_bearing"] = d.bearing + 1 if d else 0
         cols[f"{kind}_defect_length_m"] = d.length if d else 0.0
         cols[f"{kind}_defect_depth_m"] = d.depth if d else 0.0
         cols[f"{kind}_defect_edge_radius_m"] = d.edge_radius if d else 0.0
         cols[f"{kind}_defect_roughness_m"] = d.roughness_rms if d else 0.0
-        if kind == "ball":
-            cols["ball_defect_track_fraction"] = d.track_fraction if d else 0.0
+        if KINDS[kind].intermittent:
+            cols[f"{kind}_defect_track_fraction"] = d.track_fraction if d else 0.0
     tilt = max(f.tilts, key=lambda t: max(abs(t.inner_x), abs(t.inner_y), abs(t.outer_x), abs(t.outer_y)),
                default=RingTilt())
     for k in ("inner_x", "inner_y", "outer_x", "outer_y"):

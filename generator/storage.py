@@ -162,9 +162,11 @@ def window_description(man: dict) -> str:
     return f"{man.get('window_length')} samples per window, hop {man.get('hop')}"
 
 
-def dataset_card(man: dict) -> str:
+def dataset_card(man: dict, data_files: str = SHARD_GLOB) -> str:
     """A dataset card (Markdown) for a corpus, from its manifest alone (so it is as deterministic
-    as the manifest): what it holds, its columns and units, how to load it, where it came from."""
+    as the manifest): what it holds, its columns and units, how to load it, where it came from.
+    ``data_files``: where the shards lie relative to the card (``data/part-*.parquet`` in a
+    folder made by ``export_hub``)."""
     origin = man.get("origin", "?")
     window = window_description(man)
     cfg = man.get("config") or {}
@@ -184,9 +186,13 @@ def dataset_card(man: dict) -> str:
     labels = "\n".join(f"| {k} | {v} |" for k, v in man.get("labels", {}).items())
     cols = "\n".join(f"- `{k}`: {v}" for k, v in COLUMN_NOTES.items())
     fs = man.get("fs_hz")
-    return _card_front_matter(man, origin) + f"""# rotorfault corpus ({origin}): {man.get('windows')} windows
+    folder = "THIS_FOLDER" if "/" not in data_files else "THIS_FOLDER/" + data_files.rsplit("/", 1)[0]
+    hub = ("" if folder == "THIS_FOLDER" else "\n\nThis folder is laid out for the Hugging Face Hub (`rotorfault export-hub`): "
+           f"`datasets.load_dataset(\"parquet\", data_dir=\"THIS_FOLDER\")` reads `{data_files}`, and `{folder}` "
+           "is itself a complete rotorfault corpus.")
+    return _card_front_matter(man, origin, data_files) + f"""# rotorfault corpus ({origin}): {man.get('windows')} windows
 
-{what}
+{what}{hub}
 
 - {man.get('windows')} windows from {man.get('runs')} runs in {len(man.get('shards', []))} Parquet shards (zstd)
 - sampled at {fs} Hz; {window}
@@ -209,9 +215,9 @@ One row per window; besides the channels and every sampled physical parameter (S
 
 ```python
 import rotorfault as rf
-ds = rf.load_corpus("THIS_FOLDER", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
+ds = rf.load_corpus("{folder}", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
 import pyarrow.dataset as pads                             # or without rotorfault:
-table = pads.dataset("THIS_FOLDER", format="parquet").to_table(columns=["run_id", "label"])
+table = pads.dataset("{folder}", format="parquet").to_table(columns=["run_id", "label"])
 ```
 
 Split by `run_id` (or `group` for real data), never by window: windows of one run overlap and share
@@ -230,7 +236,7 @@ CONTRACT_COLUMNS = {"run_id": "string", "window_index": "int32", "label": "strin
               "units": "string"}
 
 
-def _card_front_matter(man: dict, origin: str) -> str:
+def _card_front_matter(man: dict, origin: str, data_files: str = SHARD_GLOB) -> str:
     """The card's YAML header in the Hugging Face dataset-card format (features of the contract
     columns and the channels, one split, licence, size category, the Parquet files)."""
     n = int(man.get("windows") or 0)
@@ -240,7 +246,7 @@ def _card_front_matter(man: dict, origin: str) -> str:
              "task_categories:", "- other",
              "tags:", "- vibration", "- bearing-fault-diagnosis", "- condition-monitoring", f"- {origin}",
              "size_categories:", f"- {size}",
-             "configs:", "- config_name: default", "  data_files:", "  - split: train", "    path: part-*.parquet",
+             "configs:", "- config_name: default", "  data_files:", "  - split: train", f"    path: {data_files}",
              "dataset_info:", "  features:"]
     for name, dtype in CONTRACT_COLUMNS.items():
         lines += [f"  - name: {name}", f"    dtype: {dtype}"]

@@ -117,7 +117,7 @@ def test_existing_corpus_of_another_config_is_never_overwritten(reference, tmp_p
     (lambda c: c["operating"].update(rpm=[1800, 1700]), "range min 1800.0 > max 1700.0"),
     (lambda c: (c["window"].update(length=4096), c["operating"].update(duration_s=0.2)),
      "longer than the run"),
-    (lambda c: c.update(classes=["normal", "cage"]), "unknown class 'cage'"),
+    (lambda c: c.update(classes=["normal", "cage"]), "classes: unknown label 'cage'"),
     (lambda c: c.update(rig="no_such_rig"), "neither a preset"),
     (lambda c: c["measurement"].update(channels=["b3_housing_y"]), "measurement.channels"),
     (lambda c: c["randomise"].update(housing_mass_kg=[-1, 2]), "housing"),
@@ -230,3 +230,40 @@ def test_resume_records_a_shard_that_was_renamed_into_place_just_before_the_kill
     (cut / ".rotorfault-plan.json").write_text(json.dumps(plan))
     generate(plan_corpus(load_toml(TINY)), cut, workers=1, resume=True, progress=False)
     assert _files(cut) == _files(reference)
+
+
+def test_export_hub_lays_out_a_card_and_a_complete_corpus_under_data(reference, tmp_path):
+    """Issue 14: the Hub wants README.md beside the data, folder-level Parquet readers must not
+    meet it; the export gives both, and refuses a corrupt shard or a folder in use."""
+    import pandas as pd
+    import yaml
+    from rotorfault.datasets.corpus import CorpusDataset
+
+    dest = tmp_path / "hub"
+    r = _cli("export-hub", str(reference), str(dest))
+    assert r.returncode == 0, r.stderr
+    meta = yaml.safe_load((dest / "README.md").read_text().split("---\n")[1])
+    assert meta["configs"][0]["data_files"][0]["path"] == "data/part-*.parquet"
+    assert sorted(p.name for p in dest.iterdir()) == ["README.md", "data"]
+    assert len(pd.read_parquet(dest / "data")) == 24
+    assert len(CorpusDataset(dest / "data", verify=True)) == 24
+    shards = sorted(p.name for p in reference.glob("part-*.parquet"))
+    assert shards and all((dest / "data" / n).read_bytes() == (reference / n).read_bytes() for n in shards)
+
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    (busy / "notes.txt").write_text("mine")
+    r = _cli("export-hub", str(reference), str(busy))
+    assert r.returncode != 0 and "not an empty folder" in r.stderr
+    assert [p.name for p in busy.iterdir()] == ["notes.txt"]
+
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for p in reference.iterdir():
+        (bad / p.name).write_bytes(p.read_bytes())
+    raw = bytearray((bad / shards[0]).read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    (bad / shards[0]).write_bytes(bytes(raw))
+    r = _cli("export-hub", str(bad), str(tmp_path / "out"))
+    assert r.returncode != 0 and shards[0] in r.stderr and "checksum" in r.stderr
+    assert not (tmp_path / "out").exists()

@@ -136,7 +136,33 @@ def test_ball_spot_out_of_the_track_leaves_a_healthy_bearing():
 
 
 def test_track_fraction_is_a_ball_defect_property():
-    with pytest.raises(ValueError, match="ball defects only"):
+    with pytest.raises(ValueError, match="intermittent kinds only \\(ball\\); outer defects are always in the track"):
         LocalDefect("outer", 0, length=1e-3, depth=1e-4, track_fraction=0.5)
     with pytest.raises(ValueError, match="track_fraction"):
         LocalDefect("ball", 0, length=1e-3, depth=1e-4, track_fraction=0.0)
+
+
+def test_a_fault_kind_is_one_registry_entry_and_the_kernel_does_not_change(monkeypatch):
+    """Issue 12: a new kind of defect is a module of physics/kinds (a FaultKind: label, contact
+    geometry, packing); neither the kernel nor the packing loop names a kind. A kind that packs
+    like an outer-race dent under another name gives exactly the outer-race record."""
+    import dataclasses
+
+    from rotorfault.generator.config import parse_simulation, resolve_config
+    from rotorfault.generator.physics import kinds
+    from rotorfault.generator.schema import LABEL_PARTS
+    from rotorfault.generator.simulate import simulate
+
+    assert list(kinds.KINDS) == ["outer", "inner", "ball"]  # by contact geometry: packing order is stable
+    assert all(k.label in LABEL_PARTS for k in kinds.KINDS.values())
+    spec, seed = parse_simulation(resolve_config(
+        "configs/examples/outer.toml", ["measurement.duration_s=0.02", "measurement.transient_s=0.01"]))
+    twin = dataclasses.replace(kinds.KINDS["outer"], name="outer_twin")
+    monkeypatch.setitem(kinds.KINDS, "outer_twin", twin)
+    d = dataclasses.replace(spec.faults.defects[0], kind="outer_twin")
+    spec2 = dataclasses.replace(spec, faults=dataclasses.replace(spec.faults, defects=(d,)))
+    assert spec2.faults.label == "outer"
+    a, b = simulate(spec, seed), simulate(spec2, seed)
+    assert np.array_equal(a.channels["b1_housing_y"], b.channels["b1_housing_y"])
+    with pytest.raises(ValueError, match="defect kind must be one of outer, inner, ball, outer_twin"):
+        dataclasses.replace(d, kind="cage")

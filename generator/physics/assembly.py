@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from ..limits import check_ranges, within
 from .shaft import Disk, ShaftElement
 
 GRAVITY = 9.80665  # m/s^2, acting along -y
@@ -21,13 +22,12 @@ GRAVITY = 9.80665  # m/s^2, acting along -y
 class Housing:
     """Outer ring + pedestal lumped mass on a spring-damper to ground (kg, N/m, N s/m)."""
 
-    mass: float
-    stiffness: float
-    damping: float
+    mass: float = field(metadata=within(0.0, None, lo_open=True, unit="kg"))
+    stiffness: float = field(metadata=within(0.0, None, lo_open=True, unit="N/m"))
+    damping: float = field(metadata=within(0.0, unit="N s/m"))
 
     def __post_init__(self) -> None:
-        if self.mass <= 0 or self.stiffness <= 0 or self.damping < 0:
-            raise ValueError(f"housing needs mass > 0, stiffness > 0, damping >= 0, got {self}")
+        check_ranges(self, "housing")
 
     @property
     def natural_frequency_hz(self) -> float:
@@ -42,9 +42,10 @@ class RotorModel:
     disks: tuple[Disk, ...]
     bearing_nodes: tuple[int, ...]
     housings: tuple[Housing, ...]
-    ring_damping: float = 200.0  # N s/m between shaft journal and housing
-    rayleigh_alpha: float = 2.0  # 1/s, on the shaft and disks
-    rayleigh_beta: float = 5e-7  # s
+    # between shaft journal and housing
+    ring_damping: float = field(default=200.0, metadata=within(0.0, unit="N s/m"))
+    rayleigh_alpha: float = field(default=2.0, metadata=within(0.0, unit="1/s"))  # on the shaft and disks
+    rayleigh_beta: float = field(default=5e-7, metadata=within(0.0, unit="s"))
 
     def __post_init__(self) -> None:
         n_nodes = len(self.elements) + 1
@@ -58,8 +59,7 @@ class RotorModel:
         for d in self.disks:
             if not 0 <= d.node < n_nodes:
                 raise ValueError(f"disk node {d.node} outside the shaft's nodes 0..{n_nodes - 1}")
-        if self.ring_damping < 0 or self.rayleigh_alpha < 0 or self.rayleigh_beta < 0:
-            raise ValueError("damping coefficients must be non-negative")
+        check_ranges(self, "rig")
 
     @property
     def n_nodes(self) -> int:

@@ -20,7 +20,6 @@ from numba import njit
 
 from ..rig import BearingGeometry
 from .faults import (
-    KIND_CODE,
     flat_defect_drop,
     profile_at,
     ring_defect_drop,
@@ -28,6 +27,7 @@ from .faults import (
     wrap_angle,
 )
 from .jit import NO_REFCOUNT
+from .kinds import BALL_SPOT, KINDS, RACE_OUTER_EDGE
 
 TILT_TABLE_SIZE = 4096  # samples of c'(theta), cos(alpha(theta)) over one turn
 
@@ -129,24 +129,12 @@ def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
         g = geoms[d.bearing]
         rb = g.ball_radius
         prof = roughness_profile(d, rng) if d.roughness_rms > 0 else np.zeros(0)
-        if d.kind == "outer":
-            ring, rate = g.outer_raceway_radius, 0.0
-            half = math.asin(min(d.length / (2 * ring), 1.0))  # eq. 26
-        elif d.kind == "inner":
-            ring, rate = g.inner_raceway_radius, omega  # rotates with the shaft, eq. 31
-            half = math.asin(min(d.length / (2 * ring), 1.0))  # eq. 36
-        else:
-            ring = rb
-            rate = g.characteristic_orders()["bsf"] * omega  # ball spin, rad/s
-            half = 0.5 * d.length  # arc half-length on the ball (m)
-            if d.length >= 2 * rb:
-                raise ValueError(f"ball defect length {d.length} m exceeds the ball diameter")
-            if d.ball_index >= g.n_balls:
-                raise ValueError(f"ball defect on ball {d.ball_index}, bearing has {g.n_balls}")
+        kind = KINDS[d.kind]
+        packed = kind.pack(d, g, omega)  # the kind's own module (physics/kinds)
         req_out = 1.0 / (1.0 / rb - 1.0 / g.outer_raceway_radius)
         req_in = 1.0 / (1.0 / rb + 1.0 / g.inner_raceway_radius)
-        rows.append([KIND_CODE[d.kind], d.bearing, d.angle, half, ring, d.edge_radius, d.depth,
-                     rate, d.ball_index, req_out, req_in, start, len(prof), rb, 0, 0, 0.0])
+        rows.append([kind.geometry, d.bearing, d.angle, packed.half, packed.ring_radius, d.edge_radius, d.depth,
+                     packed.rate, d.ball_index, req_out, req_in, start, len(prof), rb, 0, 0, 0.0])
         rough.append(prof)
         start += len(prof)
     defect = np.array(rows, dtype=float).reshape(len(rows), N_DEFECT_COLUMNS)
@@ -236,7 +224,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
         kind = int(defect[k, D_KIND])
         cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
         rs, rc = int(defect[k, D_RSTART]), int(defect[k, D_RCOUNT])
-        if kind == 2:  # ball defect: spot on one ball, spinning at the BSF relative to the cage
+        if kind == BALL_SPOT:  # ball defect: spot on one ball, spinning at the BSF relative to the cage
             j = int(defect[k, D_BALL])
             spot = defect[k, D_ANGLE] + defect[k, D_RATE] * t
             rball = defect[k, D_RBALL]
@@ -259,14 +247,14 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
             j = j + n if j < 0 else (j - n if j >= n else j)
             psi = wrap_angle(psi0 + pitch * j)
             gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
-                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == 0, rough, rs, rc)
+                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == RACE_OUTER_EDGE, rough, rs, rc)
             continue
         for j in range(n):
             psi = psi0 + pitch * j
             if psi >= math.pi:
                 psi -= two_pi
             gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
-                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == 0, rough, rs, rc)
+                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == RACE_OUTER_EDGE, rough, rs, rc)
 
 
 @njit(cache=True, **NO_REFCOUNT)
@@ -339,7 +327,7 @@ def with_track_gates(arrays: BearingArrays, defects, duration: float, rng: np.ra
     start = len(arrays.rough)
     n = int(np.ceil(duration / dt)) + 2
     for k, d in enumerate(defects):
-        if d.kind != "ball" or d.track_fraction >= 1.0:
+        if not KINDS[d.kind].intermittent or d.track_fraction >= 1.0:
             continue
         gate = track_gate(n, dt, d.track_fraction, 0.1 * rows[k, D_RATE] / (2 * math.pi), rng)
         rows[k, D_GSTART], rows[k, D_GCOUNT], rows[k, D_GDT] = start, n, dt

@@ -12,16 +12,17 @@ with the sign error of the outer-race ``l_phi`` corrected to ``B - A``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.signal
 from numba import njit
 
+from ..limits import check_ranges, within
 from .jit import NO_REFCOUNT
+from .kinds import KINDS
 
-DEFECT_KINDS = ("outer", "inner", "ball")
-KIND_CODE = {k: i for i, k in enumerate(DEFECT_KINDS)}
+DEFECT_KINDS = tuple(KINDS)  # the registry's (physics/kinds: one module per kind)
 
 
 @dataclass(frozen=True)
@@ -37,28 +38,25 @@ class LocalDefect:
 
     kind: str
     bearing: int  # 0-based bearing index
-    length: float  # m, along the rolling direction
-    depth: float  # m
-    edge_radius: float = 0.0  # m
+    length: float = field(metadata=within(0.0, None, lo_open=True, unit="m"))  # along the rolling direction
+    depth: float = field(metadata=within(0.0, None, lo_open=True, unit="m"))
+    edge_radius: float = field(default=0.0, metadata=within(0.0, unit="m"))
     angle: float = -math.pi / 2  # rad; default: bottom of the load zone (outer race)
-    roughness_rms: float = 0.0  # m
-    roughness_correlation: float = 0.0  # m; 0 picks length / 20
-    ball_index: int = 0  # which ball carries a ball defect
-    track_fraction: float = 1.0  # ball defect: share of the time the spot is in the contact track
+    roughness_rms: float = field(default=0.0, metadata=within(0.0, unit="m"))
+    # m; 0 picks length / 20
+    roughness_correlation: float = field(default=0.0, metadata=within(0.0, unit="m"))
+    ball_index: int = field(default=0, metadata=within(0))  # which ball carries a ball defect
+    # ball defect: share of the time the spot is in the contact track
+    track_fraction: float = field(default=1.0, metadata=within(0.0, 1.0, lo_open=True))
 
     def __post_init__(self) -> None:
-        if self.kind not in DEFECT_KINDS:
-            raise ValueError(f"defect kind must be one of {DEFECT_KINDS}, got {self.kind!r}")
-        if not self.length > 0:
-            raise ValueError(f"defect length must be > 0 m, got {self.length}")
-        if not self.depth > 0:
-            raise ValueError(f"defect depth must be > 0 m, got {self.depth}")
-        if self.edge_radius < 0 or self.roughness_rms < 0 or self.roughness_correlation < 0:
-            raise ValueError("defect edge radius and roughness must be >= 0")
-        if not 0.0 < self.track_fraction <= 1.0:
-            raise ValueError(f"defect track_fraction must be in (0, 1], got {self.track_fraction}")
-        if self.kind != "ball" and self.track_fraction != 1.0:
-            raise ValueError("track_fraction applies to ball defects only (a race defect is always in the track)")
+        if self.kind not in KINDS:
+            raise ValueError(f"defect kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        check_ranges(self, "defect")
+        if not KINDS[self.kind].intermittent and self.track_fraction != 1.0:
+            raise ValueError(f"track_fraction applies to intermittent kinds only "
+                             f"({', '.join(k for k, v in KINDS.items() if v.intermittent)}); "
+                             f"{self.kind} defects are always in the track")
 
 
 def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: int = 256) -> np.ndarray:

@@ -10,9 +10,11 @@ assembly only maps element DOFs to global indices.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from ..limits import check_ranges, within
 
 # 4-point Gauss-Legendre rule on [0, 1]: exact for the degree-6 products of Hermite
 # cubics that appear in the consistent matrices.
@@ -25,13 +27,12 @@ _GW = 0.5 * _GW
 class Material:
     """Isotropic shaft material (SI)."""
 
-    youngs_modulus: float = 208e9  # Pa
-    poisson_ratio: float = 0.3
-    density: float = 7850.0  # kg/m^3
+    youngs_modulus: float = field(default=208e9, metadata=within(0.0, None, lo_open=True, unit="Pa"))
+    poisson_ratio: float = field(default=0.3, metadata=within(0.0, 0.5, hi_open=True))
+    density: float = field(default=7850.0, metadata=within(0.0, None, lo_open=True, unit="kg/m^3"))
 
     def __post_init__(self) -> None:
-        if self.youngs_modulus <= 0 or self.density <= 0 or not 0 <= self.poisson_ratio < 0.5:
-            raise ValueError(f"invalid shaft material {self}")
+        check_ranges(self, "shaft")
 
     @property
     def shear_modulus(self) -> float:

@@ -1,0 +1,83 @@
+"""Defaults and valid ranges of the parameter dataclasses, said once.
+
+A parameter's range lives in its field's metadata (``field(default=..., metadata=within(...))``);
+the dataclass checks it in ``__post_init__`` (``check_ranges``), and the config parser takes
+the default and the range from the same field (``config_spec``), in the user's units, so
+that a config error names the key and a limit is never written twice.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Range:
+    """An interval in SI units; ``None`` is unbounded, ``*_open`` excludes the end."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, v: float) -> bool:
+        if not math.isfinite(v):
+            return False
+        if self.lo is not None and (v <= self.lo if self.lo_open else v < self.lo):
+            return False
+        return not (self.hi is not None and (v >= self.hi if self.hi_open else v > self.hi))
+
+    def text(self, scale: float = 1.0, unit: str = "") -> str:
+        """The range in units of ``scale`` SI (1e-3 for mm), e.g. ``0-15000 N``, ``> 0 mm``."""
+        u = f" {unit}" if unit else ""
+        lo = None if self.lo is None else _g(self.lo / scale)
+        hi = None if self.hi is None else _g(self.hi / scale)
+        if lo is not None and hi is not None:
+            if not self.lo_open and not self.hi_open:
+                return f"{lo}-{hi}{u}"
+            return f"{'(' if self.lo_open else '['}{lo}, {hi}{')' if self.hi_open else ']'}{u}"
+        if lo is not None:
+            return f"{'>' if self.lo_open else '>='} {lo}{u}"
+        if hi is not None:
+            return f"{'<' if self.hi_open else '<='} {hi}{u}"
+        return "any number"
+
+
+def _g(x: float) -> str:
+    return f"{round(x, 12):.10g}".replace("e+0", "e").replace("e+", "e")
+
+
+def within(lo=None, hi=None, lo_open=False, hi_open=False, unit: str = "") -> dict:
+    """Field metadata for a range (SI); ``unit`` is the SI unit, for messages."""
+    return {"range": Range(lo, hi, lo_open, hi_open), "unit": unit}
+
+
+def check_ranges(obj, prefix: str) -> None:
+    """``ValueError`` naming the first field of dataclass ``obj`` outside its range."""
+    for f in dataclasses.fields(obj):
+        r = f.metadata.get("range")
+        v = getattr(obj, f.name)
+        if r is not None and v is not None and not r.contains(v):
+            raise ValueError(f"{prefix}.{f.name} must be {r.text(1.0, f.metadata['unit'])}, got {v!r}")
+
+
+def field_default(cls, name: str):
+    """The default of field ``name`` of dataclass ``cls``."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    if f.default is dataclasses.MISSING:
+        raise KeyError(f"{cls.__name__}.{name} has no default")
+    return f.default
+
+
+def config_spec(cls, name: str, scale: float = 1.0, unit: str = "", required: bool = False) -> dict:
+    """Keyword arguments for a config getter (``default``, ``check``, ``accepted``) for a
+    key that sets field ``name`` of ``cls`` in units of ``scale`` SI (``unit`` names them):
+    the default and the range are the field's own."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    r = f.metadata.get("range", Range())
+    out = {"check": lambda v: r.contains(v * scale), "accepted": r.text(scale, unit or f.metadata.get("unit", ""))}
+    if not required and f.default is not dataclasses.MISSING:
+        out["default"] = f.default if f.default is None or scale == 1.0 else f.default / scale
+    return out

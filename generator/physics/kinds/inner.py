@@ -1,0 +1,15 @@
+"""Inner-race defect: a dent in the inner raceway, turning with the shaft (paper eqs. 28-36)."""
+
+import math
+
+from . import RACE_INNER_EDGE, FaultKind, Packed
+
+
+def pack(defect, bearing, omega: float) -> Packed:
+    ring = bearing.inner_raceway_radius
+    return Packed(ring, omega, math.asin(min(defect.length / (2 * ring), 1.0)))  # eqs. 31, 36
+
+
+KIND = FaultKind("inner", "inner", RACE_INNER_EDGE, pack,
+                 severity={"length_mm": [0.2, 2.5], "depth_mm": [0.05, 0.5], "edge_radius_mm": [0.0, 0.1],
+                           "roughness_um": [0.0, 2.0], "angle_deg": [0.0, 360.0], "bearing": 1})
