@@ -36,26 +36,22 @@ VARIANTS = {"samples": {"length": 16384, "hop": 8192, "per_run": 8},
 
 
 def _corpus(out: Path, window: dict, rpm: str, windows: int, seed: int, keep: bool) -> float:
-    from rotorfault.generator.config import load_toml
-    from rotorfault.generator.corpus import generate
-    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
+    import rotorfault as rf
 
     if keep and manifest_path(out).exists():
         return 0.0
     if out.exists():
         shutil.rmtree(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    cfg = apply_cli_overrides(load_toml(REPO / "configs" / "rig_25k6.toml"), rpm=rpm, classes=CLASSES,
-                              windows=windows, seed=seed)
-    cfg["window"] = dict(window)
+    cfg, _ = rf.load_config("rig_25k6")
+    cfg["window"] = dict(window)  # the variant's window form replaces the config's
     t0 = time.perf_counter()
-    generate(plan_corpus(cfg, REPO / "configs"), out, progress=False)
+    rf.generate(cfg, out, rpm=rpm, classes=CLASSES, windows=windows, seed=seed)
     return time.perf_counter() - t0
 
 
 def main(argv=None) -> None:
-    from rotorfault.models.evaluate import evaluate
-    from rotorfault.models.train import train
+    from rotorfault import evaluate, train
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--windows", type=int, default=3000)

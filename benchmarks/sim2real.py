@@ -45,12 +45,9 @@ TARGETS = {
 
 
 def main() -> None:
-    from rotorfault.datasets.importers import import_rig
+    import rotorfault as rf
     from rotorfault.datasets.recipes import make_manifest
     from rotorfault.datasets.rigdata import rigdata_root
-    from rotorfault.generator.config import load_toml
-    from rotorfault.generator.corpus import generate
-    from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--targets", default=",".join(TARGETS))
@@ -81,28 +78,24 @@ def main() -> None:
         if not (args.keep and manifest_path(real).exists()):
             d.mkdir(parents=True, exist_ok=True)
             (d / "rig.toml").write_text(make_manifest(recipe, root / folder, **rkw))
-            import_rig(d / "rig.toml", real, overwrite=True, **ikw)
+            rf.import_rig(d / "rig.toml", real, overwrite=True, **ikw)
         corpus = d / "corpus"
         if not (args.keep and manifest_path(corpus).exists()):
             if corpus.exists():
                 shutil.rmtree(corpus)
-            cfg = apply_cli_overrides(load_toml(REPO / "configs" / config), windows=args.windows, **over)
-            generate(plan_corpus(cfg, REPO / "configs"), corpus, progress=False)
+            rf.generate(REPO / "configs" / config, corpus, windows=args.windows, **over)
         gen_s = time.perf_counter() - t0
         for inp in args.inputs.split(","):
             for seed in seeds:
                 rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s))
                 print(json.dumps(rows[-1]))
         if args.calibrate and "normal" in json.loads(manifest_path(real).read_text())["labels"]:
-            from rotorfault.datasets.calibration import apply, estimate
-
             held, evaluated = _split_for_calibration(real, d)
             cal_corpus = d / "corpus_calibrated"
             if not (args.keep and manifest_path(cal_corpus).exists()):
                 if cal_corpus.exists():
                     shutil.rmtree(cal_corpus)
-                cfg = apply_cli_overrides(load_toml(REPO / "configs" / config), windows=args.windows, **over)
-                generate(plan_corpus(apply(cfg, estimate(held)), REPO / "configs"), cal_corpus, progress=False)
+                rf.generate(REPO / "configs" / config, cal_corpus, calibrate=held, windows=args.windows, **over)
             for inp in args.inputs.split(","):
                 for seed in seeds:
                     for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):
@@ -177,13 +170,12 @@ def _calibration_markdown(rows) -> str:
 
 def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s, run_tag=None) -> dict:
     """Train one model (synthetic only), then score it on the real corpus."""
-    from rotorfault.models.evaluate import evaluate
-    from rotorfault.models.train import train
+    import rotorfault as rf
 
     t1 = time.perf_counter()
     tag = run_tag or (inp if seed == 0 else f"{inp}_seed{seed}")
-    cfg = train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None)
-    r = evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
+    cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None)
+    r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, "reading" if run_tag is None else "reading_evaluated")
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
             **_window_tables(r, reading, real), "train_s": cfg.get("train_s"),
@@ -198,12 +190,12 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
 def _reading(real: Path, labels: str, d: Path, name: str = "reading") -> dict:
     """The envelope reading (label-blind, ``rotorfault signatures``) of every real recording,
     computed once per target and kept beside the corpus."""
-    from rotorfault.models.signatures import audit
+    import rotorfault as rf
 
     cache = d / f"{name}.json"
     if cache.exists() and cache.stat().st_mtime >= manifest_path(real).stat().st_mtime:
         return json.loads(cache.read_text())
-    rep = audit(real, labels=labels)
+    rep = rf.signatures(real, labels=labels)
     cache.write_text(json.dumps(rep, indent=2) + "\n")
     return rep
 

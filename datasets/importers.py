@@ -198,14 +198,14 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     recs, raw = read_rig_manifest(manifest)
     hop = hop or window
     if window < 16 or hop < 1:
-        raise ValueError(f"--window must be >= 16 and --hop >= 1, got {window}, {hop}")
+        raise ValueError(f"window (--window) must be >= 16 samples and hop (--hop) >= 1, got {window}, {hop}")
     if window_revolutions is not None:
         hop_revolutions = hop_revolutions or window_revolutions
         if not (1 <= window_revolutions <= 10000 and 0 < hop_revolutions < float("inf")):
-            raise ValueError(f"--window-revolutions must be in 1 - 10000 and --hop-revolutions > 0, got "
+            raise ValueError(f"window_revolutions (--window-revolutions) must be in 1 - 10000 and hop_revolutions > 0, got "
                              f"{window_revolutions}, {hop_revolutions}")
     elif hop_revolutions is not None:
-        raise ValueError("--hop-revolutions needs --window-revolutions")
+        raise ValueError("hop_revolutions (--hop-revolutions) needs window_revolutions (--window-revolutions)")
     if fs is not None and not 0 < fs < float("inf"):
         raise ValueError(f"fs must be a finite rate > 0 Hz, got {fs}")
     groups = _groups(recs)

@@ -223,8 +223,8 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
             if bar is not None:
                 bar.close()
         except WorkerDied as exc:
-            raise CorpusError(f"{exc}. The complete shards are kept: run the same command with --resume "
-                              "to continue") from None
+            raise CorpusError(f"{exc}. The complete shards are kept: generate again with resume=True "
+                              "(--resume) to continue") from None
         except KeyboardInterrupt:
             raise GenerationInterrupted(f"interrupted{f' at {current.run_id}' if current else ''}: the "
                                         f"{len(hashes)} complete shards are kept; run the same command "
@@ -346,7 +346,7 @@ def _run_dask(todo, workers, scheduler, tag, say):
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise CorpusError("--backend dask needs Dask: pip install 'rotorfault[dask]'") from None
+        raise CorpusError("backend='dask' (--backend dask) needs Dask: pip install 'rotorfault[dask]'") from None
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -384,13 +384,13 @@ def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: boo
     if entries:
         owned = corpus_files(entries, store.read_bytes)
         if owned is None or any(n not in owned for n in entries):
-            raise CorpusError(f"--out {store} holds files that are not part of a rotorfault corpus; "
+            raise CorpusError(f"output {store} holds files that are not part of a rotorfault corpus; "
                               "nothing there is touched: choose a new or empty directory")
         same = _plan_hash(store) == plan.config_hash
         if resume:
             if not same:
-                raise CorpusError(f"--resume: {store} holds a corpus of another config (or none); "
-                                  "use the same config and seed, or --overwrite")
+                raise CorpusError(f"resume: {store} holds a corpus of another config (or none); "
+                                  "use the same config and seed, or overwrite=True (--overwrite)")
             recorded = _recorded_hashes(store)
             for n in entries:
                 if ".tmp-" in n:
@@ -401,10 +401,10 @@ def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: boo
                     store.remove(n)
         else:
             complete = MANIFEST in entries or LEGACY_MANIFEST in entries
-            what = "an unfinished corpus of this config: add --resume" if same and not complete \
-                else "a corpus of this config: add --overwrite to redo it" if same \
-                else "another config's corpus: use --overwrite or a new directory"
-            raise CorpusError(f"--out {store} is not empty ({what})")
+            what = "an unfinished corpus of this config: resume=True (--resume) continues it" if same and not complete \
+                else "a corpus of this config: overwrite=True (--overwrite) redoes it" if same \
+                else "another config's corpus: overwrite=True (--overwrite) or a new directory"
+            raise CorpusError(f"output {store} is not empty ({what})")
     store.makedirs()
     if not store.exists(PLAN_FILE) or not resume:
         _write_plan(store, plan, recorded)

@@ -96,7 +96,7 @@ def replaced_folder(path: str | Path, owned: Callable[[Path, list[str]], set[str
     with output_lock(path):
         old = claimed_files(path, owned, what)
         if old and not overwrite:
-            raise OutputError(f"{path} holds a {what} already (use --overwrite to replace it)")
+            raise OutputError(f"{path} holds a {what} already (overwrite=True, or --overwrite, replaces it)")
         with staged_folder(path, old) as tmp:
             yield tmp
 

@@ -135,7 +135,6 @@ def fit_logistic(X: np.ndarray, y: np.ndarray, n_classes: int, l2: float = 1e-2,
     mu, sd = X.mean(0), X.std(0) + 1e-9
     Xt = torch.tensor((X - mu) / sd, dtype=torch.float64)
     yt = torch.tensor(y)
-    torch.manual_seed(seed)
     W = torch.zeros(X.shape[1], n_classes, dtype=torch.float64, requires_grad=True)
     b = torch.zeros(n_classes, dtype=torch.float64, requires_grad=True)
     counts = np.bincount(y, minlength=n_classes).astype(float)

@@ -91,7 +91,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     complete); training stops with an error on a non-finite loss, saving nothing.
     """
     if input_kind not in INPUTS:
-        raise ValueError(f"--input must be one of {', '.join(INPUTS)}, got {input_kind!r}")
+        raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
     if epochs < 1:
         raise ValueError("epochs must be >= 1")
     if not 0 <= speed_jitter < 0.5:

@@ -18,7 +18,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from .assembly import LinearSystem
-from .solver import N_HARMONICS, Loads
+
+N_HARMONICS = 4  # shaft-speed harmonics the external loads carry (1x-4x: unbalance, misalignment)
+
+
+@dataclass(frozen=True)
+class Loads:
+    """F(t) = constant + sum_k cos(k w t) cosine[k-1] + sin(k w t) sine[k-1], full DOFs (N)."""
+
+    constant: np.ndarray
+    cosine: np.ndarray  # (N_HARMONICS, n)
+    sine: np.ndarray
+
+    def at(self, t: float, omega: float) -> np.ndarray:
+        k = np.arange(1, N_HARMONICS + 1)
+        return self.constant + np.cos(k * omega * t) @ self.cosine + np.sin(k * omega * t) @ self.sine
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from numba import njit
 
 from .assembly import LinearSystem
 from .bearing import BearingArrays, allocate_ball_states, ball_states_at, contact_forces
-from .solver import Loads
+from .loads import Loads
 
 
 def solve_reference(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega: float,

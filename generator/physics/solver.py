@@ -26,26 +26,13 @@ from .bearing import (
     contact_forces,
 )
 from .jit import NO_REFCOUNT
+from .loads import N_HARMONICS, Loads
 
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
-N_HARMONICS = 4
 
 
 class SimulationDiverged(RuntimeError):
     """The integration produced a non-finite or runaway state, or Newton failed."""
-
-
-@dataclass(frozen=True)
-class Loads:
-    """F(t) = constant + sum_k cos(k w t) cosine[k-1] + sin(k w t) sine[k-1], full DOFs (N)."""
-
-    constant: np.ndarray
-    cosine: np.ndarray  # (N_HARMONICS, n)
-    sine: np.ndarray
-
-    def at(self, t: float, omega: float) -> np.ndarray:
-        k = np.arange(1, N_HARMONICS + 1)
-        return self.constant + np.cos(k * omega * t) @ self.cosine + np.sin(k * omega * t) @ self.sine
 
 
 @dataclass(frozen=True)
