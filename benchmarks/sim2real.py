@@ -41,6 +41,14 @@ TARGETS = {
     "mfpt": ("mfpt_48k8.toml", {}, "mfpt", {}, {"window": 16384}, "location", "MFPT"),
     "general": ("rig_25k6.toml", {"rig": "femto", "window_length": 2560, "rpm": "1400:1900"},
                 "femto", {}, {"window": 2560}, "binary", "FEMTO"),
+    # what a user gets (issue 13): the general config as shipped (windows of 16 revolutions), told
+    # only the rig's bearing, speed range and classes; evaluate re-cuts the real windows to match
+    "user_cwru12k": ("rig_25k6.toml", {"rig": "cwru_6205", "rpm": "1700:1800", "classes": "normal,inner,outer,ball"},
+                     "cwru", {}, {}, "location", "CWRU"),
+    "user_femto": ("rig_25k6.toml", {"rig": "femto", "rpm": "1400:1900", "classes": "normal,inner,outer,ball"},
+                   "femto", {}, {"window": 2560}, "binary", "FEMTO"),
+    "user_mfpt": ("rig_25k6.toml", {"rig": "mfpt", "rpm": "1450:1550", "classes": "inner,outer"},
+                  "mfpt", {}, {"window": 16384}, "location", "MFPT"),
 }
 
 

@@ -195,12 +195,13 @@ def signatures(data: str | Path, labels: str = "location", threshold: float = 3.
     return audit(data, labels=labels, threshold=threshold, channel=channel)
 
 
-def export_hub(corpus: str | Path, dest: str | Path, copy: bool = False) -> Path:
+def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -> Path:
     """A checked corpus laid out for the Hugging Face Hub in the new folder ``dest``: the dataset
-    card as ``README.md``, the shards and manifest under ``data/`` (``rotorfault.generator.export``)."""
+    card as ``README.md``, the shards under ``data/`` (``rotorfault.generator.export``); ``dest``
+    is still a rotorfault corpus."""
     from rotorfault.generator.export import export_hub as _export_hub
 
-    return _export_hub(corpus, dest, copy)
+    return _export_hub(corpus, dest, copy_files)
 
 
 __all__ = ["bundled_configs", "calibrate", "config_path", "evaluate", "export_hub", "generate", "import_rig",

@@ -125,8 +125,8 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("--no-verify", action="store_true", help="skip checking the shards' sha256")
     i.set_defaults(func=_info)
 
-    eh = sub.add_parser("export-hub", help="lay a corpus out for the Hugging Face Hub: README.md (the dataset "
-                                           "card) and data/ (shards and manifest), in a new folder")
+    eh = sub.add_parser("export-hub", help="lay a corpus out for the Hugging Face Hub in a new folder: README.md "
+                                           "(the dataset card), the manifest, and the shards under data/")
     eh.add_argument("corpus")
     eh.add_argument("dest", help="a new (or empty) folder")
     eh.add_argument("--copy", action="store_true", help="copy the shards (default: hard links where possible)")
@@ -466,9 +466,9 @@ def _info(args) -> int:
 def _export_hub(args) -> int:
     import rotorfault as rf
 
-    dest = rf.export_hub(args.corpus, args.dest, copy=args.copy)
-    print(f"{dest}: README.md (dataset card) and data/ (shards, manifest); "
-          f"datasets.load_dataset(\"parquet\", data_dir=\"{dest}\") reads it")
+    dest = rf.export_hub(args.corpus, args.dest, copy_files=args.copy)
+    print(f"{dest}: README.md (dataset card), _manifest.json and data/ (the shards); "
+          f"datasets.load_dataset(\"{dest}\") reads it, and so does rotorfault")
     return 0
 
 

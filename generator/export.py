@@ -1,28 +1,33 @@
-"""A corpus laid out for the Hugging Face Hub: ``README.md`` (the dataset card) at the top,
-the shards and the manifest under ``data/``.
+"""A corpus laid out for the Hugging Face Hub: ``README.md`` (the dataset card) and
+``_manifest.json`` at the top, the shards under ``data/``.
 
 A corpus folder keeps its card as ``_README.md``, because folder-level Parquet readers
 (pyarrow, pandas) skip names starting with ``_`` but would try to read a ``README.md``;
-the Hub wants ``README.md`` beside the data. The export gives both: ``DEST`` is a Hub
-dataset repository, ``DEST/data`` a complete rotorfault corpus.
+the Hub wants ``README.md`` beside the data, its YAML header naming the data files. The
+export gives that layout. Its manifest lists the shards as ``data/part-*.parquet``, so the
+exported folder is still a complete rotorfault corpus (``rf.load_corpus(DEST)``), and
+``DEST/data`` holds nothing but Parquet (``pandas.read_parquet(DEST / "data")``).
 """
 
 from __future__ import annotations
 
+import copy
 import os
 import shutil
 from pathlib import Path
 
+import pyarrow.parquet as pq
+
 from .output import OutputError, output_lock, staged_folder
-from .storage import CARD, MANIFEST, dataset_card, json_bytes, read_manifest, verify_shards
+from .storage import MANIFEST, dataset_card, json_bytes, read_manifest, shard_columns, verify_shards
 
 DATA = "data"
 
 
-def export_hub(corpus: str | Path, dest: str | Path, copy: bool = False) -> Path:
-    """Write ``dest`` (new or empty) from the checked ``corpus``: shards hard-linked (copied
-    with ``copy`` or across file systems), manifest and card under ``data/``, the card again as
-    ``README.md`` pointing at ``data/part-*.parquet``. Built beside ``dest`` and renamed into
+def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -> Path:
+    """Write ``dest`` (new or empty) from the checked ``corpus``: shards under ``data/``
+    (hard-linked; copied with ``copy_files`` or across file systems), ``README.md`` (the card,
+    pointing at ``data/part-*.parquet``) and the manifest. Built beside ``dest`` and renamed into
     place, so a failure leaves nothing half-written; returns ``dest``."""
     src = Path(corpus)
     man = read_manifest(src)
@@ -30,20 +35,23 @@ def export_hub(corpus: str | Path, dest: str | Path, copy: bool = False) -> Path
     dest = Path(dest)
     with output_lock(dest):
         if dest.exists() and (not dest.is_dir() or any(dest.iterdir())):
-            raise OutputError(f"{dest} exists and is not an empty folder; export-hub writes a new one")
+            raise OutputError(f"{dest} exists and is not an empty folder; export_hub writes a new one")
+        out = copy.deepcopy(man)
+        if "columns" not in out:  # a corpus written before the manifest recorded them
+            out["columns"] = shard_columns(pq.read_schema(src / man["shards"][0]["file"]))
+        for entry in out["shards"]:
+            entry["file"] = f"{DATA}/{entry['file']}"
         with staged_folder(dest) as tmp:
-            data = tmp / DATA
-            data.mkdir()
+            (tmp / DATA).mkdir()
             for entry in man["shards"]:
-                _place(src / entry["file"], data / entry["file"], copy)
-            (data / CARD).write_text(dataset_card(man))
-            (data / MANIFEST).write_bytes(json_bytes(man))
-            (tmp / "README.md").write_text(dataset_card(man, f"{DATA}/part-*.parquet"))
+                _place(src / entry["file"], tmp / DATA / entry["file"], copy_files)
+            (tmp / "README.md").write_text(dataset_card(out, f"{DATA}/part-*.parquet"))
+            (tmp / MANIFEST).write_bytes(json_bytes(out))
     return dest
 
 
-def _place(src: Path, dst: Path, copy: bool) -> None:
-    if not copy:
+def _place(src: Path, dst: Path, copy_files: bool) -> None:
+    if not copy_files:
         try:
             os.link(src, dst)
             return

@@ -187,9 +187,10 @@ def dataset_card(man: dict, data_files: str = SHARD_GLOB) -> str:
     cols = "\n".join(f"- `{k}`: {v}" for k, v in COLUMN_NOTES.items())
     fs = man.get("fs_hz")
     folder = "THIS_FOLDER" if "/" not in data_files else "THIS_FOLDER/" + data_files.rsplit("/", 1)[0]
+    corpus_folder = "THIS_FOLDER"
     hub = ("" if folder == "THIS_FOLDER" else "\n\nThis folder is laid out for the Hugging Face Hub (`rotorfault export-hub`): "
-           f"`datasets.load_dataset(\"parquet\", data_dir=\"THIS_FOLDER\")` reads `{data_files}`, and `{folder}` "
-           "is itself a complete rotorfault corpus.")
+           f"`datasets.load_dataset(\"THIS_FOLDER\")` reads `{data_files}` as this header says, "
+           f"`pandas.read_parquet(\"{folder}\")` reads the windows, and the folder is still a rotorfault corpus.")
     return _card_front_matter(man, origin, data_files) + f"""# rotorfault corpus ({origin}): {man.get('windows')} windows
 
 {what}{hub}
@@ -215,7 +216,7 @@ One row per window; besides the channels and every sampled physical parameter (S
 
 ```python
 import rotorfault as rf
-ds = rf.load_corpus("{folder}", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
+ds = rf.load_corpus("{corpus_folder}", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
 import pyarrow.dataset as pads                             # or without rotorfault:
 table = pads.dataset("{folder}", format="parquet").to_table(columns=["run_id", "label"])
 ```
@@ -237,8 +238,8 @@ CONTRACT_COLUMNS = {"run_id": "string", "window_index": "int32", "label": "strin
 
 
 def _card_front_matter(man: dict, origin: str, data_files: str = SHARD_GLOB) -> str:
-    """The card's YAML header in the Hugging Face dataset-card format (features of the contract
-    columns and the channels, one split, licence, size category, the Parquet files)."""
+    """The card's YAML header in the Hugging Face dataset-card format (features of every column,
+    one split, licence, size category, the Parquet files)."""
     n = int(man.get("windows") or 0)
     size = next((c for lim, c in ((1e3, "n<1K"), (1e4, "1K<n<10K"), (1e5, "10K<n<100K"), (1e6, "100K<n<1M"))
                  if n < lim), "1M<n<10M")
@@ -248,10 +249,13 @@ def _card_front_matter(man: dict, origin: str, data_files: str = SHARD_GLOB) -> 
              "size_categories:", f"- {size}",
              "configs:", "- config_name: default", "  data_files:", "  - split: train", f"    path: {data_files}",
              "dataset_info:", "  features:"]
-    for name, dtype in CONTRACT_COLUMNS.items():
-        lines += [f"  - name: {name}", f"    dtype: {dtype}"]
-    for ch in man.get("channels", []):
-        lines += [f"  - name: {ch}", "    sequence: float32"]
+    # every column of the shards, as written (``columns``: recorded by ``finish_corpus``); a
+    # feature list that names only some of them makes the Hub's loader refuse the files
+    columns = man.get("columns") or [*({"name": k, "dtype": v} for k, v in CONTRACT_COLUMNS.items()),
+                                     *({"name": ch, "sequence": "float32"} for ch in man.get("channels", []))]
+    for c in columns:
+        kind = "sequence" if "sequence" in c else "dtype"
+        lines += [f"  - name: {c['name']}", f"    {kind}: {c[kind]}"]
     lines += ["  splits:", "  - name: train", f"    num_examples: {n}", "---", ""]
     return "\n".join(lines) + "\n"
 
@@ -446,14 +450,36 @@ def write_shard(store: Store, index: int, scalars: dict[str, list], channels: di
 
 
 def finish_corpus(store: Store, man: dict) -> None:
-    """Close a corpus (synthetic or imported alike): its dataset card, then its manifest, last,
-    because the manifest's presence is what says a corpus is complete; a manifest or card of
-    the layout before the rename is removed."""
+    """Close a corpus (synthetic or imported alike): the columns of its shards recorded in the
+    manifest (``columns``, what the card's features list), its dataset card, then its manifest,
+    last, because the manifest's presence is what says a corpus is complete; a manifest or card
+    of the layout before the rename is removed."""
+    if man.get("shards") and "columns" not in man:
+        data = store.read_bytes(man["shards"][0]["file"])
+        man["columns"] = shard_columns(pq.read_schema(pa.BufferReader(data)))
     store.write_atomic(CARD, dataset_card(man).encode())
     store.write_atomic(MANIFEST, json_bytes(man))
     for old in (LEGACY_MANIFEST, LEGACY_CARD):
         if store.exists(old):
             store.remove(old)
+
+
+def shard_columns(schema: pa.Schema) -> list[dict]:
+    """A shard's columns in the Hugging Face features vocabulary: ``{"name", "dtype"}``, or
+    ``{"name", "sequence"}`` for a list column (the signal windows)."""
+    names = {"double": "float64", "float": "float32", "halffloat": "float16", "large_string": "large_string"}
+
+    def hf(t) -> str:
+        return "string" if pa.types.is_string(t) or pa.types.is_dictionary(t) else names.get(str(t), str(t))
+
+    out = []
+    for f in schema:
+        t = f.type
+        if pa.types.is_list(t) or pa.types.is_fixed_size_list(t) or pa.types.is_large_list(t):
+            out.append({"name": f.name, "sequence": hf(t.value_type)})
+        else:
+            out.append({"name": f.name, "dtype": hf(t)})
+    return out
 
 
 def json_bytes(obj) -> bytes:

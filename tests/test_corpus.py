@@ -205,7 +205,7 @@ def test_dataset_card_has_a_front_matter_in_the_hub_format(reference):
     assert card.startswith("---\n")
     meta = yaml.safe_load(card.split("---\n")[1])
     names = [f["name"] for f in meta["dataset_info"]["features"]]
-    assert {"run_id", "label", "rpm", "b1_housing_y", "b1_housing_x"} <= set(names)
+    assert names == pq.read_schema(next(reference.glob("part-*.parquet"))).names  # every column, in order
     assert meta["dataset_info"]["splits"][0]["num_examples"] == 24 and meta["size_categories"] == ["n<1K"]
     assert meta["configs"][0]["data_files"][0]["path"] == "part-*.parquet"
     assert "| outer | 8 |" in card and "rf.load_corpus" in card
@@ -232,9 +232,11 @@ def test_resume_records_a_shard_that_was_renamed_into_place_just_before_the_kill
     assert _files(cut) == _files(reference)
 
 
-def test_export_hub_lays_out_a_card_and_a_complete_corpus_under_data(reference, tmp_path):
-    """Issue 14: the Hub wants README.md beside the data, folder-level Parquet readers must not
-    meet it; the export gives both, and refuses a corrupt shard or a folder in use."""
+def test_export_hub_lays_out_a_card_beside_the_data_and_stays_a_corpus(reference, tmp_path):
+    """Issue 14: the Hub wants README.md beside the data, with a header naming the data files and
+    every column (a partial feature list makes its loader refuse the files); folder-level Parquet
+    readers must not meet the card. The export gives both, and refuses a corrupt shard or a
+    folder in use."""
     import pandas as pd
     import yaml
     from rotorfault.datasets.corpus import CorpusDataset
@@ -244,11 +246,14 @@ def test_export_hub_lays_out_a_card_and_a_complete_corpus_under_data(reference, 
     assert r.returncode == 0, r.stderr
     meta = yaml.safe_load((dest / "README.md").read_text().split("---\n")[1])
     assert meta["configs"][0]["data_files"][0]["path"] == "data/part-*.parquet"
-    assert sorted(p.name for p in dest.iterdir()) == ["README.md", "data"]
-    assert len(pd.read_parquet(dest / "data")) == 24
-    assert len(CorpusDataset(dest / "data", verify=True)) == 24
+    assert sorted(p.name for p in dest.iterdir()) == ["README.md", "_manifest.json", "data"]
     shards = sorted(p.name for p in reference.glob("part-*.parquet"))
-    assert shards and all((dest / "data" / n).read_bytes() == (reference / n).read_bytes() for n in shards)
+    assert sorted(p.name for p in (dest / "data").iterdir()) == shards  # nothing but Parquet there
+    schema = pq.read_schema(dest / "data" / shards[0])
+    assert [f["name"] for f in meta["dataset_info"]["features"]] == schema.names
+    assert len(pd.read_parquet(dest / "data")) == 24
+    assert len(CorpusDataset(dest, verify=True)) == 24
+    assert all((dest / "data" / n).read_bytes() == (reference / n).read_bytes() for n in shards)
 
     busy = tmp_path / "busy"
     busy.mkdir()
@@ -267,3 +272,27 @@ def test_export_hub_lays_out_a_card_and_a_complete_corpus_under_data(reference, 
     r = _cli("export-hub", str(bad), str(tmp_path / "out"))
     assert r.returncode != 0 and shards[0] in r.stderr and "checksum" in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_the_hub_loader_reads_an_exported_corpus(reference, tmp_path):
+    """Where Hugging Face ``datasets`` is installed: ``load_dataset(folder)`` on an export and
+    ``load_dataset("parquet", data_files=...)`` on a corpus read every window."""
+    import importlib
+
+    repo = Path(__file__).resolve().parent.parent  # its datasets/ folder would shadow the package here
+    saved = list(sys.path)
+    found = sys.modules.pop("datasets", None)
+    try:
+        sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != repo]
+        hf = importlib.import_module("datasets")
+    except ImportError:
+        pytest.skip("Hugging Face datasets is not installed (optional)")
+    finally:
+        sys.path[:] = saved
+        if found is not None:
+            sys.modules["datasets"] = found
+    dest = tmp_path / "hub"
+    assert _cli("export-hub", str(reference), str(dest)).returncode == 0
+    a = hf.load_dataset(str(dest), cache_dir=str(tmp_path / "cache"))["train"]
+    b = hf.load_dataset("parquet", data_files=str(reference / "part-*.parquet"), cache_dir=str(tmp_path / "c2"))["train"]
+    assert a.num_rows == b.num_rows == 24 and a[3]["run_id"] == b[3]["run_id"]
