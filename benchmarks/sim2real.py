@@ -9,7 +9,7 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
-     [--calibrate]
+     [--calibrate] [--results NAME]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, false alarms on every healthy recording, balanced accuracy per speed,
 and with --calibrate the same beside a corpus calibrated to half of the healthy recordings.
@@ -65,6 +65,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="0", help="training seeds, comma-separated")
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
+    ap.add_argument("--results", default="sim2real", help="name of the tables in benchmarks/results (.md, .json)")
     ap.add_argument("--calibrate", action="store_true",
                     help="where the rig has healthy recordings: also train on a corpus calibrated to half of "
                          "them (generate --calibrate) and score both models on the other half and every fault")
@@ -114,8 +115,8 @@ def main() -> None:
     table = _markdown(rows) + ("\n\n" + _calibration_markdown(calibration_rows) if calibration_rows else "")
     out = HERE / "results"
     out.mkdir(exist_ok=True)
-    (out / "sim2real.md").write_text(table + "\n")
-    (out / "sim2real.json").write_text(json.dumps(rows + calibration_rows, indent=2) + "\n")
+    (out / f"{args.results}.md").write_text(table + "\n")
+    (out / f"{args.results}.json").write_text(json.dumps(rows + calibration_rows, indent=2) + "\n")
     print(table)
 
 

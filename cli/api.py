@@ -93,11 +93,19 @@ def generate(config: str | Path | dict, out: str | Path, *, workers: int | None 
              overwrite: bool = False, backend: str = "local", scheduler: str | None = None,
              progress: bool = False, calibrate: Any = None, **overrides):
     """Generate a labelled corpus into ``out`` (a folder or an fsspec URL); returns its
-    ``Summary``. See ``plan`` for ``config``, ``calibrate`` and ``overrides``."""
+    ``Summary``. See ``plan`` for ``config``, ``calibrate`` and ``overrides``; ``config`` may also
+    be a plan that ``plan`` returned (then it is generated as it is)."""
     from rotorfault.generator.corpus import generate as _generate
+    from rotorfault.generator.sampling import CorpusPlan
 
-    return _generate(plan(config, calibrate=calibrate, **overrides), out, workers=workers, resume=resume,
-                     overwrite=overwrite, backend=backend, scheduler=scheduler, progress=progress)
+    if isinstance(config, CorpusPlan):
+        if calibrate is not None or overrides:
+            raise ValueError("generate: a plan is generated as it is; give calibrate and overrides to plan()")
+        the_plan = config
+    else:
+        the_plan = plan(config, calibrate=calibrate, **overrides)
+    return _generate(the_plan, out, workers=workers, resume=resume, overwrite=overwrite, backend=backend,
+                     scheduler=scheduler, progress=progress)
 
 
 def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: float | None = None,
@@ -188,11 +196,12 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None, *
     return _evaluate(run, data, out, **kwargs)
 
 
-def signatures(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None) -> dict:
+def signatures(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None,
+               progress: bool = False) -> dict:
     """The envelope reading of every recording of ``data`` (``rotorfault.models.signatures.audit``)."""
     from rotorfault.models.signatures import audit
 
-    return audit(data, labels=labels, threshold=threshold, channel=channel)
+    return audit(data, labels=labels, threshold=threshold, channel=channel, progress=progress)
 
 
 def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -> Path:

@@ -271,7 +271,6 @@ def _configs(args) -> int:
 
 def _generate(args) -> int:
     from rotorfault import api
-    from rotorfault.generator.corpus import generate
 
     if args.seed is not None and args.seed < 0:
         raise ValueError("--seed must be >= 0")
@@ -291,9 +290,9 @@ def _generate(args) -> int:
     if args.dry_run:
         print(_plan_text(plan))
         return 0
-    summary = generate(plan, args.out, workers=args.workers, resume=args.resume,
-                       overwrite=args.overwrite, progress=not args.no_progress, backend=args.backend,
-                       scheduler=args.scheduler)
+    summary = api.generate(plan, args.out, workers=args.workers, resume=args.resume,
+                           overwrite=args.overwrite, progress=not args.no_progress, backend=args.backend,
+                           scheduler=args.scheduler)
     print(summary.text())
     return 0
 
@@ -325,7 +324,7 @@ def _plan_text(plan) -> str:
 
 
 def _train(args) -> int:
-    from rotorfault.models.train import train
+    from rotorfault.api import train
 
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
           epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify)
@@ -333,7 +332,7 @@ def _train(args) -> int:
 
 
 def _evaluate(args) -> int:
-    from rotorfault.models.evaluate import evaluate
+    from rotorfault.api import evaluate
 
     r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify,
                  progress=_bars(args))
@@ -405,13 +404,14 @@ def _bench_features(args) -> int:
 
 
 def _signatures(args) -> int:
+    from rotorfault.api import signatures
     from rotorfault.generator.storage import write_json_atomic
-    from rotorfault.models.signatures import audit, markdown
+    from rotorfault.models.signatures import markdown
 
     if args.out and not Path(args.out).resolve().parent.is_dir():
         raise ValueError(f"--out folder does not exist: {Path(args.out).parent}")
-    report = audit(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel,
-                   progress=_bars(args))
+    report = signatures(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel,
+                        progress=_bars(args))
     print(markdown(report))
     if args.out:
         write_json_atomic(report, args.out)
@@ -426,7 +426,7 @@ def _bars(args) -> bool:
 
 
 def _import_rig(args) -> int:
-    from rotorfault.datasets.importers import import_rig
+    from rotorfault.api import import_rig
 
     man = import_rig(args.manifest, args.out, fs=args.fs, window=args.window, hop=args.hop,
                      units=args.units, overwrite=args.overwrite, speed=args.speed,
