@@ -153,4 +153,4 @@ def test_import_rig_in_revolutions_follows_each_recordings_speed(tmp_path):
         assert abs(ds.window(k).shape[1] / (10 * fs * 60 / true_rpm) - 1) < 0.005  # the estimate, not the nominal
     assert ds.manifest["window_revolutions"] == 10 and "10 shaft revolutions" in _cli("info", str(tmp_path / "real")).stdout
     r = _cli("import-rig", str(raw / "m.toml"), "--out", str(tmp_path / "x"), "--hop-revolutions", "5")
-    assert r.returncode == 2 and "--hop-revolutions needs --window-revolutions" in r.stderr
+    assert r.returncode == 2 and "hop_revolutions (--hop-revolutions) needs window_revolutions (--window-revolutions)" in r.stderr
