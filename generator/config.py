@@ -134,7 +134,7 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
     operating = _build(
         Operating, "operating",
         speed=rpm * 2 * math.pi / 60,
-        radial_load=op_s.num("radial_load_n", **config_spec(Operating, "radial_load", unit="N")),
+        radial_load=op_s.num("radial_load_n", **config_spec(Operating, "radial_load")),
         radial_load_bearing=op_s.integer("load_bearing", 1, lambda v: 1 <= v <= nb, f"1-{nb}") - 1,
         radial_load_angle=op_s.num("load_angle_deg", field_default(Operating, "radial_load_angle") / DEG) * DEG,
         torque=op_s.num("torque_nm", **config_spec(Operating, "torque")),

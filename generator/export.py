@@ -16,10 +16,16 @@ import os
 import shutil
 from pathlib import Path
 
-import pyarrow.parquet as pq
-
 from .output import OutputError, output_lock, staged_folder
-from .storage import MANIFEST, dataset_card, json_bytes, read_manifest, shard_columns, verify_shards
+from .storage import (
+    MANIFEST,
+    Store,
+    dataset_card,
+    json_bytes,
+    read_manifest,
+    shard_columns,
+    verify_shards,
+)
 
 DATA = "data"
 
@@ -38,7 +44,7 @@ def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -
             raise OutputError(f"{dest} exists and is not an empty folder; export_hub writes a new one")
         out = copy.deepcopy(man)
         if "columns" not in out:  # a corpus written before the manifest recorded them
-            out["columns"] = shard_columns(pq.read_schema(src / man["shards"][0]["file"]))
+            out["columns"] = shard_columns(Store(src).parquet_schema(man["shards"][0]["file"]))
         for entry in out["shards"]:
             entry["file"] = f"{DATA}/{entry['file']}"
         with staged_folder(dest) as tmp:

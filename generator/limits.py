@@ -63,9 +63,13 @@ def check_ranges(obj, prefix: str) -> None:
             raise ValueError(f"{prefix}.{f.name} must be {r.text(1.0, f.metadata['unit'])}, got {v!r}")
 
 
+def _field(cls, name: str) -> dataclasses.Field:
+    return next(f for f in dataclasses.fields(cls) if f.name == name)
+
+
 def field_default(cls, name: str):
     """The default of field ``name`` of dataclass ``cls``."""
-    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    f = _field(cls, name)
     if f.default is dataclasses.MISSING:
         raise KeyError(f"{cls.__name__}.{name} has no default")
     return f.default
@@ -75,7 +79,7 @@ def config_spec(cls, name: str, scale: float = 1.0, unit: str = "", required: bo
     """Keyword arguments for a config getter (``default``, ``check``, ``accepted``) for a
     key that sets field ``name`` of ``cls`` in units of ``scale`` SI (``unit`` names them):
     the default and the range are the field's own."""
-    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    f = _field(cls, name)
     r = f.metadata.get("range", Range())
     out = {"check": lambda v: r.contains(v * scale), "accepted": r.text(scale, unit or f.metadata.get("unit", ""))}
     if not required and f.default is not dataclasses.MISSING:

@@ -187,7 +187,6 @@ def dataset_card(man: dict, data_files: str = SHARD_GLOB) -> str:
     cols = "\n".join(f"- `{k}`: {v}" for k, v in COLUMN_NOTES.items())
     fs = man.get("fs_hz")
     folder = "THIS_FOLDER" if "/" not in data_files else "THIS_FOLDER/" + data_files.rsplit("/", 1)[0]
-    corpus_folder = "THIS_FOLDER"
     hub = ("" if folder == "THIS_FOLDER" else "\n\nThis folder is laid out for the Hugging Face Hub (`rotorfault export-hub`): "
            f"`datasets.load_dataset(\"THIS_FOLDER\")` reads `{data_files}` as this header says, "
            f"`pandas.read_parquet(\"{folder}\")` reads the windows, and the folder is still a rotorfault corpus.")
@@ -216,7 +215,7 @@ One row per window; besides the channels and every sampled physical parameter (S
 
 ```python
 import rotorfault as rf
-ds = rf.load_corpus("{corpus_folder}", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
+ds = rf.load_corpus("THIS_FOLDER", labels="location")     # a PyTorch Dataset: (signal[C, L], label index)
 import pyarrow.dataset as pads                             # or without rotorfault:
 table = pads.dataset("{folder}", format="parquet").to_table(columns=["run_id", "label"])
 ```
@@ -406,6 +405,13 @@ class Store:
     def size(self, name: str) -> int:
         return (self.local / name).stat().st_size if self.local is not None else self.fs.size(self._p(name))
 
+    def parquet_schema(self, name: str) -> pa.Schema:
+        """The schema of a Parquet file here, read from its footer (not the whole file)."""
+        if self.local is not None:
+            return pq.read_schema(self.local / name)
+        with self.fs.open(self._p(name), "rb") as f:
+            return pq.read_schema(f)
+
     def makedirs(self) -> None:
         if self.local is not None:
             self.local.mkdir(parents=True, exist_ok=True)
@@ -455,8 +461,7 @@ def finish_corpus(store: Store, man: dict) -> None:
     last, because the manifest's presence is what says a corpus is complete; a manifest or card
     of the layout before the rename is removed."""
     if man.get("shards") and "columns" not in man:
-        data = store.read_bytes(man["shards"][0]["file"])
-        man["columns"] = shard_columns(pq.read_schema(pa.BufferReader(data)))
+        man["columns"] = shard_columns(store.parquet_schema(man["shards"][0]["file"]))
     store.write_atomic(CARD, dataset_card(man).encode())
     store.write_atomic(MANIFEST, json_bytes(man))
     for old in (LEGACY_MANIFEST, LEGACY_CARD):
@@ -467,7 +472,7 @@ def finish_corpus(store: Store, man: dict) -> None:
 def shard_columns(schema: pa.Schema) -> list[dict]:
     """A shard's columns in the Hugging Face features vocabulary: ``{"name", "dtype"}``, or
     ``{"name", "sequence"}`` for a list column (the signal windows)."""
-    names = {"double": "float64", "float": "float32", "halffloat": "float16", "large_string": "large_string"}
+    names = {"double": "float64", "float": "float32", "halffloat": "float16"}
 
     def hf(t) -> str:
         return "string" if pa.types.is_string(t) or pa.types.is_dictionary(t) else names.get(str(t), str(t))

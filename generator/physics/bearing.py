@@ -144,23 +144,18 @@ def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
 @njit(cache=True)
 def ball_states(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough,
                 cos_t, sin_t, gap, cos_a):
-    """Fill per-ball direction, gap (clearance + drops, m) and cos(alpha) at time t (s)."""
-    nb = bearing.shape[0]
-    cage_c = np.empty(nb)
-    cage_s = np.empty(nb)
-    for b in range(nb):
-        cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE]
-        cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
-    ball_states_rotated(t, omega, cage_c, cage_s, np.zeros(nb), bearing, tilt_clearance, tilt_cos, defect,
-                        rough, cos_t, sin_t, gap, cos_a, np.zeros((0, 2, 0)))
+    """Fill per-ball direction, gap (clearance + drops, m) and cos(alpha) at time t (s):
+    kinematic cage, smooth races (the static equilibrium's state)."""
+    ball_states_at(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, np.zeros((0, 0)), 0.0,
+                   np.zeros((0, 2, 0)), cos_t, sin_t, gap, cos_a)
 
 
 @njit(cache=True)
 def ball_states_at(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, slip, slip_dt, race,
                    cos_t, sin_t, gap, cos_a):
-    """``ball_states`` of the whole model at time t (s): cage slip (interpolated in ``slip``,
-    ``slip_dt`` s apart, as the Newmark kernel does) and race roughness included. The
-    reference integrator uses it, so that it solves the model ``simulate`` runs."""
+    """``ball_states`` of the whole model at time t (s): cage slip (``slip_angle``, as the
+    Newmark kernel interpolates it) and race roughness included. The reference integrator
+    uses it, so that it solves the model ``simulate`` runs."""
     nb = bearing.shape[0]
     cage_c = np.empty(nb)
     cage_s = np.empty(nb)
@@ -168,14 +163,23 @@ def ball_states_at(t, omega, bearing, tilt_clearance, tilt_cos, defect, rough, s
     has_slip = slip.shape[0] == nb and slip.shape[1] > 1
     for b in range(nb):
         if has_slip:
-            x = t / slip_dt
-            i0 = min(int(x), slip.shape[1] - 2)
-            w = x - i0
-            cage_slip[b] = (1.0 - w) * slip[b, i0] + w * slip[b, i0 + 1]
+            cage_slip[b] = slip_angle(slip, slip_dt, b, t)
         cage = bearing[b, B_CAGE] * omega * t + bearing[b, B_PHASE] + cage_slip[b]
         cage_c[b], cage_s[b] = math.cos(cage), math.sin(cage)
     ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
                         rough, cos_t, sin_t, gap, cos_a, race)
+
+
+@njit(cache=True)
+def slip_angle(slip, slip_dt, b, t):
+    """Cage slip angle (rad) of bearing ``b`` at t (s): linear between the samples of the
+    table ``slip`` (``cage_slip_table``), ``slip_dt`` s apart. The Newmark kernel writes the
+    same interpolation inline: called from there, under the kernel's fastmath, the result
+    differs in the last bits, so records would no longer be reproducible."""
+    x = t / slip_dt
+    i0 = min(int(x), slip.shape[1] - 2)
+    w = x - i0
+    return (1.0 - w) * slip[b, i0] + w * slip[b, i0 + 1]
 
 
 @njit(cache=True, **NO_REFCOUNT)

@@ -285,7 +285,7 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
     for step in range(n_steps):
         t = (step + 1) * dt
         for b in range(nb):
-            if has_slip:
+            if has_slip:  # bearing.slip_angle, inline: a call changes the fastmath rounding
                 x = t / slip_dt
                 i0 = min(int(x), slip.shape[1] - 2)
                 w = x - i0
