@@ -54,7 +54,8 @@ MACHINE_BACKGROUND = (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_
                       ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
                       ("line_sidebands", "line_sidebands"))
 RIG_RANGES = ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
-              "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m")
+              "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m",
+              "rotating_load_ratio")
 
 
 @dataclass(frozen=True)
@@ -165,6 +166,8 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     top.value("calibration", None)  # what --calibrate estimated, recorded with the config
     rnd = top.table("randomise", {})
     rig_ranges = {k: v for k in RIG_RANGES if (v := rnd.value(k, None)) is not None}  # all read: a typo's hint lists them
+    if "unbalance_kg_m" in rig_ranges and "rotating_load_ratio" in rig_ranges:
+        raise ConfigError("randomise: give unbalance_kg_m or rotating_load_ratio, not both (both set the unbalance)")
     rnd.done()
     severity = _parse_severity(top.table("severity", {}))
     top.done()
@@ -459,6 +462,8 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: Wind
     drawn, params = {}, {}  # drawn rig values reach the rows in SI via parameter_columns
     b, h = rig.setdefault("bearing", {}), rig.setdefault("housing", {})
     for key, spec in rig_ranges.items():
+        if key == "rotating_load_ratio":
+            continue  # needs the drawn speed and load: drawn last, below
         v = _draw(rng, spec, f"randomise.{key}")
         drawn[key] = v
         if key in ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity"):
@@ -520,6 +525,16 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: Wind
         params["misalignment_kind"] = kind
     else:
         params["misalignment_kind"] = ""
+    if "rotating_load_ratio" in rig_ranges:
+        # an unbalance whose force m e omega^2 is the drawn fraction of the radial load: what makes a
+        # stationary (outer-race) defect's impacts swell and fade once per revolution on a lightly
+        # loaded real rig; drawn last, so configs without it keep their draws
+        ratio = _draw(rng, rig_ranges["rotating_load_ratio"], "randomise.rotating_load_ratio")
+        if ratio < 0:
+            raise ConfigError(f"randomise.rotating_load_ratio must be >= 0, drew {ratio}")
+        omega = 2 * math.pi * rpm / 60.0
+        rig.setdefault("unbalance", {"node": rig.get("shaft", {}).get("bearing_nodes", [0])[0]})
+        rig["unbalance"]["amount_kg_m"] = ratio * sim["operating"]["radial_load_n"] / omega**2
     return sim, params, (length, hop)
 
 

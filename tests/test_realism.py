@@ -71,3 +71,44 @@ def test_healthy_machine_background_puts_its_lines_where_physics_says():
     m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, ball_pass_modulation=0.3, bpfo_hz=bpfo)
     fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(4))[0], fs, (500.0, 11000.0))
     assert peak_prominence(fe, ae, bpfo)[1] > 5
+
+
+def test_a_rotating_load_puts_shaft_rate_sidebands_around_a_stationary_defect():
+    """Truth: amplitude modulation at the shaft rate makes lines at BPFO +- 1x. An outer-race defect
+    in the load zone under a steady load has none; under a load that rotates (an unbalance force of
+    0.8 x the radial load) the impacts swell and fade once per revolution."""
+    import math
+
+    from rotorfault.generator.signal import envelope_spectrum, peak_prominence
+
+    side = {}
+    for ratio in (0.0, 0.8):
+        cfg = resolve_config("configs/examples/outer.toml")
+        cfg["measurement"]["duration_s"] = 2.0  # 0.5 Hz bins
+        omega = 2 * math.pi * cfg["operating"]["rpm"] / 60
+        cfg["rig"]["unbalance"] = {"node": 1, "amount_kg_m": ratio * cfg["operating"]["radial_load_n"] / omega**2}
+        r = simulate(*parse_simulation(cfg))
+        f, a = envelope_spectrum(r.channels["b1_housing_y"], r.fs, (1000.0, 10000.0))
+        fo, fr = r.meta["bpfo_hz"], r.meta["shaft_hz"]
+        side[ratio] = min(peak_prominence(f, a, fo + s * fr, tol_bins=1)[1] for s in (-1, 1))
+    assert side[0.0] < 3
+    assert side[0.8] > 30
+
+
+def test_rotating_load_ratio_draws_an_unbalance_force_in_proportion_to_the_load():
+    import math
+
+    import rotorfault as rf
+    from rotorfault.generator.config import ConfigError
+
+    cfg, _ = rf.load_config("rig_25k6")
+    cfg["randomise"].pop("unbalance_kg_m", None)
+    cfg["randomise"]["rotating_load_ratio"] = [0.2, 0.5]
+    plan = rf.plan(cfg, windows=40, classes="normal,outer")
+    for run in plan.runs:
+        op = run.spec.operating
+        force = run.spec.rig.unbalance.amount * (2 * math.pi * op.rpm / 60) ** 2
+        assert 0.2 * op.radial_load <= force <= 0.5 * op.radial_load * (1 + 1e-12)
+    cfg["randomise"]["unbalance_kg_m"] = [0.0, 1e-5]
+    with pytest.raises(ConfigError, match="unbalance_kg_m or rotating_load_ratio"):
+        rf.plan(cfg, windows=40)
