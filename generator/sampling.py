@@ -52,7 +52,7 @@ DEFAULT_SEVERITY = {  # each defect kind's from its module (physics/kinds), then
 MACHINE_BACKGROUND = (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_ms2", "rub_impacts"),
                       ("ball_pass_modulation", "ball_pass_modulation"), ("impulse_rate_hz", "impulse_rate_hz"),
                       ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
-                      ("line_sidebands", "line_sidebands"))
+                      ("line_sidebands", "line_sidebands"), ("modulation_harmonics", "modulation_harmonics"))
 RIG_RANGES = ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
               "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m",
               "rotating_load_ratio")

@@ -45,6 +45,7 @@ class Measurement:
     impulse_amplitude: float = 0.0  # m/s^2 peak of those impacts
     background_resonances: int = 0  # structural resonances (1-10 kHz) that colour the noise floor
     line_sidebands: float = 0.0  # electrical line +- shaft sidebands, as a fraction of the line
+    modulation_harmonics: float = 0.0  # largest depth of the noise's modulation at 2x-4x (misalignment, looseness)
     # the noise floor's spectral shape, where it is known (calibration from a machine's healthy
     # recordings): amplitude spectral density (any scale) at increasing frequencies (Hz); the
     # floor keeps its RMS. Empty: white/pink, with background_resonances.
@@ -64,6 +65,8 @@ class Measurement:
             raise ValueError("noise_modulation must be in [0, 1]")
         if not 0 <= self.ball_pass_modulation <= 1:
             raise ValueError("ball_pass_modulation must be in [0, 1]")
+        if not 0 <= self.modulation_harmonics <= 1:
+            raise ValueError("modulation_harmonics must be in [0, 1]")
         if len(self.floor_f_hz) != len(self.floor_amplitude) or len(self.floor_f_hz) == 1 or (
                 self.floor_f_hz and (np.any(np.diff(self.floor_f_hz) <= 0) or min(self.floor_amplitude) < 0
                                      or max(self.floor_amplitude) <= 0)):
@@ -91,6 +94,7 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
         noise = _resonant_floor(noise, m.fs, m.background_resonances, rng)
     noise = _modulated(noise, m.noise_modulation, m.shaft_hz, t, rng)  # cyclostationary at the shaft frequency
     noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, t, rng)  # a sound bearing's ball-pass line
+    noise = _harmonic_modulation(noise, m.modulation_harmonics, m.shaft_hz, t, rng)
     interference = np.zeros_like(y)
     if m.line_amplitude > 0:
         for k in (1, 2, 3):
@@ -118,6 +122,18 @@ def _modulated(x: np.ndarray, depth: float, f_hz: float, t: np.ndarray, rng) -> 
     if depth <= 0 or f_hz <= 0:
         return x
     return x * (1 + depth * np.cos(2 * np.pi * f_hz * t + rng.uniform(0, 2 * np.pi)))
+
+
+def _harmonic_modulation(x: np.ndarray, depth: float, shaft_hz: float, t: np.ndarray, rng) -> np.ndarray:
+    """``x`` modulated at 2x, 3x and 4x the shaft frequency, each at a random share of ``depth`` and
+    a random phase: the envelope lines of misalignment (2x) and looseness (a harmonic comb) that
+    healthy machines show. The gain is kept >= 0. No draw when off."""
+    if depth <= 0 or shaft_hz <= 0:
+        return x
+    gain = np.ones_like(t)
+    for k in (2, 3, 4):
+        gain += depth * rng.uniform(0.0, 1.0) * np.cos(2 * np.pi * k * shaft_hz * t + rng.uniform(0, 2 * np.pi))
+    return x * np.maximum(gain, 0.0)
 
 
 def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:

@@ -71,6 +71,12 @@ def test_healthy_machine_background_puts_its_lines_where_physics_says():
     m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, ball_pass_modulation=0.3, bpfo_hz=bpfo)
     fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(4))[0], fs, (500.0, 11000.0))
     assert peak_prominence(fe, ae, bpfo)[1] > 5
+    # modulation of the floor at 2x-4x: envelope lines there (AM at k x -> a line at k x), none at
+    # 1x or at the bearing's orders
+    m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, modulation_harmonics=0.6, bpfo_hz=bpfo)
+    fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(5))[0], fs, (500.0, 11000.0))
+    assert max(peak_prominence(fe, ae, k * shaft)[1] for k in (2, 3, 4)) > 10
+    assert peak_prominence(fe, ae, shaft)[1] < 3 and peak_prominence(fe, ae, bpfo)[1] < 3
 
 
 def test_a_rotating_load_puts_shaft_rate_sidebands_around_a_stationary_defect():
