@@ -8,7 +8,8 @@ model trained by ``benchmarks/sim2real.py`` on synthetic data only is evaluated 
 Also per speed: the accuracy at each distinct nominal speed of the recordings.
 
 Usage: python benchmarks/speed_robustness.py [--work out/sim2real] [--targets cwru12k,mfpt]
-       [--errors 0,3,6,10] [--seed 0]   (needs the sim2real runs of those targets)
+       [--errors 0,3,6,10] [--seed 0] [--results NAME]   (needs the sim2real runs of those targets;
+       the user route: --work <sim2real --work> --targets user_cwru12k,user_mfpt,user_femto)
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def main(argv=None) -> int:
     ap.add_argument("--errors", default="0,3,6,10", help="injected speed errors in %%")
     ap.add_argument("--input", default="order_envelope")
     ap.add_argument("--seed", type=int, default=0, help="which sim2real training seed's run")
+    ap.add_argument("--results", default="speed_robustness", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
     work = Path(args.work)
     errors = [float(e) / 100 for e in args.errors.split(",")]
@@ -89,7 +91,7 @@ def main(argv=None) -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     (HERE / "results").mkdir(exist_ok=True)
-    (HERE / "results" / "speed_robustness.md").write_text(text)
+    (HERE / "results" / f"{args.results}.md").write_text(text)
     return 0
 
 
