@@ -26,15 +26,17 @@ REPO = HERE.parent
 
 
 def shifted_manifest(text: str, error: float) -> str:
-    """The manifest with every recording's rpm scaled by 1 +- error (alternating)."""
-    count = [0]
-
-    def repl(m):
-        sign = 1 if count[0] % 2 == 0 else -1
-        count[0] += 1
-        return f"rpm = {float(m.group(1)) * (1 + sign * error):.3f}"
-
-    return re.sub(r"^rpm = ([0-9.eE+-]+)", repl, text, flags=re.MULTILINE)
+    """The manifest with every recording's rpm scaled by 1 +- error, the sign alternating from one
+    recording to the next; recordings stitched into one group (``group = ...``) share theirs."""
+    signs: dict[str, int] = {}
+    blocks = re.split(r"(?m)^(?=\[\[recording\]\])", text)
+    for n, block in enumerate(blocks):
+        g = re.search(r'^group = "([^"]*)"', block, flags=re.MULTILINE)
+        key = g.group(1) if g else f"#{n}"
+        sign = signs.setdefault(key, 1 if len(signs) % 2 == 0 else -1)
+        blocks[n] = re.sub(r"^rpm = ([0-9.eE+-]+)", lambda m, sign=sign: f"rpm = {float(m.group(1)) * (1 + sign * error):.3f}",
+                           block, flags=re.MULTILINE)
+    return "".join(blocks)
 
 
 def main(argv=None) -> int:

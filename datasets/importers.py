@@ -221,7 +221,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
         sources = {}
         for gname, members, n, est, source, length, step in bar(plans, len(plans), "write", "recording",
                                                                  progress):
-            x, rate = _load_group(members, fs)
+            x, rate, _ = _load_group(members, fs)
             sources[gname if len(members) > 1 else members[0].rel] = source  # per recording (run_id)
             if members[0].units == "g" and units == "m/s2":
                 x = x * G0
@@ -256,12 +256,12 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
     window stops the import before anything is written."""
     plans = []
     for gname, members in bar(groups, len(groups), "read", "recording", progress):
-        x, rate = _load_group(members, fs)
+        x, rate, segment = _load_group(members, fs)
         nominal = members[0].rpm / 60.0
         if speed == "exact" or members[0].speed_exact:
             est, source = SpeedEstimate(nominal, nominal, float("nan"), False), "exact"
-        else:
-            est = estimate_shaft_hz(x, rate, nominal, tolerance)
+        else:  # stitched snapshots: their spectra averaged, since the joins would smear the lines
+            est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment)
             source = "nominal (estimate unsure)" if est.unsure else "estimated"
         length, step = window, hop
         if revolutions is not None:  # the window follows this recording's (estimated) speed
@@ -304,11 +304,15 @@ def _groups(recs):
 
 
 def _load_group(members, fs):
-    x = np.concatenate([read_signal(m) for m in members])
+    """A group's samples joined, its rate (Hz), and the snapshot length (samples) where the group
+    is several recordings of one length (``None`` otherwise)."""
+    parts = [read_signal(m) for m in members]
+    x = np.concatenate(parts)
+    rate = members[0].fs_hz
     if fs is not None:
         x, rate = resample(x, members[0].fs_hz, float(fs))
-        return x, rate
-    return x, members[0].fs_hz
+    same = len(parts) > 1 and len({len(p) for p in parts}) == 1
+    return x, rate, (round(len(parts[0]) * rate / members[0].fs_hz) if same else None)
 
 
 def _write(store: Store, index: int, buf, units, ragged: bool = False) -> dict:

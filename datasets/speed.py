@@ -41,25 +41,43 @@ class SpeedEstimate:
 
 
 def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: float = DEFAULT_TOLERANCE,
-                      harmonics: int = HARMONICS, max_seconds: float = MAX_SECONDS) -> SpeedEstimate:
+                      harmonics: int = HARMONICS, max_seconds: float = MAX_SECONDS,
+                      segment: int | None = None) -> SpeedEstimate:
     """Shaft frequency (Hz) of the vibration ``x`` sampled at ``fs`` Hz, within ``tolerance``
     (a fraction) of ``nominal_hz``; falls back to the nominal value, flagged unsure, when no
-    harmonic comb stands out (``MIN_CONFIDENCE``)."""
+    harmonic comb stands out (``MIN_CONFIDENCE``).
+
+    ``segment``: ``x`` is snapshots of this many samples joined end to end (a run-to-failure
+    set's 0.1 s records, stitched): their spectra are averaged instead of read as one record,
+    whose joins would smear every line. Each snapshot must resolve the tolerance band by itself
+    (FEMTO's 0.1 s records do not: 10 Hz cells; the estimate is then unsure)."""
     if not (nominal_hz > 0 and math.isfinite(nominal_hz)):
         raise ValueError(f"nominal shaft frequency must be a finite number > 0 Hz, got {nominal_hz}")
     if not 0 < tolerance < 0.5:
         raise ValueError(f"speed tolerance must be in (0, 0.5), got {tolerance}")
     x = np.asarray(x, dtype=np.float64).ravel()
     n = min(len(x), int(max_seconds * fs))
-    if n < 16:
-        return SpeedEstimate(nominal_hz, nominal_hz, 0.0, True)
-    if fs / n > 0.5 * tolerance * nominal_hz:  # too short to tell candidates apart: 1 / T Hz cells
-        return SpeedEstimate(float(nominal_hz), float(nominal_hz), 0.0, True)
-    x = x[:n] - x[:n].mean()
     top = (1 + tolerance) * nominal_hz * harmonics
-    # the amplitude spectrum carries the shaft harmonics; the envelope spectrum helps where they are
-    # weak, at half weight, since a fault's comb dominates it
-    spectra = [(1.0, _whitened_spectrum(x, fs, top)), (ENVELOPE_WEIGHT, _whitened_spectrum(_envelope(x, fs), fs, top))]
+    if segment is not None and segment < n:
+        if segment < 16:
+            raise ValueError(f"segment must be >= 16 samples, got {segment}")
+        count = len(x) // segment  # every snapshot: averaging is what makes short ones usable
+        if fs / segment > 0.5 * tolerance * nominal_hz or count < 2:  # each snapshot must tell candidates apart
+            return SpeedEstimate(float(nominal_hz), float(nominal_hz), 0.0, True)
+        segs = x[:count * segment].reshape(count, segment)
+        segs = segs - segs.mean(axis=1, keepdims=True)
+        env = np.stack([_envelope(s_, fs) for s_ in segs])
+        spectra = [(1.0, _whitened_spectrum(segs, fs, top)), (ENVELOPE_WEIGHT, _whitened_spectrum(env, fs, top))]
+    else:
+        if n < 16:
+            return SpeedEstimate(nominal_hz, nominal_hz, 0.0, True)
+        if fs / n > 0.5 * tolerance * nominal_hz:  # too short to tell candidates apart: 1 / T Hz cells
+            return SpeedEstimate(float(nominal_hz), float(nominal_hz), 0.0, True)
+        x = x[:n] - x[:n].mean()
+        # the amplitude spectrum carries the shaft harmonics; the envelope spectrum helps where they
+        # are weak, at half weight, since a fault's comb dominates it
+        spectra = [(1.0, _whitened_spectrum(x, fs, top)),
+                   (ENVELOPE_WEIGHT, _whitened_spectrum(_envelope(x, fs), fs, top))]
     f = spectra[0][1][0]
     df = f[1] - f[0]
     k = np.arange(1, harmonics + 1)
@@ -79,14 +97,27 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     z = float((score[i] - np.median(score)) / spread)
     if z < MIN_CONFIDENCE:
         return SpeedEstimate(float(nominal_hz), float(nominal_hz), z, True)
-    return SpeedEstimate(float(cand[i]), float(nominal_hz), z, False)
+    best = float(cand[i])
+    if segment is not None and segment < n:
+        # averaged snapshots saturate many lines at LINE_CAP over their whole (coarse) lobe, so the
+        # capped score is flat near the truth: refine within one snapshot cell per harmonic on the
+        # uncapped amplitude spectrum, where each line's lobe peaks at its frequency
+        fw, w = spectra[0][1]
+        near = np.abs(cand - best) <= fs / segment / harmonics
+        grid = cand[near, None] * k[None, :]
+        best = float(cand[near][np.argmax(np.where(grid < fw[-1], np.interp(grid, fw, w), 0.0).sum(axis=1))])
+    return SpeedEstimate(best, float(nominal_hz), z, False)
 
 
 def _whitened_spectrum(x: np.ndarray, fs: float, top_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """log(|X(f)| / local median) up to ``top_hz``, zero-padded x4 and clipped at 0: lines only."""
-    n = len(x)
-    nfft = 1 << math.ceil(math.log2(4 * n))
-    a = np.abs(np.fft.rfft(x * np.hanning(n), nfft))
+    """log(|X(f)| / local median) up to ``top_hz``, zero-padded and clipped at 0: lines only.
+    ``x`` 2-D: separate snapshots, their magnitude spectra averaged (zero-padded x16, since a
+    short snapshot's lines are placed by interpolation between its coarse cells)."""
+    n = x.shape[-1]
+    nfft = 1 << math.ceil(math.log2((4 if x.ndim == 1 else 16) * n))
+    a = np.abs(np.fft.rfft(x * np.hanning(n), nfft, axis=-1))
+    if a.ndim == 2:
+        a = a.mean(axis=0)
     f = np.fft.rfftfreq(nfft, 1 / fs)
     keep = f <= min(top_hz * 1.05, fs / 2)
     f, a = f[:keep.sum()], a[:keep.sum()]

@@ -59,3 +59,17 @@ def test_cwru_estimates_agree_with_its_tachometer(rigdata, tmp_path):
         e = estimate_shaft_hz(read_signal(r), r.fs_hz, nominal)
         errors.append(abs(e.shaft_hz / (r.rpm / 60) - 1))
     assert max(errors) < 0.005, sorted(errors)[-3:]
+
+
+def test_stitched_snapshots_are_averaged_not_read_as_one_record():
+    """Run-to-failure sets record snapshots (XJTU-SY: 1.28 s every minute) that an import stitches.
+    Each snapshot starts at a random phase, so the joined record's lines are smeared; averaging
+    the snapshots' spectra finds the shaft, and snapshots too short to resolve the tolerance band
+    (FEMTO's 0.1 s) leave the estimate unsure rather than wrong."""
+    fs, true_hz, seg = 25600, 13.1, 32768
+    snaps = [_machine(true_hz, fs=fs, seconds=seg / fs, seed=s)[0] for s in range(12)]
+    e = estimate_shaft_hz(np.concatenate(snaps), fs, 13.1 * 1.06, segment=seg)
+    assert not e.unsure and abs(e.shaft_hz / true_hz - 1) < 0.002
+    short = [_machine(29.0, fs=fs, seconds=0.1, seed=s)[0] for s in range(20)]
+    e = estimate_shaft_hz(np.concatenate(short), fs, 30.0, segment=len(short[0]))
+    assert e.unsure and e.shaft_hz == 30.0
