@@ -9,7 +9,11 @@ Two measurements, each printed with the config it ran:
    hop = length, the same config otherwise: its last line is ``windows_per_s=<x>``.
 
 For both, the share of wall time spent outside integration is estimated as 1 - (simulated s x
-the solver's wall s per simulated s, measured here on one core) / (wall s x workers).
+the solver's wall s per simulated s, measured here on one core) / (wall s x workers), and
+measured: the workers time each stage of every run (model build, integrator setup and static
+equilibrium, the Newmark kernel, decimation, the sensor chain) and the client its writes
+(``generate``'s summary line ``time of ...``); 1 - kernel s / (wall s x workers) is the share
+outside the kernel, with process start and numba's cache load in the wall time.
 
 Run: python benchmarks/bench_generate.py [--windows 10000] [--shipped-windows 2000] [--workers N]
 """
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -62,14 +67,17 @@ def _solver_s_per_s() -> float:
     return best
 
 
-def _run(windows: int, extra: list[str], workers: int) -> float:
+def _run(windows: int, extra: list[str], workers: int) -> tuple[float, str]:
+    """Wall s of ``rotorfault generate`` in a fresh process, and its summary's time line."""
     out = tempfile.mkdtemp(prefix="rotorfault-bench-")
     try:
         cmd = [sys.executable, "-m", "rotorfault", "generate", CONFIG, "--out", os.path.join(out, "c"),
                "--windows", str(windows), "--workers", str(workers), "--no-progress", *extra]
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        return time.perf_counter() - t0
+        done = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - t0
+        line = next((ln.strip() for ln in done.stdout.splitlines() if ln.strip().startswith("time of")), "")
+        return wall, line
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -87,12 +95,18 @@ def main() -> None:
             ("configs/rig_25k6.toml, 4096-sample windows at 25.6 kHz, hop = length",
              args.windows, ["--window-length", "4096", "--fs", "25600"])):
         simulated = _plan_seconds(extra, windows)
-        wall = _run(windows, extra, args.workers)
+        wall, line = _run(windows, extra, args.workers)
         per_worker = simulated / wall / args.workers
-        outside = 1 - simulated * solver / (wall * args.workers)
+        estimated = 1 - simulated * solver / (wall * args.workers)
+        kernel = re.search(r"kernel ([0-9.]+) s", line)
+        measured = "" if kernel is None else (
+            f"; measured in the workers: {1 - float(kernel.group(1)) / (wall * args.workers):.1%} of "
+            f"{wall:.1f} s x {args.workers} (process start included) outside the Newmark kernel")
         print(f"{what}: {windows} windows on {args.workers} workers in {wall:.1f} s: "
               f"{windows / wall:.1f} windows/s, {per_worker:.2f} simulated s per wall s per worker, "
-              f"about {outside:.0%} of the wall time outside integration")
+              f"about {estimated:.0%} of the wall time outside integration at the one-core solver rate{measured}")
+        if line:
+            print(f"  stages, {line}")
     print(f"windows_per_s={args.windows / wall:.1f}")
 
 

@@ -27,7 +27,7 @@ from collections import Counter, deque
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +74,20 @@ class Summary:
     labels: dict
     wall_s: float
     retried: list
+    # summed wall s of each stage over the runs simulated here (workers' build, setup, kernel,
+    # decimate, measure; the client's write), beside wall_s x workers: where the time went
+    timings: dict = field(default_factory=dict)
+    workers: int = 1
+
+    def time_breakdown(self) -> str:
+        """One line: each stage's share of the wall time of all workers (wall_s x workers)."""
+        total = self.wall_s * max(self.workers, 1)
+        if not self.timings or total <= 0:
+            return "no runs simulated here"
+        parts = [f"{k.removesuffix('_s')} {v:.1f} s ({v / total:.1%})" for k, v in self.timings.items()]
+        rest = 1 - sum(self.timings.values()) / total
+        return (f"of {self.wall_s:.1f} s x {self.workers} workers: " + ", ".join(parts)
+                + f", other {rest:.1%} (process start, numba cache load, planning, transfers, idle)")
 
     def text(self) -> str:
         size = sum(self.out.size(n) for n in self.out.names() if fnmatch.fnmatch(n, SHARD_GLOB)) / 1e6
@@ -84,6 +98,8 @@ class Summary:
             lines.append(f"  {label:32s} {n:8d} windows")
         for r in self.retried:
             lines.append(f"  retried at a finer step: {r}")
+        if self.timings:
+            lines.append(f"  time {self.time_breakdown()}")
         return "\n".join(lines)
 
 
@@ -91,6 +107,7 @@ def simulate_run(plan: RunPlan) -> dict:
     """Simulate one run and cut its windows (executed in a worker process)."""
     spec = plan.spec
     retried = None
+    t0 = time.perf_counter()
     try:
         record = _simulate_finite(spec, plan)
     except SimulationDiverged as first:
@@ -100,6 +117,7 @@ def simulate_run(plan: RunPlan) -> dict:
             retried = f"{plan.run_id}: {first}"
         except SimulationDiverged as second:
             return {"error": f"{plan.run_id} ({plan.label}) diverged twice: {second}"}
+    t1 = time.perf_counter()
     rng = np.random.default_rng(plan.noise_seed)
     channels, snrs = {}, []
     for ch in plan.channels:
@@ -119,7 +137,10 @@ def simulate_run(plan: RunPlan) -> dict:
         **parameter_columns(spec), **plan.params,
         **{k: v for k, v in meta.items() if k.endswith("_ball_load_peak_n")},
     }
-    return {"scalars": scalars, "channels": channels, "retried": retried}
+    # a retried run's first try counts as setup (it was spent, and not in the kernel that gave the record)
+    timings = {**record.timings, "measure_s": time.perf_counter() - t1}
+    timings["setup_s"] += (t1 - t0) - sum(record.timings.values())
+    return {"scalars": scalars, "channels": channels, "retried": retried, "timings": timings}
 
 
 def _simulate_finite(spec, plan: RunPlan):
@@ -193,6 +214,7 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
     todo = [r for j, runs in enumerate(shards) if j not in done for r in runs]
     workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
     retried, pending = [], {}
+    timings = Counter()
     keys = _column_order(plan)
     current = None
     if todo:
@@ -210,12 +232,15 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
                                       f"config and rerun, or --resume after a transient failure.")
                 if res["retried"]:
                     retried.append(res["retried"])
+                timings.update(res.get("timings", {}))
                 j = plan_run.index // k
                 pending.setdefault(j, []).append(res)
                 if len(pending[j]) == len(shards[j]):
                     name = shard_name(j)
+                    tw = time.perf_counter()
                     hashes[name] = _write_shard(store, j, pending.pop(j), keys, in_revolutions(plan))
                     _write_plan(store, plan, hashes)  # the checksum --resume verifies against
+                    timings["write_s"] += time.perf_counter() - tw
                 windows_done += plan_run.n_windows
                 if bar is not None:
                     bar.update(1)
@@ -240,7 +265,7 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
     for r in plan.runs:
         labels[r.label] += r.n_windows
     return Summary(store, len(plan.runs), plan.n_windows, plan.n_shards, len(done), dict(labels),
-                   time.perf_counter() - t0, retried)
+                   time.perf_counter() - t0, retried, dict(timings), workers if todo else 1)
 
 
 class WorkerDied(RuntimeError):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -144,6 +145,9 @@ class Record:
     fs: float
     channels: dict[str, np.ndarray]
     meta: dict[str, float | str | int] = field(default_factory=dict)
+    # wall s of each stage (build, setup, kernel, decimate): where a run's time goes (issue 15);
+    # never stored with the signals, which stay bit-identical from run to run
+    timings: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -206,7 +210,9 @@ def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | No
     """Simulate ``spec``; every random draw (roughness) comes from ``seed``. ``channels``: decimate
     and return only these (a corpus needs one or two of the ten; decimation was a fifth of a run)."""
     rig, op, sv = spec.rig, spec.operating, spec.solver
+    t0 = time.perf_counter()
     model = build_model(spec, seed)
+    t1 = time.perf_counter()
     m = sv.oversample
     n_skip, n_out = model.n_skip, model.n_out
     nodes = list(rig.rotor.bearing_nodes)
@@ -215,6 +221,7 @@ def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | No
                          model.acc_dofs, model.disp_dofs, newton_tol=sv.newton_tol)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None
+    t2 = time.perf_counter()
 
     sources = {}  # channel -> (internal-rate array, column)
     for b in range(len(nodes)):
@@ -239,7 +246,9 @@ def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | No
             "internal_rate_hz": float(sv.fs * m), "newton_iterations_max": traj.newton_iterations_max}
     for b in range(len(nodes)):
         meta[f"b{b + 1}_ball_load_peak_n"] = float(traj.ball_load_max[n_skip * m:(n_skip + n_out) * m, b].max())
-    return Record(sv.fs, channels, meta)
+    t3 = time.perf_counter()
+    return Record(sv.fs, channels, meta, {"build_s": t1 - t0, "setup_s": t2 - t1 - traj.kernel_s,
+                                          "kernel_s": traj.kernel_s, "decimate_s": t3 - t2})
 
 
 def describe(spec: SimulationSpec) -> str:

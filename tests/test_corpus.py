@@ -38,6 +38,16 @@ def test_same_config_and_seed_is_bit_identical_for_any_worker_count(reference, t
     assert _files(other)["part-00000.parquet"] != _files(reference)["part-00000.parquet"]
 
 
+def test_the_summary_says_where_the_time_went(tmp_path):
+    s = generate(plan_corpus(load_toml(TINY)), tmp_path / "c", workers=2, progress=False)
+    assert set(s.timings) == {"build_s", "setup_s", "kernel_s", "decimate_s", "measure_s", "write_s"}
+    assert min(s.timings.values()) >= 0 and s.timings["kernel_s"] > 0
+    assert sum(s.timings.values()) <= s.wall_s * s.workers  # stages are parts of the workers' time
+    assert "kernel" in s.text() and "other" in s.text()
+    again = generate(plan_corpus(load_toml(TINY)), tmp_path / "c", workers=2, progress=False, resume=True)
+    assert again.timings == {} and "time of" not in again.text()  # nothing simulated: no stages
+
+
 def test_schema_and_manifest(reference):
     man = json.loads((reference / "_manifest.json").read_text())
     assert man["schema_version"] == "1" and man["windows"] == 24 and man["origin"] == "synthetic"

@@ -10,6 +10,7 @@ Newton with the exact Hertz Jacobian. The loop is compiled with numba.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +46,7 @@ class Trajectory:
     ball_load_max: np.ndarray  # (n_steps, n_bearings) N
     newton_iterations_max: int
     final_state: tuple[np.ndarray, np.ndarray, np.ndarray]  # q, qdot, qddot at the last step
+    kernel_s: float = 0.0  # wall s inside the Newmark kernel (the rest of ``integrate`` is setup)
 
 
 def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArrays,
@@ -145,18 +147,20 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     acc[0], disp[0], qm[0] = a[acc_dofs], q[disp_dofs], qmax
     status = np.zeros(3)
     a_rec = a[acc_dofs].copy()
+    t_kernel = time.perf_counter()
     _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
                   np.ascontiguousarray(P.T), bearings.bearing, bearings.tilt_clearance,
                   bearings.tilt_cos, bearings.defect, bearings.rough, bearings.max_balls,
                   acc_dofs, disp_dofs, acc, disp, qm, a0, a2, a3, newton_tol, max_newton,
                   runaway, status, np.ascontiguousarray(bearings.slip), bearings.slip_dt,
                   np.ascontiguousarray(bearings.race))
+    kernel_s = time.perf_counter() - t_kernel
     if status[0] != 0:
         step = int(status[1])
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
     a_final, _ = eom_acceleration(n_steps * dt)  # q, v now hold the last step (updated in place)
-    return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a_final))
+    return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a_final), kernel_s)
 
 
 def _journal_forces(q, P, bearings, omega, t):
