@@ -104,7 +104,13 @@ def main() -> None:
             if not (args.keep and manifest_path(cal_corpus).exists()):
                 if cal_corpus.exists():
                     shutil.rmtree(cal_corpus)
-                rf.generate(REPO / "configs" / config, cal_corpus, calibrate=held, windows=args.windows, **over)
+                # as a user would: a calibration is at the healthy recordings' rate, so where the
+                # config's differs (the general config at 25.6 kHz, CWRU at 12 kHz) generate at theirs
+                real_fs = json.loads(manifest_path(real).read_text()).get("fs_hz")
+                cal_over = dict(over)
+                if isinstance(real_fs, (int, float)) and "fs" not in cal_over:
+                    cal_over["fs"] = float(real_fs)
+                rf.generate(REPO / "configs" / config, cal_corpus, calibrate=held, windows=args.windows, **cal_over)
             for inp in args.inputs.split(","):
                 for seed in seeds:
                     for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):
