@@ -80,14 +80,17 @@ class Summary:
     workers: int = 1
 
     def time_breakdown(self) -> str:
-        """One line: each stage's share of the wall time of all workers (wall_s x workers)."""
+        """One line: each worker stage's share of the workers' wall time (wall_s x workers), and
+        the client's shard writes (which overlap the workers' work)."""
         total = self.wall_s * max(self.workers, 1)
         if not self.timings or total <= 0:
             return "no runs simulated here"
-        parts = [f"{k.removesuffix('_s')} {v:.1f} s ({v / total:.1%})" for k, v in self.timings.items()]
-        rest = 1 - sum(self.timings.values()) / total
+        stages = {k: v for k, v in self.timings.items() if k != "write_s"}
+        parts = [f"{k.removesuffix('_s')} {v:.1f} s ({v / total:.1%})" for k, v in stages.items()]
+        rest = 1 - sum(stages.values()) / total
         return (f"of {self.wall_s:.1f} s x {self.workers} workers: " + ", ".join(parts)
-                + f", other {rest:.1%} (process start, numba cache load, planning, transfers, idle)")
+                + f", other {rest:.1%} (process start, numba cache load, transfers, idle); "
+                + f"the client wrote shards for {self.timings.get('write_s', 0.0):.1f} s meanwhile")
 
     def text(self) -> str:
         size = sum(self.out.size(n) for n in self.out.names() if fnmatch.fnmatch(n, SHARD_GLOB)) / 1e6

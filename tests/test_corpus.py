@@ -42,7 +42,8 @@ def test_the_summary_says_where_the_time_went(tmp_path):
     s = generate(plan_corpus(load_toml(TINY)), tmp_path / "c", workers=2, progress=False)
     assert set(s.timings) == {"build_s", "setup_s", "kernel_s", "decimate_s", "measure_s", "write_s"}
     assert min(s.timings.values()) >= 0 and s.timings["kernel_s"] > 0
-    assert sum(s.timings.values()) <= s.wall_s * s.workers  # stages are parts of the workers' time
+    worker_stages = sum(v for k, v in s.timings.items() if k != "write_s")
+    assert worker_stages <= s.wall_s * s.workers  # parts of the workers' time (the client writes meanwhile)
     assert "kernel" in s.text() and "other" in s.text()
     again = generate(plan_corpus(load_toml(TINY)), tmp_path / "c", workers=2, progress=False, resume=True)
     assert again.timings == {} and "time of" not in again.text()  # nothing simulated: no stages
