@@ -14,7 +14,7 @@ the way the model's windows are. Prints one table (balanced accuracy per speed, 
 from the fastest speed to the slowest) and the training time; writes
 ``benchmarks/results/low_speed.md``.
 
-Run: python benchmarks/low_speed.py [--windows 3000] [--test-windows 400] [--epochs 15]
+Run: python benchmarks/low_speed.py [--windows 3000] [--test-windows 1200] [--epochs 15]
      [--speeds 300,600,900,1800] [--work out/low_speed] [--keep]
 """
 
@@ -55,7 +55,7 @@ def main(argv=None) -> None:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--windows", type=int, default=3000)
-    ap.add_argument("--test-windows", type=int, default=400)
+    ap.add_argument("--test-windows", type=int, default=1200)  # 400 (50 runs, ~12 per class) wobbles by 0.1
     ap.add_argument("--epochs", type=int, default=15)
     ap.add_argument("--speeds", default="300,600,900,1800")
     ap.add_argument("--work", default=str(REPO / "out" / "low_speed"))
