@@ -98,7 +98,8 @@ def main() -> None:
             for seed in seeds:
                 rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s))
                 print(json.dumps(rows[-1]))
-        if args.calibrate and "normal" in json.loads(manifest_path(real).read_text())["labels"]:
+        real_man = json.loads(manifest_path(real).read_text())
+        if args.calibrate and "normal" in real_man["labels"]:
             held, evaluated = _split_for_calibration(real, d)
             cal_corpus = d / "corpus_calibrated"
             if not (args.keep and manifest_path(cal_corpus).exists()):
@@ -106,7 +107,7 @@ def main() -> None:
                     shutil.rmtree(cal_corpus)
                 # as a user would: a calibration is at the healthy recordings' rate, so where the
                 # config's differs (the general config at 25.6 kHz, CWRU at 12 kHz) generate at theirs
-                real_fs = json.loads(manifest_path(real).read_text()).get("fs_hz")
+                real_fs = real_man.get("fs_hz")
                 cal_over = dict(over)
                 if isinstance(real_fs, (int, float)) and "fs" not in cal_over:
                     cal_over["fs"] = float(real_fs)

@@ -23,7 +23,7 @@ from .storage import (
     dataset_card,
     json_bytes,
     read_manifest,
-    shard_columns,
+    record_columns,
     verify_shards,
 )
 
@@ -43,8 +43,7 @@ def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -
         if dest.exists() and (not dest.is_dir() or any(dest.iterdir())):
             raise OutputError(f"{dest} exists and is not an empty folder; export_hub writes a new one")
         out = copy.deepcopy(man)
-        if "columns" not in out:  # a corpus written before the manifest recorded them
-            out["columns"] = shard_columns(Store(src).parquet_schema(man["shards"][0]["file"]))
+        record_columns(Store(src), out)  # shard paths are still the corpus's here
         for entry in out["shards"]:
             entry["file"] = f"{DATA}/{entry['file']}"
         with staged_folder(dest) as tmp:

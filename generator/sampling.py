@@ -179,7 +179,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     if revolutions is None:
         window.samples(None)  # a fixed window that the run cannot hold is refused before any draw
     transient = _fixed_number(ranges_op["transient_s"], "operating.transient_s")
-    labels = _interleave(_split(total, classes), classes, per_run, total)
+    labels = _interleave(_split(total, classes), classes, per_run)
     children = np.random.SeedSequence(seed).spawn(len(labels))
     runs = []
     for i, ((label, nw), ss) in enumerate(zip(labels, children)):
@@ -241,9 +241,9 @@ def _parse_severity(sev: _Section) -> dict:
     return severity
 
 
-def _interleave(counts: dict, classes, per_run: int, total: int) -> list[tuple[str, int]]:
+def _interleave(counts: dict, classes, per_run: int) -> list[tuple[str, int]]:
     """(label, windows) per run, classes interleaved so that shards mix them, deterministically."""
-    labels = []
+    labels, total = [], sum(counts.values())
     runs_of = {c: math.ceil(n / per_run) for c, n in counts.items()}
     if sum(runs_of.values()) > MAX_RUNS:
         raise ConfigError(f"windows = {total} with window.per_run = {per_run} is {sum(runs_of.values())} runs; "
@@ -473,8 +473,7 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: Wind
         elif key == "ring_damping_n_s_m":
             rig["ring_damping_n_s_m"] = v
         elif key == "unbalance_kg_m":
-            rig.setdefault("unbalance", {"node": rig.get("shaft", {}).get("bearing_nodes", [0])[0]})
-            rig["unbalance"]["amount_kg_m"] = v
+            _set_unbalance(rig, v)
     if "housing_resonance_hz" in drawn:  # move the structural resonance: k = m (2 pi f)^2
         h["stiffness_n_m"] = h["mass_kg"] * (2 * math.pi * drawn["housing_resonance_hz"]) ** 2
     if "housing_damping_ratio" in drawn:
@@ -533,9 +532,15 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: Wind
         if ratio < 0:
             raise ConfigError(f"randomise.rotating_load_ratio must be >= 0, drew {ratio}")
         omega = 2 * math.pi * rpm / 60.0
-        rig.setdefault("unbalance", {"node": rig.get("shaft", {}).get("bearing_nodes", [0])[0]})
-        rig["unbalance"]["amount_kg_m"] = ratio * sim["operating"]["radial_load_n"] / omega**2
+        _set_unbalance(rig, ratio * sim["operating"]["radial_load_n"] / omega**2)
     return sim, params, (length, hop)
+
+
+def _set_unbalance(rig: dict, amount_kg_m: float) -> None:
+    """The rig's unbalance set to ``amount_kg_m`` (kg m), at its own node, or at the first
+    bearing's where the rig has none."""
+    rig.setdefault("unbalance", {"node": rig.get("shaft", {}).get("bearing_nodes", [0])[0]})
+    rig["unbalance"]["amount_kg_m"] = amount_kg_m
 
 
 def _draw_measurement(rng, r, fs, units, spec):

@@ -460,13 +460,19 @@ def finish_corpus(store: Store, man: dict) -> None:
     manifest (``columns``, what the card's features list), its dataset card, then its manifest,
     last, because the manifest's presence is what says a corpus is complete; a manifest or card
     of the layout before the rename is removed."""
-    if man.get("shards") and "columns" not in man:
-        man["columns"] = shard_columns(store.parquet_schema(man["shards"][0]["file"]))
+    record_columns(store, man)
     store.write_atomic(CARD, dataset_card(man).encode())
     store.write_atomic(MANIFEST, json_bytes(man))
     for old in (LEGACY_MANIFEST, LEGACY_CARD):
         if store.exists(old):
             store.remove(old)
+
+
+def record_columns(store: Store, man: dict) -> None:
+    """``man["columns"]`` from the first shard's footer (``shard_columns``), where the manifest
+    does not record them yet (a corpus written before it did)."""
+    if man.get("shards") and "columns" not in man:
+        man["columns"] = shard_columns(store.parquet_schema(man["shards"][0]["file"]))
 
 
 def shard_columns(schema: pa.Schema) -> list[dict]:
