@@ -181,6 +181,9 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--epochs", type=_positive_int, default=15, help="training epochs (default 15)")
     t.add_argument("--seed", type=int, default=0, help="seed of the split, initialisation and batches (default 0)")
     t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
+    t.add_argument("--snapshot-fraction", type=_fraction, default=None,
+                   help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
+                        "order, as run-to-failure recordings are imported (order_envelope input; default 0.5; 0: off)")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)
@@ -244,6 +247,17 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
     if not 0 < v < float("inf"):
         raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text}")
+    return v
+
+
+def _fraction(text: str) -> float:
+    """argparse type: a number in [0, 1]."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0 <= v <= 1:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
     return v
 
 
@@ -327,7 +341,8 @@ def _train(args) -> int:
     from rotorfault.api import train
 
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
-          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify)
+          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify,
+          **({} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}))
     return 0
 
 

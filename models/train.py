@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from rotorfault.datasets.augment import SNAPSHOT_S, join_snapshots
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
@@ -37,24 +38,36 @@ MIN_REVOLUTIONS = 8
 # the order-envelope model is told a shaft speed off by up to this fraction (uniform, per
 # window): the residual error of a tacholess estimate or of a tachometer-less nameplate
 SPEED_JITTER = 0.02
+# share of the training windows (order-envelope input) cut into snapshots of SNAPSHOT_S and joined
+# in a random order, as run-to-failure recordings are imported (datasets/augment.py)
+SNAPSHOT_FRACTION = 0.5
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
 
 
 def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None,
                    speed_jitter: float = 0.0, rng: np.random.Generator | None = None,
-                   progress: bool = False) -> np.ndarray:
+                   progress: bool = False, joined: np.ndarray | None = None,
+                   join_rng: np.random.Generator | None = None) -> np.ndarray:
     """All windows of ``ds`` through the input transform (the kind's defaults, or the
     parameters saved with a model): (n, channels, length) float32. ``speed_jitter`` (a
     fraction) tells the transform a shaft speed off by up to that much, uniformly drawn per
-    window from ``rng``: training for speeds that are known only nominally."""
+    window from ``rng``: training for speeds that are known only nominally. ``joined``: a
+    boolean per window of ``ds``; those are cut into snapshots (a length drawn from
+    ``SNAPSHOT_S`` with ``join_rng``) joined in a random order first (``join_snapshots``)."""
     def meta(k):
         m = ds.row_meta(int(k))
         if speed_jitter > 0:
             m["shaft_hz"] = m["shaft_hz"] * (1 + rng.uniform(-speed_jitter, speed_jitter))
         return m
 
-    return transform_windows(((ds.window(k), meta(k)) for k in ds.indices), len(ds.indices), input_kind, transform,
-                             progress)
+    def window(j, k):
+        x = ds.window(k)
+        if joined is not None and joined[j]:
+            x = join_snapshots(x, float(ds.meta["fs_hz"][k]), float(join_rng.choice(SNAPSHOT_S)), join_rng)
+        return x
+
+    return transform_windows(((window(j, k), meta(k)) for j, k in enumerate(ds.indices)), len(ds.indices),
+                             input_kind, transform, progress)
 
 
 def window_revolutions(ds: CorpusDataset) -> float:
@@ -81,7 +94,8 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
 def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope", labels: str = "location",
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
-          log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER) -> dict:
+          log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER,
+          snapshot_fraction: float = SNAPSHOT_FRACTION) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
@@ -89,6 +103,10 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     rig, other ranges), which rewards models that generalise beyond one simulator setting.
     ``out`` must be new, empty or an earlier run of ours (replaced only when the new one is
     complete); training stops with an error on a non-finite loss, saving nothing.
+    ``speed_jitter``: the shaft speed the order-envelope input is told is off by up to this
+    fraction; ``snapshot_fraction``: this share of the training windows (not the held-out ones)
+    is cut into short snapshots joined in a random order, as run-to-failure recordings are.
+    Both for the order-envelope input only.
     """
     if input_kind not in INPUTS:
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
@@ -96,12 +114,14 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
         raise ValueError("epochs must be >= 1")
     if not 0 <= speed_jitter < 0.5:
         raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
+    if not 0 <= snapshot_fraction <= 1:
+        raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
     out = Path(out)
     # the caller's global torch RNG is left as it was
     with replaced_folder(out, _run_owned, "training run") as tmp, torch.random.fork_rng(devices=[]), \
             _file_logger(tmp / "train.log") as logger:
         return _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                           val_fraction, val_corpus, log, verify, logger, speed_jitter)
+                           val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction)
 
 
 RUN_FILES = ("model.pt", "config.json", "curves.png", "train.log")
@@ -117,7 +137,7 @@ def _run_owned(folder: Path, names: list[str]) -> set[str] | None:
 
 
 def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                val_fraction, val_corpus, log, verify, logger, speed_jitter) -> dict:
+                val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction) -> dict:
 
     def say(msg):
         logger.info(msg)
@@ -140,15 +160,23 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
                          f"their sample count varies with speed; the {input_kind} input needs windows of one "
                          "sample count (window.length): use --input order_envelope or regenerate with window.length")
     t0 = time.perf_counter()
-    X = prepare_inputs(ds, input_kind, speed_jitter=speed_jitter if input_kind == "order_envelope" else 0.0,
-                       rng=np.random.default_rng([seed, 0x5EED]))
+    if val_corpus is None:
+        tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
+    else:
+        tr_idx = np.arange(len(ds))
+    if input_kind != "order_envelope":
+        speed_jitter = snapshot_fraction = 0.0
+    join_rng = np.random.default_rng([seed, 0x5A95])
+    joined = np.zeros(len(ds), dtype=bool)  # training windows only: the held-out ones stay as simulated
+    joined[tr_idx] = join_rng.random(len(tr_idx)) < snapshot_fraction
+    X = prepare_inputs(ds, input_kind, speed_jitter=speed_jitter, rng=np.random.default_rng([seed, 0x5EED]),
+                       joined=joined, join_rng=join_rng)
     bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
     if bad.any():
         raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
                          f"{int(np.flatnonzero(bad)[0])}); regenerate the corpus")
     y = ds.targets
     if val_corpus is None:
-        tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
         Xv, yv = X[va_idx], y[va_idx]
     else:
         vds = CorpusDataset(val_corpus, channels=[CorpusDataset(val_corpus, verify=False).channels[0]], labels=labels,
@@ -156,7 +184,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         if vds.manifest.get("origin") != "synthetic":
             raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
         keep = vds.targets >= 0
-        tr_idx, va_idx = np.arange(len(ds)), np.flatnonzero(keep)
+        va_idx = np.flatnonzero(keep)
         Xv, yv = prepare_inputs(vds, input_kind)[keep], vds.targets[keep]
     folded = sorted({(str(a), str(b)) for a, b in zip(ds.stored_labels, ds.mapped_labels) if a != b})
     if folded:
@@ -219,7 +247,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
               "window_length": ds.manifest["window_length"], "fs_hz": ds.manifest["fs_hz"],
               "window_revolutions": ds.manifest.get("window_revolutions"),
               "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
-              "speed_jitter": speed_jitter if input_kind == "order_envelope" else 0.0,
+              "speed_jitter": speed_jitter, "snapshot_fraction": snapshot_fraction,
               "corpus_config_hash": ds.manifest.get("config_hash"),
               "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
               "heldout_balanced_accuracy": best, "history": history,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.importers import import_rig
 from rotorfault.generator.config import load_toml
 from rotorfault.generator.corpus import generate
@@ -14,7 +15,7 @@ from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 from rotorfault.models.evaluate import evaluate
 from rotorfault.models.features import bench_features, fuzzy_entropy
 from rotorfault.models.metrics import confusion_matrix, summary
-from rotorfault.models.train import train
+from rotorfault.models.train import prepare_inputs, train
 
 SMALL = Path(__file__).parent / "data" / "small_3class.toml"
 
@@ -138,3 +139,21 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     r = evaluate(tmp_path / "run", tmp_path / "real")
     assert r["reframed_to_samples"] == 2048 and r["windows"] == 144000 // 2048 and r["warnings"] == []
     assert r["per_recording"]["recordings"] == 1
+
+
+def test_training_joins_only_the_windows_it_is_told_and_records_the_share(trained, tmp_path):
+    ds = CorpusDataset(trained / "train", labels="full", in_memory=True)
+    joined = np.zeros(len(ds), dtype=bool)
+    joined[::2] = True
+    plain = prepare_inputs(ds, "order_envelope")
+    mixed = prepare_inputs(ds, "order_envelope", joined=joined, join_rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(mixed[~joined], plain[~joined])
+    # 2048-sample windows at 12 kHz: two pieces or more only for the 0.05 s snapshots
+    assert any(not np.allclose(mixed[j], plain[j]) for j in np.flatnonzero(joined))
+    cfg = train(trained / "train", tmp_path / "run", input_kind="order_envelope", labels="full", epochs=1,
+                snapshot_fraction=0.3, log=None)
+    assert cfg["snapshot_fraction"] == 0.3
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["snapshot_fraction"] == 0.3
+    with pytest.raises(ValueError, match=r"snapshot_fraction \(--snapshot-fraction\) must be in \[0, 1\], got 1.5"):
+        train(trained / "train", tmp_path / "run2", input_kind="order_envelope", snapshot_fraction=1.5, log=None)
+    assert not (tmp_path / "run2").exists()
