@@ -39,7 +39,9 @@ def _corpus(out: Path, window: dict, rpm: str, windows: int, seed: int, keep: bo
     import rotorfault as rf
 
     if keep and manifest_path(out).exists():
-        return 0.0
+        if json.loads(manifest_path(out).read_text()).get("windows") == windows:
+            return 0.0
+        print(f"{out}: kept corpus has another window count than {windows}; regenerating", flush=True)
     if out.exists():
         shutil.rmtree(out)
     out.parent.mkdir(parents=True, exist_ok=True)

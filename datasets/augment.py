@@ -14,19 +14,23 @@ from __future__ import annotations
 import numpy as np
 
 # snapshot lengths (s) drawn per joined window: the short records of run-to-failure sets and
-# monitoring systems; a window shorter than two pieces is left whole
+# monitoring systems
 SNAPSHOT_S = (0.05, 0.1, 0.2, 0.5)
+# a window is joined only from this many pieces or more: a stitched record is several snapshots,
+# and a window about one snapshot long (FEMTO's rig config: 0.1 s) is never stitched, so joins in
+# two halves would teach a pattern its recordings cannot show (false alarms 5 % -> 13 % there)
+MIN_PIECES = 3
 
 
 def join_snapshots(x: np.ndarray, fs: float, snapshot_s: float, rng: np.random.Generator) -> np.ndarray:
     """``x[..., L]`` (sampled at ``fs`` Hz) cut into pieces of ``snapshot_s`` seconds and joined
     in a random order (never the original one); the remainder shorter than a piece stays at the
-    end. Same shape, same samples: only the joins are new."""
+    end. Same shape, same samples: only the joins are new. Fewer than ``MIN_PIECES`` pieces: ``x``."""
     if not (fs > 0 and snapshot_s > 0):
         raise ValueError(f"join_snapshots needs fs > 0 and snapshot_s > 0, got fs={fs}, snapshot_s={snapshot_s}")
     piece = round(snapshot_s * fs)
     n = x.shape[-1] // max(piece, 1)
-    if piece < 1 or n < 2:
+    if piece < 1 or n < MIN_PIECES:
         return x
     order = rng.permutation(n)
     while np.array_equal(order, np.arange(n)):  # the original order would add no join
@@ -35,4 +39,4 @@ def join_snapshots(x: np.ndarray, fs: float, snapshot_s: float, rng: np.random.G
     return np.concatenate([pieces.reshape(*x.shape[:-1], n * piece), x[..., n * piece:]], axis=-1)
 
 
-__all__ = ["SNAPSHOT_S", "join_snapshots"]
+__all__ = ["MIN_PIECES", "SNAPSHOT_S", "join_snapshots"]

@@ -31,7 +31,7 @@ def test_joins_keep_every_sample_and_never_the_original_order():
         k = [int(np.flatnonzero((x[0, :4 * 2560].reshape(4, 2560) == p).all(axis=1))[0])
              for p in y[0, :4 * 2560].reshape(4, 2560)]
         np.testing.assert_array_equal(y[1, :4 * 2560].reshape(4, 2560), x[1, :4 * 2560].reshape(4, 2560)[k])
-    short = x[:, :3000]  # not two pieces of 0.1 s: left whole
+    short = x[:, :3 * 2560 - 1]  # not three pieces of 0.1 s: left whole (a window about one snapshot long)
     assert join_snapshots(short, FS, 0.1, np.random.default_rng(0)) is short
     with pytest.raises(ValueError, match="snapshot_s"):
         join_snapshots(x, FS, 0.0, np.random.default_rng(0))

@@ -148,7 +148,7 @@ def test_training_joins_only_the_windows_it_is_told_and_records_the_share(traine
     plain = prepare_inputs(ds, "order_envelope")
     mixed = prepare_inputs(ds, "order_envelope", joined=joined, join_rng=np.random.default_rng(0))
     np.testing.assert_array_equal(mixed[~joined], plain[~joined])
-    # 2048-sample windows at 12 kHz: two pieces or more only for the 0.05 s snapshots
+    # 2048-sample windows at 12 kHz: three pieces (MIN_PIECES) only for the 0.05 s snapshots
     assert any(not np.allclose(mixed[j], plain[j]) for j in np.flatnonzero(joined))
     cfg = train(trained / "train", tmp_path / "run", input_kind="order_envelope", labels="full", epochs=1,
                 snapshot_fraction=0.3, log=None)
