@@ -166,11 +166,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         tr_idx = np.arange(len(ds))
     if input_kind != "order_envelope":
         speed_jitter = snapshot_fraction = 0.0
-    join_rng = np.random.default_rng([seed, 0x5A95])
-    joined = np.zeros(len(ds), dtype=bool)  # training windows only: the held-out ones stay as simulated
-    joined[tr_idx] = join_rng.random(len(tr_idx)) < snapshot_fraction
-    X = prepare_inputs(ds, input_kind, speed_jitter=speed_jitter, rng=np.random.default_rng([seed, 0x5EED]),
-                       joined=joined, join_rng=join_rng)
+    X = _training_inputs(ds, input_kind, tr_idx, seed, speed_jitter, snapshot_fraction)
     bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
     if bad.any():
         raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
@@ -257,6 +253,18 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     _plot_curves(history, out / "curves.png")
     say(f"saved {final / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
     return config
+
+
+def _training_inputs(ds: CorpusDataset, input_kind: str, tr_idx: np.ndarray, seed: int, speed_jitter: float,
+                     snapshot_fraction: float) -> np.ndarray:
+    """The corpus's inputs: the speed told off by up to ``speed_jitter``, and a share
+    ``snapshot_fraction`` of the training windows ``tr_idx`` joined from snapshots (the held-out
+    windows stay as simulated, so model selection sees what the simulator made)."""
+    join_rng = np.random.default_rng([seed, 0x5A95])
+    joined = np.zeros(len(ds), dtype=bool)
+    joined[tr_idx] = join_rng.random(len(tr_idx)) < snapshot_fraction
+    return prepare_inputs(ds, input_kind, speed_jitter=speed_jitter, rng=np.random.default_rng([seed, 0x5EED]),
+                          joined=joined, join_rng=join_rng)
 
 
 class TrainingError(RuntimeError):
