@@ -69,3 +69,11 @@ def test_bad_output_path_is_refused(tmp_path):
     assert r.returncode == 2 and ".parquet" in r.stderr
     r = _run("simulate", "configs/examples/missing.toml", "--out", str(tmp_path / "x.parquet"))
     assert r.returncode == 2 and "not found" in r.stderr
+
+
+@pytest.mark.parametrize("value", ["1.5", "-0.1", "nan", "half"])
+def test_a_snapshot_fraction_outside_0_1_is_refused_before_any_work(tmp_path, value):
+    r = _run("train", str(tmp_path / "no_corpus"), "--out", str(tmp_path / "run"), "--snapshot-fraction", value)
+    assert r.returncode == 2
+    assert "--snapshot-fraction" in r.stderr and "expected a number in [0, 1]" in r.stderr
+    assert list(tmp_path.iterdir()) == []
