@@ -66,6 +66,9 @@ def main() -> None:
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
     ap.add_argument("--results", default="sim2real", help="name of the tables in benchmarks/results (.md, .json)")
+    ap.add_argument("--snapshot-fraction", type=float, default=None,
+                    help="train's snapshot_fraction (default: train's own, 0): the share of training windows "
+                         "joined from short snapshots (round 8 of docs/SIM2REAL.md measured 0.5)")
     ap.add_argument("--calibrate", action="store_true",
                     help="where the rig has healthy recordings: also train on a corpus calibrated to half of "
                          "them (generate --calibrate) and score both models on the other half and every fault")
@@ -74,6 +77,9 @@ def main() -> None:
         seeds = [int(x) for x in args.seeds.split(",")]
     except ValueError:
         raise SystemExit(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
+    if args.snapshot_fraction is not None and not 0 <= args.snapshot_fraction <= 1:
+        raise SystemExit(f"--snapshot-fraction must be in [0, 1], got {args.snapshot_fraction}")
+    train_kw = {} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}
     root = rigdata_root()
     if not (root / "MANIFEST.json").is_file():
         raise SystemExit(f"real rig data not found at {root}; set ROTORFAULT_RIGDATA")
@@ -96,7 +102,8 @@ def main() -> None:
         gen_s = time.perf_counter() - t0
         for inp in args.inputs.split(","):
             for seed in seeds:
-                rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s))
+                rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s,
+                                             train_kw=train_kw))
                 print(json.dumps(rows[-1]))
         real_man = json.loads(manifest_path(real).read_text())
         if args.calibrate and "normal" in real_man["labels"]:
@@ -116,7 +123,7 @@ def main() -> None:
                 for seed in seeds:
                     for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):
                         row = _train_and_score(name, config, c, evaluated, d, inp, seed, labels, args.epochs, 0.0,
-                                               run_tag=f"{tag}_{inp}_seed{seed}")
+                                               run_tag=f"{tag}_{inp}_seed{seed}", train_kw=train_kw)
                         calibration_rows.append({**row, "calibration": tag})
                         print(json.dumps(calibration_rows[-1]))
     table = _markdown(rows) + ("\n\n" + _calibration_markdown(calibration_rows) if calibration_rows else "")
@@ -184,13 +191,16 @@ def _calibration_markdown(rows) -> str:
     return "\n".join(lines)
 
 
-def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s, run_tag=None) -> dict:
-    """Train one model (synthetic only), then score it on the real corpus."""
+def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s, run_tag=None,
+                     train_kw=None) -> dict:
+    """Train one model (synthetic only; ``train_kw``: more of train's options), then score it on the
+    real corpus."""
     import rotorfault as rf
 
     t1 = time.perf_counter()
     tag = run_tag or (inp if seed == 0 else f"{inp}_seed{seed}")
-    cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None)
+    cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
+                   **(train_kw or {}))
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, "reading" if run_tag is None else "reading_evaluated")
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,

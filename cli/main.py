@@ -183,7 +183,8 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
     t.add_argument("--snapshot-fraction", type=_fraction, default=None,
                    help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
-                        "order, as run-to-failure recordings are imported (order_envelope input; default 0.5; 0: off)")
+                        "order, as run-to-failure recordings are imported (order_envelope input; default 0: off; "
+                        "0.5 where the real recordings are snapshots stitched into windows)")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)

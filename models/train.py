@@ -39,8 +39,11 @@ MIN_REVOLUTIONS = 8
 # window): the residual error of a tacholess estimate or of a tachometer-less nameplate
 SPEED_JITTER = 0.02
 # share of the training windows (order-envelope input) cut into snapshots of SNAPSHOT_S and joined
-# in a random order, as run-to-failure recordings are imported (datasets/augment.py)
-SNAPSHOT_FRACTION = 0.5
+# in a random order, as run-to-failure recordings are imported (datasets/augment.py). Off by
+# default: on one corpus it lifted FEMTO's stitched snapshots from 0.815 to 0.935, on a second
+# corpus of the same config it gained nothing and raised false alarms on CWRU's continuous healthy
+# record from 3 % to 13-32 % (docs/SIM2REAL.md, round 8). 0.5 for recordings that are snapshots.
+SNAPSHOT_FRACTION = 0.0
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
 
 
