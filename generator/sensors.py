@@ -165,11 +165,15 @@ def _impacts(n, fs, times, amps, fn, rng) -> np.ndarray:
     zeta = rng.uniform(0.02, 0.08)
     tr = np.arange(int(min(0.02, 8 / (zeta * 2 * np.pi * fn)) * fs)) / fs
     ring = np.exp(-zeta * 2 * np.pi * fn * tr) * np.sin(2 * np.pi * fn * tr)
-    pulses = np.zeros(n)
     idx = (np.asarray(times) * fs).astype(int)
     keep = (idx >= 0) & (idx < n)
-    np.add.at(pulses, idx[keep], np.asarray(amps)[keep])
-    return scipy.signal.fftconvolve(pulses, ring)[:n]
+    out = np.zeros(n)
+    # tens of impacts per record, each a ring of a few hundred samples: added where they fall
+    # (an FFT convolution of the whole pulse train costs 10-20 times as much, for the same sum)
+    for i, a in zip(idx[keep], np.asarray(amps)[keep]):
+        m = min(len(ring), n - i)
+        out[i:i + m] += a * ring[:m]
+    return out
 
 
 def _resonant_floor(noise: np.ndarray, fs: float, count: int, rng) -> np.ndarray:
@@ -188,7 +192,12 @@ def _resonant_floor(noise: np.ndarray, fs: float, count: int, rng) -> np.ndarray
 def _resonance(x, fs, fn, q):
     """Second-order accelerometer response: unity at low frequency, gain ~q at fn."""
     wn = 2 * np.pi * fn
-    b, a = scipy.signal.bilinear([wn**2], [1.0, wn / q, wn**2], fs=fs)
+    # the bilinear transform of wn^2 / (s^2 + wn/q s + wn^2), s = 2 fs (z - 1) / (z + 1), written out
+    # (what scipy.signal.bilinear computes, without its general polynomial machinery per call)
+    k = 2.0 * fs
+    a0 = k * k + wn / q * k + wn * wn
+    b = np.array([wn * wn, 2 * wn * wn, wn * wn]) / a0
+    a = np.array([1.0, 2 * (wn * wn - k * k) / a0, (k * k - wn / q * k + wn * wn) / a0])
     return scipy.signal.lfilter(b, a, x)
 
 

@@ -31,6 +31,10 @@ from .physics.solver import SimulationDiverged, integrate
 from .rig import BearingGeometry, characteristic_columns
 from .schema import canonical_label
 
+# output samples decimated beyond each end of the kept span: the Kaiser filter of resample_poly
+# reaches 10 output samples either way at any oversampling, and the record has 64 to spare after it
+DECIMATION_MARGIN = 32
+
 
 @dataclass(frozen=True)
 class Rig:
@@ -237,9 +241,15 @@ def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | No
             raise ValueError(f"no channel {unknown[0]!r} on this rig (has {', '.join(sources)})")
         sources = {c: sources[c] for c in channels}
     channels = {}
+    # decimate only the kept span and a margin of DECIMATION_MARGIN output samples each side, well
+    # beyond the filter's half-length (10 output samples), so every kept sample sees the same input
+    # samples and taps as when the whole record, transient included, was decimated
+    lo = max(n_skip - DECIMATION_MARGIN, 0)
+    hi = n_skip + n_out + DECIMATION_MARGIN
     for name, (x, col) in sources.items():  # per column: the same filter, the same samples
-        y = scipy.signal.resample_poly(x[:, col], 1, m, window=("kaiser", 8.0)) if m > 1 else x[:, col]
-        channels[name] = y[n_skip:n_skip + n_out]
+        span = x[lo * m:hi * m, col]
+        y = scipy.signal.resample_poly(span, 1, m, window=("kaiser", 8.0)) if m > 1 else span
+        channels[name] = y[n_skip - lo:n_skip - lo + n_out]
     geom = rig.bearings[spec.monitored_bearing]
     meta = {"fs_hz": float(sv.fs), "rpm": op.rpm, **characteristic_columns(geom, op.rpm),
             "label": spec.faults.label, "seed": int(seed),
