@@ -9,7 +9,7 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
-     [--calibrate] [--results NAME]
+     [--calibrate] [--snapshot-fraction F] [--results NAME]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, false alarms on every healthy recording, balanced accuracy per speed,
 and with --calibrate the same beside a corpus calibrated to half of the healthy recordings.
