@@ -9,12 +9,14 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
-     [--calibrate] [--snapshot-fraction F] [--results NAME]
+     [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, false alarms on every healthy recording, balanced accuracy per speed,
 and with --calibrate the same beside a corpus calibrated to half of the healthy recordings.
 With several seeds, each (target, input) is trained once per seed on the same corpus and
 the table gives the mean with the [min, max] over seeds: the spread is part of the result.
+With --corpus-seeds, each corpus seed gets its own corpus and every training seed on it; the
+"seeds" column then counts the trained models (corpora x seeds) and the spread covers both.
 """
 
 from __future__ import annotations
@@ -63,6 +65,11 @@ def main() -> None:
     ap.add_argument("--windows", type=int, help="override every config's window count")
     ap.add_argument("--epochs", type=int, default=15)
     ap.add_argument("--seeds", default="0", help="training seeds, comma-separated")
+    ap.add_argument("--corpus-seeds", default=None,
+                    help="corpus seeds, comma-separated: one corpus of each target's config per seed (work dir "
+                         "corpus_seedN), every training seed on each, the tables over all of them (default: one "
+                         "corpus at the config's own seed). The spread from one corpus to the next is 0.03-0.08, "
+                         "larger than from one training seed to the next; --calibrate uses the first")
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
     ap.add_argument("--results", default="sim2real", help="name of the tables in benchmarks/results (.md, .json)")
@@ -77,6 +84,10 @@ def main() -> None:
         seeds = [int(x) for x in args.seeds.split(",")]
     except ValueError:
         raise SystemExit(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
+    try:
+        corpus_seeds = [None] if args.corpus_seeds is None else [int(x) for x in args.corpus_seeds.split(",")]
+    except ValueError:
+        raise SystemExit(f"--corpus-seeds must be comma-separated integers, got {args.corpus_seeds!r}") from None
     if args.snapshot_fraction is not None and not 0 <= args.snapshot_fraction <= 1:
         raise SystemExit(f"--snapshot-fraction must be in [0, 1], got {args.snapshot_fraction}")
     train_kw = {} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}
@@ -94,17 +105,24 @@ def main() -> None:
             d.mkdir(parents=True, exist_ok=True)
             (d / "rig.toml").write_text(make_manifest(recipe, root / folder, **rkw))
             rf.import_rig(d / "rig.toml", real, overwrite=True, **ikw)
-        corpus = d / "corpus"
-        if not (args.keep and manifest_path(corpus).exists()):
-            if corpus.exists():
-                shutil.rmtree(corpus)
-            rf.generate(REPO / "configs" / config, corpus, windows=args.windows, **over)
-        gen_s = time.perf_counter() - t0
-        for inp in args.inputs.split(","):
-            for seed in seeds:
-                rows.append(_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs, gen_s,
-                                             train_kw=train_kw))
-                print(json.dumps(rows[-1]))
+        first = None
+        for cs in corpus_seeds:
+            corpus = d / ("corpus" if cs is None else f"corpus_seed{cs}")
+            first = first or corpus
+            if not (args.keep and manifest_path(corpus).exists()):
+                if corpus.exists():
+                    shutil.rmtree(corpus)
+                rf.generate(REPO / "configs" / config, corpus, windows=args.windows, **over,
+                            **({} if cs is None else {"seed": cs}))
+            gen_s = time.perf_counter() - t0
+            for inp in args.inputs.split(","):
+                for seed in seeds:
+                    tag = None if cs is None else f"{inp}_seed{seed}_corpus{cs}"
+                    rows.append({**_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs,
+                                                    gen_s, run_tag=tag, train_kw=train_kw), "corpus_seed": cs})
+                    print(json.dumps(rows[-1]))
+            t0 = time.perf_counter()
+        corpus = first
         real_man = json.loads(manifest_path(real).read_text())
         if args.calibrate and "normal" in real_man["labels"]:
             held, evaluated = _split_for_calibration(real, d)
@@ -123,7 +141,8 @@ def main() -> None:
                 for seed in seeds:
                     for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):
                         row = _train_and_score(name, config, c, evaluated, d, inp, seed, labels, args.epochs, 0.0,
-                                               run_tag=f"{tag}_{inp}_seed{seed}", train_kw=train_kw)
+                                               run_tag=f"{tag}_{inp}_seed{seed}", train_kw=train_kw,
+                                               reading_name="reading_evaluated")
                         calibration_rows.append({**row, "calibration": tag})
                         print(json.dumps(calibration_rows[-1]))
     table = _markdown(rows) + ("\n\n" + _calibration_markdown(calibration_rows) if calibration_rows else "")
@@ -192,9 +211,9 @@ def _calibration_markdown(rows) -> str:
 
 
 def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s, run_tag=None,
-                     train_kw=None) -> dict:
+                     train_kw=None, reading_name="reading") -> dict:
     """Train one model (synthetic only; ``train_kw``: more of train's options), then score it on the
-    real corpus."""
+    real corpus (whose envelope reading is kept as ``d / reading_name``.json)."""
     import rotorfault as rf
 
     t1 = time.perf_counter()
@@ -202,7 +221,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
                    **(train_kw or {}))
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
-    reading = _reading(real, labels, d, "reading" if run_tag is None else "reading_evaluated")
+    reading = _reading(real, labels, d, reading_name)
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
             **_window_tables(r, reading, real), "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
