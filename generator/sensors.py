@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal
+from numba import njit
 
 G0 = 9.80665  # m/s^2 per g
 UNITS = ("m/s2", "g")
@@ -92,22 +93,22 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
         noise = _shaped(noise, m.fs, m.floor_f_hz, m.floor_amplitude)
     elif m.background_resonances > 0 and noise_rms > 0:
         noise = _resonant_floor(noise, m.fs, m.background_resonances, rng)
-    noise = _modulated(noise, m.noise_modulation, m.shaft_hz, t, rng)  # cyclostationary at the shaft frequency
-    noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, t, rng)  # a sound bearing's ball-pass line
+    noise = _modulated(noise, m.noise_modulation, m.shaft_hz, m.fs, rng)  # cyclostationary at the shaft frequency
+    noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, m.fs, rng)  # a sound bearing's ball-pass line
     noise = _harmonic_modulation(noise, m.modulation_harmonics, m.shaft_hz, t, rng)
-    interference = np.zeros_like(y)
+    lines = []  # (Hz, m/s^2, phase rad) of each sinusoid, summed at once by _sines
     if m.line_amplitude > 0:
         for k in (1, 2, 3):
-            interference += m.line_amplitude / k * np.sin(2 * np.pi * k * m.line_hz * t + rng.uniform(0, 2 * np.pi))
+            lines.append((k * m.line_hz, m.line_amplitude / k, rng.uniform(0, 2 * np.pi)))
         if m.line_sidebands > 0 and m.shaft_hz > 0:  # motor lines modulated by the rotor (eccentricity)
             for f in (m.line_hz - m.shaft_hz, m.line_hz + m.shaft_hz):
                 if 0 < f < 0.5 * m.fs:
-                    interference += m.line_sidebands * m.line_amplitude * np.sin(
-                        2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
-    interference += _machine_background(t, m, rng)
+                    lines.append((f, m.line_sidebands * m.line_amplitude, rng.uniform(0, 2 * np.pi)))
+    interference = _machine_background(t, m, rng)
     for f, a in zip(m.tones_hz, m.tones_amplitude):
         if f < 0.5 * m.fs:
-            interference += a * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+            lines.append((f, a, rng.uniform(0, 2 * np.pi)))
+    interference += _sines(len(y), m.fs, lines)
     disturbance = noise + interference
     d_rms = float(np.sqrt(np.mean(disturbance**2)))
     snr = 20 * math.log10(max(sig_rms, 1e-30) / d_rms) if d_rms > 0 else math.inf
@@ -117,11 +118,11 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     return out, snr
 
 
-def _modulated(x: np.ndarray, depth: float, f_hz: float, t: np.ndarray, rng) -> np.ndarray:
+def _modulated(x: np.ndarray, depth: float, f_hz: float, fs: float, rng) -> np.ndarray:
     """``x`` amplitude-modulated at ``f_hz`` with ``depth`` and a random phase; no draw when off."""
     if depth <= 0 or f_hz <= 0:
         return x
-    return x * (1 + depth * np.cos(2 * np.pi * f_hz * t + rng.uniform(0, 2 * np.pi)))
+    return x * (1 + _sines(len(x), fs, [(f_hz, depth, rng.uniform(0, 2 * np.pi) + np.pi / 2)]))  # cos = sin + pi/2
 
 
 def _harmonic_modulation(x: np.ndarray, depth: float, shaft_hz: float, t: np.ndarray, rng) -> np.ndarray:
@@ -142,11 +143,13 @@ def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
     n = len(t)
     out = np.zeros(n)
     if m.shaft_harmonics > 0 and m.shaft_hz > 0:
+        harmonics = []
         for k in range(1, 11):
             if k * m.shaft_hz >= 0.5 * m.fs:
                 break
             amp = m.shaft_harmonics * (1.0 if k == 1 else rng.uniform(0.05, 0.8) / k ** rng.uniform(0.0, 1.0))
-            out += amp * np.sin(2 * np.pi * k * m.shaft_hz * t + rng.uniform(0, 2 * np.pi))
+            harmonics.append((k * m.shaft_hz, amp, rng.uniform(0, 2 * np.pi)))
+        out += _sines(n, m.fs, harmonics)
     if m.rub_impacts > 0 and m.shaft_hz > 0:  # once per revolution, 1 % jitter, random strength
         times = np.cumsum(rng.normal(1.0, 0.01, int(n / m.fs * m.shaft_hz) + 2)) / m.shaft_hz
         times += rng.uniform(0, 1 / m.shaft_hz)
@@ -157,6 +160,30 @@ def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
         times = np.sort(rng.uniform(0, n / m.fs, k))
         out += _impacts(n, m.fs, times, m.impulse_amplitude * rng.exponential(1.0, k),
                         rng.uniform(1000, min(10000, 0.4 * m.fs)), rng)
+    return out
+
+
+def _sines(n: int, fs: float, lines) -> np.ndarray:
+    """sum of a sin(2 pi f i / fs + phase), i = 0..n-1, over ``lines`` of (f Hz, a, phase rad)."""
+    if not lines:
+        return np.zeros(n)
+    f, a, phase = (np.array(c, dtype=float) for c in zip(*lines))
+    return _sine_sum(n, 2 * np.pi * f / fs, a, phase)
+
+
+@njit(cache=True)
+def _sine_sum(n, w, a, phase):
+    """The sines of ``_sines`` (w rad per sample), each phasor turned one sample at a time and
+    restarted exactly every 256 samples (round-off below 1e-12 of a): one sine and cosine per
+    256 samples instead of per sample, a third of the measurement chain's time."""
+    out = np.zeros(n)
+    for j in range(len(w)):
+        cw, sw = math.cos(w[j]), math.sin(w[j])
+        for start in range(0, n, 256):
+            zr, zi = math.cos(w[j] * start + phase[j]), math.sin(w[j] * start + phase[j])
+            for i in range(start, min(start + 256, n)):
+                out[i] += a[j] * zi
+                zr, zi = zr * cw - zi * sw, zr * sw + zi * cw
     return out
 
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.signal
 from rotorfault.generator.physics.faults import (
     LocalDefect,
     flat_defect_drop,
@@ -87,6 +88,21 @@ def test_roughness_is_seeded_zero_mean_and_has_the_requested_rms():
     assert abs(a.mean()) < 1e-12
     # Gaussian filtering correlates neighbours: lag-1 autocorrelation close to 1
     assert np.corrcoef(a[:-1], a[1:])[0, 1] > 0.9
+
+
+def test_roughness_is_one_slice_of_the_papers_two_dimensional_filtered_surface():
+    """Eqs. 40-43 as written: a random matrix convolved with a 2-D Gaussian, one row kept. The
+    profile (computed through the Gaussian's separability) is that row, for the same draws."""
+    d = LocalDefect("inner", 0, 1.5e-3, 50e-6, roughness_rms=1e-6, roughness_correlation=0.2e-3)
+    got = roughness_profile(d, np.random.default_rng(11))
+    sigma = 0.2e-3 / (1.5e-3 / 255)
+    half = math.ceil(3 * sigma)
+    gx, gy = np.meshgrid(np.arange(-half, half + 1), np.arange(-half, half + 1))
+    g = np.exp(-(gx**2 + gy**2) / (2 * sigma**2))
+    raw = np.random.default_rng(11).standard_normal((2 * half + 8, 256 + 2 * half))
+    surface = scipy.signal.convolve2d(raw, g, mode="valid")
+    row = surface[surface.shape[0] // 2] - surface[surface.shape[0] // 2].mean()
+    np.testing.assert_allclose(got, row * (1e-6 / row.std()), rtol=0, atol=1e-6 * 1e-12)
 
 
 def test_track_gate_is_on_the_requested_share_of_the_time_and_smooth():

@@ -118,3 +118,15 @@ def test_rotating_load_ratio_draws_an_unbalance_force_in_proportion_to_the_load(
     cfg["randomise"]["unbalance_kg_m"] = [0.0, 1e-5]
     with pytest.raises(ConfigError, match="unbalance_kg_m or rotating_load_ratio"):
         rf.plan(cfg, windows=40)
+
+
+def test_the_chain_sums_its_sinusoids_as_the_sines_themselves():
+    """Lines, tones and shaft harmonics are summed by turning each phasor sample by sample
+    (restarted every 256 samples): against numpy's sines over 5000 samples, to round-off."""
+    from rotorfault.generator.sensors import _sines
+    fs, n = 25600.0, 5000
+    lines = [(29.7, 0.3, 1.1), (50.0, 0.1, 4.0), (1234.5, 0.02, 0.3), (12700.0, 0.5, 5.9)]
+    t = np.arange(n) / fs
+    want = sum(a * np.sin(2 * np.pi * f * t + p) for f, a, p in lines)
+    np.testing.assert_allclose(_sines(n, fs, lines), want, rtol=0, atol=1e-11)  # the phases themselves round at 1e-12
+    assert not _sines(7, fs, []).any()

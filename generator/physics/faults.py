@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.signal
 from numba import njit
 
 from ..limits import check_ranges, within
@@ -73,11 +72,12 @@ def roughness_profile(defect: LocalDefect, rng: np.random.Generator, n_points: i
     sigma = max(corr / cell, 0.5)
     half = math.ceil(3 * sigma)
     grid = np.arange(-half, half + 1)
-    gx, gy = np.meshgrid(grid, grid)
-    g = np.exp(-(gx**2 + gy**2) / (2 * sigma**2)) / (2 * math.pi * sigma**2)  # eq. 42
+    g1 = np.exp(-grid**2 / (2 * sigma**2)) / (math.sqrt(2 * math.pi) * sigma)  # eq. 42 = g1(x) g1(y)
     raw = rng.standard_normal((2 * half + 8, n_points + 2 * half))  # eq. 41
-    surface = scipy.signal.fftconvolve(raw, g, mode="valid")  # eq. 43
-    line = surface[surface.shape[0] // 2, :n_points]
+    # eq. 43, D' = R * G, for the one slice used (row 4 of the 8 'valid' rows): the Gaussian is
+    # separable, so the slice is the rows under the kernel weighted by g1, then convolved with g1
+    # along the rolling direction; the whole 2-D convolution gave the same row at 10x the cost
+    line = np.convolve(g1 @ raw[4:4 + len(grid)], g1, mode="valid")[:n_points]
     line = line - line.mean()
     return line * (defect.roughness_rms / max(line.std(), 1e-300))
 
