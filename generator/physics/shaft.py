@@ -66,15 +66,9 @@ class ShaftElement:
 
     def mass_matrix(self) -> np.ndarray:
         """Consistent 8x8 mass: translational plus rotary inertia (kg, kg m^2)."""
-        rho, a, i = self.material.density, self.area, self.area_moment
-        m = np.zeros((8, 8))
-        for xi, w in zip(_GX, _GW):
-            nx, ny, tx, ty = _shape_rows(xi, self.length)
-            m += w * self.length * (
-                rho * a * (np.outer(nx, nx) + np.outer(ny, ny))
-                + rho * i * (np.outer(tx, tx) + np.outer(ty, ty))
-            )
-        return m
+        rho, a, i, L = self.material.density, self.area, self.area_moment, self.length
+        # int N^T N dz = L S N1 S and int Theta^T Theta dz = S T1 S / L, S = diag(_LENGTH_DOFS(L))
+        return (rho * a * L * _N1 + rho * i / L * _T1) * _scale(L)
 
     def gyroscopic_matrix(self) -> np.ndarray:
         """Skew 8x8 G such that the gyroscopic force is Omega G qdot (kg m^2).
@@ -83,10 +77,7 @@ class ShaftElement:
         G = R - R^T, R = rho J int(Theta_x^T Theta_y) dz.
         """
         rho_j = self.material.density * 2.0 * self.area_moment
-        r = np.zeros((8, 8))
-        for xi, w in zip(_GX, _GW):
-            _, _, tx, ty = _shape_rows(xi, self.length)
-            r += w * self.length * rho_j * np.outer(tx, ty)
+        r = rho_j / self.length * _R1 * _scale(self.length)
         return r - r.T
 
     def stiffness_matrix(self) -> np.ndarray:
@@ -158,3 +149,27 @@ def _shape_rows(xi: float, L: float):
     ny[iy] = h * sy
     tx[iy] = -dh * sy  # theta_x = -dy/dz
     return nx, ny, tx, ty
+
+
+def _unit_integrals():
+    """Gauss-Legendre integrals over xi of the shape rows of a unit-length element (exact for
+    these cubics): N1 = int nx nx' + ny ny', T1 = int tx tx' + ty ty', R1 = int tx ty'. An
+    element of length L scales each slope DOF's row by L (``_scale``) and every theta row by 1/L."""
+    n1, t1, r1 = (np.zeros((8, 8)) for _ in range(3))
+    for xi, w in zip(_GX, _GW):
+        nx, ny, tx, ty = _shape_rows(xi, 1.0)
+        n1 += w * (np.outer(nx, nx) + np.outer(ny, ny))
+        t1 += w * (np.outer(tx, tx) + np.outer(ty, ty))
+        r1 += w * np.outer(tx, ty)
+    return n1, t1, r1
+
+
+_N1, _T1, _R1 = _unit_integrals()
+_SLOPE_DOFS = np.array([2, 3, 6, 7])  # theta_x, theta_y at both nodes: the Hermite slope functions carry L
+
+
+def _scale(L: float) -> np.ndarray:
+    """outer(s, s) with s = 1 on the translation DOFs and L on the slope DOFs."""
+    s = np.ones(8)
+    s[_SLOPE_DOFS] = L
+    return np.outer(s, s)
