@@ -94,3 +94,35 @@ def test_the_whole_model_simulate_runs_matches_solve_ivp():
     ref0, _, _ = solve_reference(m.system, m.loads, smooth, m.omega, q0, t_out, m.acc_dofs, m.disp_dofs,
                                  rtol=1e-8)
     assert _rel_rms(ref0[:, 1], ref[:, 1]) > 0.02
+
+
+def test_static_equilibrium_balances_the_loads_across_a_user_corpus():
+    """K q = F + P f(P^T q), checked without the solver's reference-stiffness split, for the first
+    200 runs of a user corpus (cwru_6205 at 1700-1800 rpm, 20 N to 12 kN, clearances of
+    -15 to +15 um, defects under balls; one of them made a step rule that grew the Newton steps
+    cycle): the residual is below 1e-6 of the largest load (the solver stops at 1e-13 m on the
+    journals, about 2e-7 of it here)."""
+    import rotorfault as rf
+    from rotorfault.generator.physics.bearing import (
+        allocate_ball_states,
+        ball_states,
+        contact_forces,
+    )
+
+    plan = rf.plan("configs/rig_25k6.toml", rig="cwru_6205", rpm="1700:1800",
+                   classes="normal,inner,outer,ball", seed=0)
+    worst = 0.0
+    for run in plan.runs[:200]:
+        m = build_model(run.spec, run.seed)
+        q = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
+        F, P = m.system.dof_vector(m.loads.constant), m.system.coupling
+        states = allocate_ball_states(m.bearings)
+        ball_states(0.0, m.omega, m.bearings.bearing, m.bearings.tilt_clearance, m.bearings.tilt_cos,
+                    m.bearings.defect, m.bearings.rough, *states)
+        nc = P.shape[1]
+        f, jac, qmax = np.zeros(nc), np.zeros((nc, nc)), np.zeros(len(m.bearings.bearing))
+        contact_forces(P.T @ q, m.bearings.bearing, *states, f, jac, qmax)
+        residual = m.system.K @ q - F - P @ f
+        scale = np.abs(F).max()  # N
+        worst = max(worst, np.abs(residual).max() / scale)
+    assert worst < 1e-6, worst

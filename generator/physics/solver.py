@@ -69,21 +69,18 @@ def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArra
     ball_states(0.0, omega, bearings.bearing, bearings.tilt_clearance, bearings.tilt_cos,
                 bearings.defect, bearings.rough, *states)
     f, jac, qmax = np.zeros(m), np.zeros((m, m)), np.zeros(len(bearings.bearing))
-    r = r0.copy()
-    # Newton steps limited to step_limit (m, largest component): 2 um for the first step (a
-    # fixed 2 um kept the one-ball case safe but took ~60 steps from r0, up to 1 mm away), then
-    # doubled, up to 0.1 mm, while the residual falls, and back to 2 um at the first rise. The
-    # equilibrium is unique (a convex contact energy plus K), so the path does not change the
-    # point reached.
-    step_limit, res_prev = 1e-6, math.inf
+    # Newton from the centred journal, steps length-limited to 2 um (largest component): the
+    # equilibrium lies within tens of um of it (contact deflection plus clearance), where r0 (the
+    # reference stiffness alone) can be 0.1-1 mm away and cost ~60 limited steps. The equilibrium is
+    # unique (a convex contact energy plus K), so the start does not change the point reached.
+    # (Steps doubled while the residual fell were tried: near a one-ball contact they cycle.)
+    r = np.zeros(m)
+    step_limit = 2e-6
     for _ in range(max_iter):
         contact_forces(r, bearings.bearing, *states, f, jac, qmax)
         g = r - r0 - S @ (f + k_ref * r)
-        res = np.max(np.abs(g))
-        if res < 1e-13:
+        if np.max(np.abs(g)) < 1e-13:
             break
-        step_limit = min(2 * step_limit, 1e-4) if res < res_prev else 2e-6
-        res_prev = res
         J = np.eye(m) - S @ (jac - 1e-3 * k_ref * np.eye(m) + k_ref * np.eye(m))
         dr = np.linalg.solve(J, -g)
         big = np.max(np.abs(dr))
