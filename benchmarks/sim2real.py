@@ -11,7 +11,8 @@ Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
      [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
-fault the reading sees, false alarms on every healthy recording, balanced accuracy per speed,
+fault the reading sees, the same reading applied to each scored window by itself (what any
+per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording, balanced accuracy per speed,
 and with --calibrate the same beside a corpus calibrated to half of the healthy recordings.
 With several seeds, each (target, input) is trained once per seed on the same corpus and
 the table gives the mean with the [min, max] over seeds: the spread is part of the result.
@@ -222,8 +223,12 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
                    **(train_kw or {}))
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
+    # the same reading on each window the model was scored on (re-cut as evaluate cut them)
+    revs = cfg.get("window_revolutions") if r.get("reframed_to_samples") is not None else None
+    per_window = _window_reading(real, labels, d, revs, reading_name)
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
-            **_window_tables(r, reading, real), "train_s": cfg.get("train_s"),
+            **_window_tables(r, reading, real), **_window_reading_scores(per_window, reading),
+            "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
             "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
             "recording_accuracy": r["per_recording"].get("accuracy"),
@@ -243,6 +248,29 @@ def _reading(real: Path, labels: str, d: Path, name: str = "reading") -> dict:
     rep = rf.signatures(real, labels=labels)
     cache.write_text(json.dumps(rep, indent=2) + "\n")
     return rep
+
+
+def _window_reading(real: Path, labels: str, d: Path, revolutions, name: str = "reading") -> dict:
+    """The envelope reading of every window by itself (``rotorfault signatures --per-window``),
+    at the windows a model is scored on; computed once per target and window, kept beside the corpus."""
+    import rotorfault as rf
+
+    cache = d / f"{name}_per_window{'' if revolutions is None else f'_rev{float(revolutions):g}'}.json"
+    if cache.exists() and cache.stat().st_mtime >= manifest_path(real).stat().st_mtime:
+        return json.loads(cache.read_text())
+    rep = rf.signatures(real, labels=labels, per_window=True, revolutions=revolutions)
+    cache.write_text(json.dumps(rep, indent=2) + "\n")
+    return rep
+
+
+def _window_reading_scores(per_window: dict, reading: dict) -> dict:
+    """The per-window reading's balanced accuracy over windows: on all recordings, and on those
+    whose label the recording-level reading sees (the bound beside the model's own columns)."""
+    from rotorfault.models.signatures import window_balanced
+
+    sees = {r["recording"] for r in reading["per_recording"] if r["verdict"] == r["label"]}
+    return {"window_reading_balanced_accuracy": per_window["window_balanced_accuracy"],
+            "window_reading_where_reading_sees": window_balanced(per_window["per_recording"], sees)}
 
 
 def _window_tables(report: dict, reading: dict, real: Path) -> dict:
@@ -283,12 +311,20 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
             "classes_scored": classes}
 
 
+def _window_reading_cell(r: dict) -> str:
+    """The per-window reading's two figures (rows from before it was measured have none)."""
+    if "window_reading_balanced_accuracy" not in r:
+        return "-"
+    return f"{r['window_reading_balanced_accuracy']:.3f} / {r['window_reading_where_reading_sees']:.3f}"
+
+
 def _markdown(rows) -> str:
     """One line per (target, input); with several seeds, mean [min, max] over them."""
     lines = [("| rig (real data) | corpus config | classes | input | seeds | real windows | balanced accuracy "
              "| macro-F1 | per-recording vote accuracy | held-out synthetic bal. acc. | envelope reading's bal. acc. "
-             "| bal. acc. on the recordings the reading sees | train time (s) |"),
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| bal. acc. on the recordings the reading sees | the reading per window: all / where it sees "
+             "| train time (s) |"),
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     groups: dict = {}
     for r in rows:
         groups.setdefault((r["target"], r["input"]), []).append(r)
@@ -304,7 +340,7 @@ def _markdown(rows) -> str:
                      f"{r['real_windows']} | {stat(rs, 'balanced_accuracy')} | {stat(rs, 'macro_f1')} | "
                      f"{stat(rs, 'recording_accuracy')} ({r['recordings']}) | {stat(rs, 'heldout_synthetic')} | "
                      f"{r['reading_balanced_accuracy']:.3f} | {stat(rs, 'balanced_accuracy_where_reading_sees')} "
-                     f"({r['seen_recordings']} recordings) | {stat(rs, 'train_s')} |")
+                     f"({r['seen_recordings']} recordings) | {_window_reading_cell(r)} | {stat(rs, 'train_s')} |")
     lines += ["", ("False alarms: share of each healthy recording's windows called faulty (mean over seeds; "
               "target <= 5 %)."), "", "| rig | input | healthy recording | windows | called faulty |", "|---|---|---|---|---|"]
     for (target, inp), rs in groups.items():

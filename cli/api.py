@@ -197,10 +197,17 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None, *
 
 
 def signatures(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None,
-               progress: bool = False) -> dict:
-    """The envelope reading of every recording of ``data`` (``rotorfault.models.signatures.audit``)."""
-    from rotorfault.models.signatures import audit
+               progress: bool = False, per_window: bool = False, revolutions: float | None = None) -> dict:
+    """The envelope reading of every recording of ``data`` (``rotorfault.models.signatures.audit``);
+    with ``per_window``, of every window by itself (``window_audit``; windows re-cut to
+    ``revolutions`` shaft revolutions where given)."""
+    from rotorfault.models.signatures import audit, window_audit
 
+    if per_window:
+        return window_audit(data, labels=labels, threshold=threshold, channel=channel, revolutions=revolutions,
+                            progress=progress)
+    if revolutions is not None:
+        raise ValueError("revolutions applies only with per_window=True")
     return audit(data, labels=labels, threshold=threshold, channel=channel, progress=progress)
 
 

@@ -221,6 +221,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="a line counts when it is this many times its neighbourhood (default 3)")
     sg.add_argument("--channel", help="channel of DATA (default: the first)")
     sg.add_argument("--out", help="REPORT.json")
+    sg.add_argument("--per-window", action="store_true",
+                    help="read each window by itself (what a per-window diagnoser sees) instead of each recording")
+    sg.add_argument("--window-revolutions", type=float,
+                    help="with --per-window: re-cut the recordings into windows of this many shaft revolutions")
     sg.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     sg.set_defaults(func=_signatures)
 
@@ -422,13 +426,15 @@ def _bench_features(args) -> int:
 def _signatures(args) -> int:
     from rotorfault.api import signatures
     from rotorfault.generator.storage import write_json_atomic
-    from rotorfault.models.signatures import markdown
+    from rotorfault.models.signatures import markdown, window_markdown
 
     if args.out and not Path(args.out).resolve().parent.is_dir():
         raise ValueError(f"--out folder does not exist: {Path(args.out).parent}")
+    if args.window_revolutions is not None and not args.per_window:
+        raise ValueError("--window-revolutions needs --per-window")
     report = signatures(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel,
-                        progress=_bars(args))
-    print(markdown(report))
+                        progress=_bars(args), per_window=args.per_window, revolutions=args.window_revolutions)
+    print(window_markdown(report) if args.per_window else markdown(report))
     if args.out:
         write_json_atomic(report, args.out)
     return 0

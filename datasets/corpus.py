@@ -156,6 +156,26 @@ class CorpusDataset(Dataset):
                 start = j
         return out
 
+    def recut(self, length_of):
+        """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
+        revolutions follows each recording's speed) cut from the continuous signals behind the
+        windows (``pieces``), as ``(windows [(signal, meta)], stored labels, run ids, lengths)``;
+        None when some recording's signal is shorter than its length (e.g. snapshots)."""
+        pieces = [(ks, x, self.row_meta(ks[0])) for ks, x in self.pieces()]
+        if any(x.shape[1] < length_of(meta) for _, x, meta in pieces):
+            return None
+        windows, labels, runs, lengths = [], [], [], set()
+        for ks, x, meta in pieces:
+            length = length_of(meta)
+            lengths.add(length)
+            for s0 in range(0, x.shape[1] - length + 1, length):
+                windows.append((x[:, s0:s0 + length], meta))
+                labels.append(self.stored_labels[ks[0]])
+                runs.append(self.meta["run_id"][ks[0]])
+        span = sorted(lengths)
+        return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
+                span[0] if len(span) == 1 else [span[0], span[-1]])
+
     def subset(self, indices) -> CorpusDataset:
         """The same dataset restricted to ``indices`` (positions in the full corpus)."""
         new = object.__new__(CorpusDataset)

@@ -71,7 +71,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
                 return round(train_s * float(meta["fs_hz"]))
             hint = f"re-import with --window {round(train_s * fs)}"
         if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
-            cut = _reframe(ds, length_of)
+            cut = ds.recut(length_of)
             if cut is None:
                 warnings.append(
                     f"windows of {data} last {ratio:.2f} x the training windows and are not contiguous "
@@ -115,27 +115,6 @@ def _window_s(ds: CorpusDataset) -> float:
     if ds.manifest.get("window_length") is not None:
         return float(ds.manifest["window_length"]) / float(np.median(ds.meta["fs_hz"]))
     return float(np.median([ds.window(k).shape[1] / ds.meta["fs_hz"][k] for k in ds.indices]))
-
-
-def _reframe(ds: CorpusDataset, length_of):
-    """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
-    revolutions follows each recording's speed) cut from the continuous signals behind the
-    windows of ``ds``, as ``(windows [(signal, meta)], stored labels, run ids, lengths)``;
-    None when some recording's signal is shorter than its length (e.g. snapshots)."""
-    pieces = [(ks, x, ds.row_meta(ks[0])) for ks, x in ds.pieces()]
-    if any(x.shape[1] < length_of(meta) for _, x, meta in pieces):
-        return None
-    windows, labels, runs, lengths = [], [], [], set()
-    for ks, x, meta in pieces:
-        length = length_of(meta)
-        lengths.add(length)
-        for s0 in range(0, x.shape[1] - length + 1, length):
-            windows.append((x[:, s0:s0 + length], meta))
-            labels.append(ds.stored_labels[ks[0]])
-            runs.append(ds.meta["run_id"][ks[0]])
-    span = sorted(lengths)
-    return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
-            span[0] if len(span) == 1 else [span[0], span[-1]])
 
 
 def _majority_vote(groups, y, pred, known, classes) -> dict:

@@ -177,6 +177,62 @@ def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, ch
             "per_recording": [{"recording": r, "label": label_of[r], **verdicts[r]} for r in runs]}
 
 
+def window_audit(data: str | Path, labels: str = "location", threshold: float = 3.0, channel: str | None = None,
+                 revolutions: float | None = None, progress: bool = False) -> dict:
+    """The same reading applied to each window by itself, without averaging over the recording.
+
+    This is the analyst's rule on exactly what a per-window diagnoser sees: where a recording's
+    line shows only in the 1 s segments averaged over the whole recording (``audit``), no
+    per-window reading (nor model) can be expected to see it in every window. ``revolutions``:
+    re-cut each recording into windows of that many shaft revolutions, as ``evaluate`` does for a
+    model trained on such windows (kept as stored where a recording is shorter, e.g. snapshots).
+    Returns per recording its windows' verdict counts (``predicted``), and the balanced accuracy
+    over windows.
+    """
+    if threshold <= 1:
+        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
+    if revolutions is not None and not revolutions > 0:
+        raise ValueError(f"revolutions must be > 0, got {revolutions}")
+    probe = CorpusDataset(data, verify=False)
+    ch = channel or probe.channels[0]
+    ds = CorpusDataset(data, channels=[ch], in_memory=True)
+    cut = None
+    if revolutions is not None:
+        cut = ds.recut(lambda m: round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"])))
+    if cut is None:
+        windows = [(ds.window(k), ds.row_meta(k)) for k in ds.indices]
+        stored, runs = ds.stored_labels[ds.indices], np.asarray(ds.meta["run_id"])[ds.indices]
+    else:
+        windows, stored, runs, _ = cut
+    mapping = get_mapping(labels)
+    counts: dict = defaultdict(lambda: defaultdict(int))
+    label_of = {}
+    for (x, meta), lab, run in zip(bar(windows, len(windows), "read", "window", progress), stored, runs):
+        fs = float(meta["fs_hz"])
+        f, a = envelope_spectrum(prewhiten(x[0].astype(np.float64), fs, SMOOTH_HZ), fs,
+                                 (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
+        scores = line_scores(f, a, meta)
+        fault = max(scores, key=scores.get)
+        counts[run][mapping(fault if scores[fault] >= threshold else "normal")] += 1
+        label_of.setdefault(run, mapping(lab))
+    per = [{"recording": r, "label": label_of[r], "windows": sum(c.values()), "predicted": dict(sorted(c.items()))}
+           for r, c in counts.items()]
+    return {"data": str(Path(data).resolve()), "channel": ch, "labels": labels, "threshold": threshold,
+            "revolutions": revolutions if cut is not None else None, "windows": len(windows),
+            "window_balanced_accuracy": window_balanced(per), "per_recording": per}
+
+
+def window_balanced(per_recording: list[dict], recordings: set | None = None) -> float:
+    """Balanced accuracy over windows from per-recording verdict counts (``predicted``), over
+    the labels present, optionally only on ``recordings``; NaN where none is left."""
+    hit: dict = defaultdict(lambda: [0, 0])
+    for r in per_recording:
+        if recordings is None or r["recording"] in recordings:
+            hit[r["label"]][0] += r["predicted"].get(r["label"], 0)
+            hit[r["label"]][1] += sum(r["predicted"].values())
+    return float(np.mean([a / b for a, b in hit.values() if b])) if hit else float("nan")
+
+
 def _balanced(s: dict, present: list[str]) -> float:
     """Balanced accuracy over the classes that are labels of the data (a verdict class
     no recording carries, e.g. ``ball`` on an inner/outer set, is not averaged in)."""
@@ -195,6 +251,19 @@ def markdown(report: dict) -> str:
         mark = "" if r["verdict"] == r["label"] else " (differs)"
         lines.append(f"| {r['recording']} | {r['label']} | {r['verdict']}{mark} | "
                      + " | ".join(f"{r['scores'][k]:.2f}" for k in FAULT_LINES) + f" | {r['windows']} |")
+    return "\n".join(lines)
+
+
+def window_markdown(report: dict) -> str:
+    """The per-window report as a headline and one Markdown row per recording."""
+    cut = f"windows of {report['revolutions']:g} revolutions" if report["revolutions"] else "the corpus's windows"
+    lines = [(f"{report['data']} ({report['windows']} windows, {cut}, channel {report['channel']}, threshold "
+              f"{report['threshold']:g}): per-window verdict balanced accuracy {report['window_balanced_accuracy']:.3f}"),
+             "", "| recording | label | windows | verdicts | right |", "|---|---|---|---|---|"]
+    for r in report["per_recording"]:
+        verdicts = ", ".join(f"{k} {n}" for k, n in r["predicted"].items())
+        lines.append(f"| {r['recording']} | {r['label']} | {r['windows']} | {verdicts} | "
+                     f"{r['predicted'].get(r['label'], 0) / r['windows']:.0%} |")
     return "\n".join(lines)
 
 

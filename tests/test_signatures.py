@@ -111,3 +111,28 @@ def test_fault_orders_next_to_shaft_harmonics_are_read_not_skipped(tmp_path):
     import_rig(tmp_path / "m.toml", tmp_path / "corpus", window=4096)
     verdict = {p["recording"]: p["verdict"] for p in audit(tmp_path / "corpus")["per_recording"]}
     assert verdict == {"outer.npy": "outer", "normal.npy": "normal"}
+
+
+def test_the_reading_per_window_sees_strong_faults_in_every_window_and_not_a_buried_one(rig, tmp_path, capsys):
+    """Per window (16 revolutions, 0.53 s at 1797 rpm; re-cut from the joined signal), the strong
+    line series are read in nearly every window, the healthy and the buried outer fault in nearly none.
+    (Per window, 3 x BPFO lies within slip of 2 x BPFI, so a few inner windows read outer, and a
+    window's noise puts some line past 3 x its neighbourhood more often than a 6 s average's.)"""
+    from rotorfault.models.signatures import window_audit, window_balanced
+
+    r = window_audit(rig / "corpus", revolutions=16)
+    per = {p["recording"]: p for p in r["per_recording"]}
+    n = int(SECONDS * FS) // 4096 * 4096 // round(16 * FS / SHAFT)  # whole 16-revolution windows in the imported span
+    assert r["revolutions"] == 16 and all(p["windows"] == n for p in per.values())
+    for name in ("outer", "inner", "ball"):
+        assert per[f"{name}.npy"]["predicted"].get(name, 0) >= 0.8 * n
+    for name in ("normal", "weak_outer"):
+        assert per[f"{name}.npy"]["predicted"].get("normal", 0) >= 0.8 * n
+    assert 0.65 < r["window_balanced_accuracy"] < 0.9  # outer recall little above 1/2 (the buried one)
+    assert window_balanced(r["per_recording"], {"ball.npy"}) == per["ball.npy"]["predicted"]["ball"] / n
+    # stored windows (4096 samples, 2.3 revolutions: lines 0.43 orders wide) when not re-cut
+    assert window_audit(rig / "corpus")["windows"] == len(CorpusDataset(rig / "corpus"))
+    assert cli(["signatures", str(rig / "corpus"), "--per-window", "--window-revolutions", "16"]) == 0
+    assert f"| outer.npy | outer | {n} | outer {n} | 100% |" in capsys.readouterr().out
+    assert cli(["signatures", str(rig / "corpus"), "--window-revolutions", "16"]) == 2
+    assert "--window-revolutions needs --per-window" in capsys.readouterr().err
