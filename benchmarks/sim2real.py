@@ -75,8 +75,8 @@ def main() -> None:
     ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
     ap.add_argument("--results", default="sim2real", help="name of the tables in benchmarks/results (.md, .json)")
     ap.add_argument("--snapshot-fraction", type=float, default=None,
-                    help="train's snapshot_fraction (default: train's own, 0): the share of training windows "
-                         "joined from short snapshots (round 8 of docs/SIM2REAL.md measured 0.5)")
+                    help="train's snapshot_fraction (default: train's own, 0.5): the share of training windows "
+                         "joined from short snapshots (docs/SIM2REAL.md, rounds 8 and 10)")
     ap.add_argument("--calibrate", action="store_true",
                     help="where the rig has healthy recordings: also train on a corpus calibrated to half of "
                          "them (generate --calibrate) and score both models on the other half and every fault")

@@ -183,8 +183,8 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
     t.add_argument("--snapshot-fraction", type=_fraction, default=None,
                    help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
-                        "order, as run-to-failure recordings are imported (order_envelope input; default 0: off; "
-                        "0.5 where the real recordings are snapshots stitched into windows)")
+                        "order, as run-to-failure recordings are imported (order_envelope input; default 0.5, "
+                        "which also helped on continuous recordings at 10 000 windows; 0: off)")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)

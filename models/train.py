@@ -39,11 +39,12 @@ MIN_REVOLUTIONS = 8
 # window): the residual error of a tacholess estimate or of a tachometer-less nameplate
 SPEED_JITTER = 0.02
 # share of the training windows (order-envelope input) cut into snapshots of SNAPSHOT_S and joined
-# in a random order, as run-to-failure recordings are imported (datasets/augment.py). Off by
-# default: on one corpus it lifted FEMTO's stitched snapshots from 0.815 to 0.935, on a second
-# corpus of the same config it gained nothing and raised false alarms on CWRU's continuous healthy
-# record from 3 % to 13-32 % (docs/SIM2REAL.md, round 8). 0.5 for recordings that are snapshots.
-SNAPSHOT_FRACTION = 0.0
+# in a random order, as run-to-failure recordings are imported (datasets/augment.py). At the
+# general config's 10 000 windows it lifted every one of six models (two corpora, three seeds) on
+# stitched snapshots (FEMTO 0.833 -> 0.894) and on continuous recordings (CWRU 0.688 -> 0.724), with
+# no false alarm on any healthy recording (docs/SIM2REAL.md, round 10). At 3000 windows one corpus
+# of two had raised CWRU's healthy record to 13-32 % (round 8). 0: continuous windows only.
+SNAPSHOT_FRACTION = 0.5
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
 
 
