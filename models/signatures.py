@@ -196,6 +196,9 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
     probe = CorpusDataset(data, verify=False)
     ch = channel or probe.channels[0]
     ds = CorpusDataset(data, channels=[ch], in_memory=True)
+    for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):
+        if col not in ds.meta:
+            raise ValueError(f"{data}: no {col!r} column; the reading needs the speed and bearing metadata")
     cut = None
     if revolutions is not None:
         cut = ds.recut(lambda m: round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"])))
