@@ -225,7 +225,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     reading = _reading(real, labels, d, reading_name)
     # the same reading on each window the model was scored on (re-cut as evaluate cut them)
     revs = cfg.get("window_revolutions") if r.get("reframed_to_samples") is not None else None
-    per_window = _window_reading(real, labels, d, revs, reading_name)
+    per_window = _reading(real, labels, d, reading_name, per_window=True, revolutions=revs)
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
             **_window_tables(r, reading, real), **_window_reading_scores(per_window, reading),
             "train_s": cfg.get("train_s"),
@@ -237,30 +237,25 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
             "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1}
 
 
-def _reading(real: Path, labels: str, d: Path, name: str = "reading") -> dict:
-    """The envelope reading (label-blind, ``rotorfault signatures``) of every real recording,
-    computed once per target and kept beside the corpus."""
+def _reading(real: Path, labels: str, d: Path, name: str = "reading", per_window: bool = False,
+             revolutions=None) -> dict:
+    """The envelope reading (label-blind, ``rotorfault signatures``) of every real recording, or
+    with ``per_window`` of every window by itself at the windows a model is scored on (re-cut to
+    ``revolutions``); computed once per target and kind, kept beside the corpus."""
     import rotorfault as rf
 
-    cache = d / f"{name}.json"
+    suffix = "" if not per_window else "_per_window" + ("" if revolutions is None else f"_rev{float(revolutions):g}")
+    cache = d / f"{name}{suffix}.json"
     if cache.exists() and cache.stat().st_mtime >= manifest_path(real).stat().st_mtime:
         return json.loads(cache.read_text())
-    rep = rf.signatures(real, labels=labels)
+    rep = rf.signatures(real, labels=labels, per_window=per_window, revolutions=revolutions)
     cache.write_text(json.dumps(rep, indent=2) + "\n")
     return rep
 
 
-def _window_reading(real: Path, labels: str, d: Path, revolutions, name: str = "reading") -> dict:
-    """The envelope reading of every window by itself (``rotorfault signatures --per-window``),
-    at the windows a model is scored on; computed once per target and window, kept beside the corpus."""
-    import rotorfault as rf
-
-    cache = d / f"{name}_per_window{'' if revolutions is None else f'_rev{float(revolutions):g}'}.json"
-    if cache.exists() and cache.stat().st_mtime >= manifest_path(real).stat().st_mtime:
-        return json.loads(cache.read_text())
-    rep = rf.signatures(real, labels=labels, per_window=True, revolutions=revolutions)
-    cache.write_text(json.dumps(rep, indent=2) + "\n")
-    return rep
+def _seen(reading: dict) -> set:
+    """The recordings whose label the recording-level reading sees."""
+    return {r["recording"] for r in reading["per_recording"] if r["verdict"] == r["label"]}
 
 
 def _window_reading_scores(per_window: dict, reading: dict) -> dict:
@@ -268,9 +263,8 @@ def _window_reading_scores(per_window: dict, reading: dict) -> dict:
     whose label the recording-level reading sees (the bound beside the model's own columns)."""
     from rotorfault.models.signatures import window_balanced
 
-    sees = {r["recording"] for r in reading["per_recording"] if r["verdict"] == r["label"]}
     return {"window_reading_balanced_accuracy": per_window["window_balanced_accuracy"],
-            "window_reading_where_reading_sees": window_balanced(per_window["per_recording"], sees)}
+            "window_reading_where_reading_sees": window_balanced(per_window["per_recording"], _seen(reading))}
 
 
 def _window_tables(report: dict, reading: dict, real: Path) -> dict:
@@ -278,22 +272,16 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
     recordings whose label the envelope reading sees, false alarms on every healthy
     recording, and balanced accuracy per speed (the recordings' nominal rpm)."""
     from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.models.signatures import window_balanced
+
+    balanced = window_balanced  # the evaluation's votes have the per-window reading's layout
 
     votes = report["per_recording"].get("votes", [])
     classes = report["classes"]
-    sees = {r["recording"] for r in reading["per_recording"] if r["verdict"] == r["label"]}
+    sees = _seen(reading)
     ds = CorpusDataset(real, verify=False)
     rpm_col = "rpm_nominal" if "rpm_nominal" in ds.meta else "rpm"
     rpm_of = dict(zip(ds.meta["run_id"], ds.meta[rpm_col]))
-
-    def balanced(vs):
-        per = {}
-        for v in vs:
-            n = sum(v["predicted"].values())
-            hit = v["predicted"].get(v["label"], 0)
-            a, b = per.get(v["label"], (0, 0))
-            per[v["label"]] = (a + hit, b + n)
-        return float(sum(a / b for a, b in per.values()) / len(per)) if per else float("nan")
 
     healthy = [{"recording": v["recording"], "windows": sum(v["predicted"].values()),
                 "called_faulty": 1 - v["predicted"].get("normal", 0) / sum(v["predicted"].values())}

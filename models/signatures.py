@@ -63,12 +63,37 @@ def recording_spectra(ds: CorpusDataset, segment_s: float = SEGMENT_S, progress:
         total, n = None, 0
         for _, x in pieces:
             for s0 in range(0, len(x) - n_seg + 1, n_seg):
-                f, a = envelope_spectrum(prewhiten(x[s0:s0 + n_seg], fs, SMOOTH_HZ), fs,
-                                         (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
+                f, a = _segment_spectrum(x[s0:s0 + n_seg], fs)
                 total = a if total is None else total + a
                 n += 1
         out[run] = (f, total / n, meta, sum(len(ks) for ks, _ in pieces))
     return out
+
+
+def _segment_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """One segment's envelope spectrum (Hz, linear amplitude), pre-whitened and band-passed as the
+    order-envelope input is."""
+    return envelope_spectrum(prewhiten(x, fs, SMOOTH_HZ), fs, (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
+
+
+def _verdict(scores: dict[str, float], threshold: float) -> str:
+    """The fault with the most prominent line series, or normal when none reaches ``threshold``."""
+    fault = max(scores, key=scores.get)
+    return fault if scores[fault] >= threshold else "normal"
+
+
+def _open(data: str | Path, threshold: float, channel: str | None) -> tuple[CorpusDataset, str]:
+    """``data`` in memory on ``channel`` (default: its first), after checking the threshold and
+    the speed and bearing columns a reading needs."""
+    if threshold <= 1:
+        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
+    probe = CorpusDataset(data, verify=False)
+    ch = channel or probe.channels[0]
+    ds = CorpusDataset(data, channels=[ch], in_memory=True)
+    for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):
+        if col not in ds.meta:
+            raise ValueError(f"{data}: no {col!r} column; the audit needs the speed and bearing metadata")
+    return ds, ch
 
 
 def line_scores(f: np.ndarray, a: np.ndarray, meta: dict) -> dict[str, float]:
@@ -139,20 +164,12 @@ def audit(data: str | Path, labels: str = "location", threshold: float = 3.0, ch
     balanced accuracy over recordings and over windows (each window counted with its
     recording's verdict), and the confusion matrix of labels vs verdicts.
     """
-    if threshold <= 1:
-        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
-    probe = CorpusDataset(data, verify=False)
-    ch = channel or probe.channels[0]
-    ds = CorpusDataset(data, channels=[ch], in_memory=True)
-    for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):
-        if col not in ds.meta:
-            raise ValueError(f"{data}: no {col!r} column; the audit needs the speed and bearing metadata")
+    ds, ch = _open(data, threshold, channel)
     spectra = recording_spectra(ds, progress=progress)  # label-blind: verdicts first
     verdicts = {}
     for run, (f, a, meta, n) in spectra.items():
         scores = line_scores(f, a, meta)
-        fault = max(scores, key=scores.get)
-        verdicts[run] = {"verdict": fault if scores[fault] >= threshold else "normal",
+        verdicts[run] = {"verdict": _verdict(scores, threshold),
                          "scores": {k: round(v, 3) for k, v in scores.items()}, "windows": n}
     mapping = get_mapping(labels)
     for v in verdicts.values():  # e.g. outer -> fault under the binary mapping
@@ -189,16 +206,9 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
     Returns per recording its windows' verdict counts (``predicted``), and the balanced accuracy
     over windows.
     """
-    if threshold <= 1:
-        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
     if revolutions is not None and not revolutions > 0:
         raise ValueError(f"revolutions must be > 0, got {revolutions}")
-    probe = CorpusDataset(data, verify=False)
-    ch = channel or probe.channels[0]
-    ds = CorpusDataset(data, channels=[ch], in_memory=True)
-    for col in ("run_id", "shaft_hz", *FAULT_LINES.values()):
-        if col not in ds.meta:
-            raise ValueError(f"{data}: no {col!r} column; the reading needs the speed and bearing metadata")
+    ds, ch = _open(data, threshold, channel)
     cut = None
     if revolutions is not None:
         cut = ds.recut(lambda m: round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"])))
@@ -211,12 +221,8 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
     counts: dict = defaultdict(lambda: defaultdict(int))
     label_of = {}
     for (x, meta), lab, run in zip(bar(windows, len(windows), "read", "window", progress), stored, runs):
-        fs = float(meta["fs_hz"])
-        f, a = envelope_spectrum(prewhiten(x[0].astype(np.float64), fs, SMOOTH_HZ), fs,
-                                 (min(BAND_HZ[0], 0.05 * fs), BAND_HZ[1]))
-        scores = line_scores(f, a, meta)
-        fault = max(scores, key=scores.get)
-        counts[run][mapping(fault if scores[fault] >= threshold else "normal")] += 1
+        f, a = _segment_spectrum(x[0].astype(np.float64), float(meta["fs_hz"]))
+        counts[run][mapping(_verdict(line_scores(f, a, meta), threshold))] += 1
         label_of.setdefault(run, mapping(lab))
     per = [{"recording": r, "label": label_of[r], "windows": sum(c.values()), "predicted": dict(sorted(c.items()))}
            for r, c in counts.items()]
