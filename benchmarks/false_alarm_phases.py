@@ -1,0 +1,104 @@
+"""False alarms at other window cut phases: how much the healthy recordings' 0 % depends on where
+the windows start.
+
+``evaluate`` cuts each recording into windows from its first sample, so a false-alarm share is one
+draw of where the windows fall. A user's recording starts anywhere. For every model that
+``sim2real.py`` left in ``--work`` (``run_order_envelope*``), this cuts each healthy real recording
+again with its first window moved by 0, 1/4, 1/2 and 3/4 of a window (the model's window: its
+revolutions at the recording's speed, or its seconds) and prints the share of windows called
+faulty: per phase, the mean over phases, and the worst model, recording and phase.
+
+Usage: python benchmarks/false_alarm_phases.py [--work out/sim2real] [--targets user_cwru12k,user_femto]
+       [--runs 'run_order_envelope*'] [--phases 0,0.25,0.5,0.75] [--results false_alarm_phases]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+
+
+def phase_alarms(run: Path, real: Path, phases: list[float]) -> dict:
+    """{recording: [share called faulty at each phase]} for the healthy recordings of ``real``."""
+    import torch
+    from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.models.train import load_model, transform_windows
+
+    model, cfg = load_model(run)
+    model.eval()
+    if "normal" not in cfg["classes"]:
+        return {}
+    normal = cfg["classes"].index("normal")
+    channels = CorpusDataset(real, verify=False).channels
+    ds = CorpusDataset(real, channels=[cfg["channel"] if cfg["channel"] in channels else channels[0]],
+                       in_memory=True, verify=False)
+    out: dict = {}
+    for ks, x in ds.pieces():
+        meta = ds.row_meta(ks[0])
+        if meta["label"] != "normal":
+            continue
+        if cfg.get("window_revolutions") is not None:
+            length = round(float(cfg["window_revolutions"]) * float(meta["fs_hz"]) / float(meta["shaft_hz"]))
+        else:
+            length = round(float(cfg["window_length"]) / float(cfg["fs_hz"]) * float(meta["fs_hz"]))
+        shares = []
+        for phase in phases:
+            start = int(phase * length)
+            n = (x.shape[1] - start) // length
+            if n < 1:
+                shares.append(float("nan"))
+                continue
+            windows = [(x[:, start + i * length:start + (i + 1) * length], meta) for i in range(n)]
+            X = transform_windows(windows, n, cfg["input"], cfg["transform"])
+            with torch.no_grad():
+                pred = model(torch.from_numpy(X)).argmax(1).numpy()
+            shares.append(float(np.mean(pred != normal)))
+        out.setdefault(str(meta["run_id"]), []).append(shares)  # per piece of the recording
+    return {rec: np.nanmean(np.array(v), axis=0).tolist() for rec, v in out.items()}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
+    ap.add_argument("--targets", default="user_cwru12k,user_femto")
+    ap.add_argument("--runs", default="run_order_envelope*", help="the models in each target's folder (a glob)")
+    ap.add_argument("--phases", default="0,0.25,0.5,0.75", help="first-window offsets, fractions of a window")
+    ap.add_argument("--results", default="false_alarm_phases", help="name of the table in benchmarks/results (.md)")
+    args = ap.parse_args(argv)
+    try:
+        phases = [float(p) for p in args.phases.split(",")]
+    except ValueError:
+        raise SystemExit(f"--phases must be comma-separated fractions, got {args.phases!r}") from None
+    if not all(0 <= p < 1 for p in phases):
+        raise SystemExit(f"--phases must lie in [0, 1), got {args.phases!r}")
+    lines = ["# False alarms at other window cut phases", "",
+             ("Share of each healthy recording's windows called faulty with the first window moved by a fraction "
+             "of a window (phase 0: as `evaluate` cuts); mean over models, then the mean over phases and the worst "
+             "model x phase."), "",
+             "| target | healthy recording | models | " + " | ".join(f"phase {p:g}" for p in phases)
+             + " | mean over phases | worst model x phase |",
+             "|---|---|---|" + "---|" * len(phases) + "---|---|"]
+    for target in args.targets.split(","):
+        d = Path(args.work) / target
+        runs = sorted(p for p in d.glob(args.runs) if (p / "model.pt").exists())
+        if not runs or not (d / "real").is_dir():
+            print(f"{d}: no trained runs or real corpus: run benchmarks/sim2real.py --targets {target} first")
+            return 1
+        per_model = [phase_alarms(r, d / "real", phases) for r in runs]
+        for rec in sorted(set().union(*per_model)):
+            m = np.array([pm[rec] for pm in per_model if rec in pm])
+            lines.append(f"| {target} | {rec} | {len(m)} | " + " | ".join(f"{v:.1%}" for v in np.nanmean(m, axis=0))
+                         + f" | {np.nanmean(m):.1%} | {np.nanmax(m):.1%} |")
+    text = "\n".join(lines)
+    (HERE / "results" / f"{args.results}.md").write_text(text + "\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
