@@ -9,7 +9,7 @@ revolutions at the recording's speed, or its seconds) and prints the share of wi
 faulty: per phase, the mean over phases, and the worst model, recording and phase.
 
 Usage: python benchmarks/false_alarm_phases.py [--work out/sim2real] [--targets user_cwru12k,user_femto]
-       [--runs 'run_order_envelope*'] [--phases 0,0.25,0.5,0.75] [--results false_alarm_phases]
+       [--runs 'run_order_envelope*'] [--real real] [--phases 0,0.25,0.5,0.75] [--results false_alarm_phases]
 """
 
 from __future__ import annotations
@@ -67,6 +67,8 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--targets", default="user_cwru12k,user_femto")
     ap.add_argument("--runs", default="run_order_envelope*", help="the models in each target's folder (a glob)")
+    ap.add_argument("--real", default="real", help="the real corpus in each target's folder (sim2real --calibrate "
+                                                    "scores on 'evaluated', the healthy data it did not calibrate on)")
     ap.add_argument("--phases", default="0,0.25,0.5,0.75", help="first-window offsets, fractions of a window")
     ap.add_argument("--results", default="false_alarm_phases", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
@@ -86,10 +88,10 @@ def main(argv=None) -> int:
     for target in args.targets.split(","):
         d = Path(args.work) / target
         runs = sorted(p for p in d.glob(args.runs) if (p / "model.pt").exists())
-        if not runs or not (d / "real").is_dir():
+        if not runs or not (d / args.real).is_dir():
             print(f"{d}: no trained runs or real corpus: run benchmarks/sim2real.py --targets {target} first")
             return 1
-        per_model = [phase_alarms(r, d / "real", phases) for r in runs]
+        per_model = [phase_alarms(r, d / args.real, phases) for r in runs]
         for rec in sorted(set().union(*per_model)):
             m = np.array([pm[rec] for pm in per_model if rec in pm])
             lines.append(f"| {target} | {rec} | {len(m)} | " + " | ".join(f"{v:.1%}" for v in np.nanmean(m, axis=0))
