@@ -180,7 +180,8 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--channel", help="channel to train on (default: the corpus's first)")
     t.add_argument("--epochs", type=_positive_int, default=15, help="training epochs (default 15)")
     t.add_argument("--seed", type=int, default=0, help="seed of the split, initialisation and batches (default 0)")
-    t.add_argument("--val", help="synthetic validation corpus for model selection (default: held-out runs)")
+    t.add_argument("--val", help="synthetic validation corpus of the same bearing for model selection (default: "
+                   "held-out runs; another bearing cannot rank an order-envelope model's epochs, and train says so)")
     t.add_argument("--snapshot-fraction", type=_fraction, default=None,
                    help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
                         "order, as run-to-failure recordings are imported (order_envelope input; default 0.5, "

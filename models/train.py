@@ -186,6 +186,11 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         keep = vds.targets >= 0
         va_idx = np.flatnonzero(keep)
         Xv, yv = prepare_inputs(vds, input_kind)[keep], vds.targets[keep]
+        other = _other_bearing(ds, vds) if input_kind == "order_envelope" else None
+        if other:
+            say(f"warning: {val_corpus} is of another bearing ({other}): an order-envelope model reads lines "
+                "at its own bearing's fault orders, so that corpus cannot rank its epochs (held-out scores of "
+                "0.36-0.43 on 4 classes, docs/SIM2REAL.md round 11); validate on a corpus of the same bearing")
     folded = sorted({(str(a), str(b)) for a, b in zip(ds.stored_labels, ds.mapped_labels) if a != b})
     if folded:
         say(f"labels {labels!r}: " + ", ".join(f"{a} -> {b}" for a, b in folded))
@@ -257,6 +262,18 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     _plot_curves(history, out / "curves.png")
     say(f"saved {final / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
     return config
+
+
+def _other_bearing(ds: CorpusDataset, vds: CorpusDataset, tolerance: float = 0.02) -> str | None:
+    """Where the two corpora's fault orders (BPFO, BPFI: the median over windows of line
+    frequency over shaft speed) differ by more than ``tolerance``, both orders of each, else None."""
+    def orders(d):
+        return {k: float(np.median(np.asarray(d.meta[f"{k}_hz"], float) / np.asarray(d.meta["shaft_hz"], float)))
+                for k in ("bpfo", "bpfi")}
+    a, b = orders(ds), orders(vds)
+    if all(abs(b[k] / a[k] - 1) <= tolerance for k in a):
+        return None
+    return ", ".join(f"{k.upper()} {b[k]:.2f} orders against {a[k]:.2f}" for k in a)
 
 
 def _training_inputs(ds: CorpusDataset, input_kind: str, tr_idx: np.ndarray, seed: int, speed_jitter: float,

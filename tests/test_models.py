@@ -157,3 +157,20 @@ def test_training_joins_only_the_windows_it_is_told_and_records_the_share(traine
     with pytest.raises(ValueError, match=r"snapshot_fraction \(--snapshot-fraction\) must be in \[0, 1\], got 1.5"):
         train(trained / "train", tmp_path / "run2", input_kind="order_envelope", snapshot_fraction=1.5, log=None)
     assert not (tmp_path / "run2").exists()
+
+
+def test_a_validation_corpus_of_another_bearing_is_named_as_one(trained, tmp_path):
+    # order-envelope models read lines at their bearing's fault orders: a validation corpus of
+    # another bearing (UER204: BPFO 3.08, BPFI 4.92 orders against the 6205's 3.58, 5.42) cannot rank epochs
+    other = apply_cli_overrides(load_toml(SMALL), rig="xjtu_uer204", seed=7, windows=30)
+    generate(plan_corpus(other), tmp_path / "val", workers=1, progress=False)
+    said = []
+    train(trained / "train", tmp_path / "run", input_kind="order_envelope", labels="full", epochs=1,
+          val_corpus=tmp_path / "val", log=said.append)
+    warning = [m for m in said if "of another bearing" in m]
+    assert len(warning) == 1
+    assert "BPFO 3.08 orders against 3.58" in warning[0] and "BPFI 4.92 orders against 5.42" in warning[0]
+    said.clear()
+    train(trained / "train", tmp_path / "run2", input_kind="order_envelope", labels="full", epochs=1,
+          val_corpus=trained / "test", log=said.append)
+    assert not [m for m in said if "of another bearing" in m]
