@@ -9,7 +9,7 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
-     [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME]
+     [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME] [--val-rig RIG]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, the same reading applied to each scored window by itself (what any
 per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording, balanced accuracy per speed,
@@ -55,6 +55,9 @@ TARGETS = {
 }
 
 
+VAL_SEED = 9973  # --val-rig corpora (corpus seeds are small integers)
+
+
 def main() -> None:
     import rotorfault as rf
     from rotorfault.datasets.recipes import make_manifest
@@ -80,6 +83,10 @@ def main() -> None:
     ap.add_argument("--calibrate", action="store_true",
                     help="where the rig has healthy recordings: also train on a corpus calibrated to half of "
                          "them (generate --calibrate) and score both models on the other half and every fault")
+    ap.add_argument("--val-rig", default=None,
+                    help="select each model's epoch on a synthetic corpus of this other rig preset (train --val; "
+                         "the target's speeds and classes, --val-windows windows) instead of held-out runs of its own")
+    ap.add_argument("--val-windows", type=int, default=3000)
     args = ap.parse_args()
     try:
         seeds = [int(x) for x in args.seeds.split(",")]
@@ -106,6 +113,16 @@ def main() -> None:
             d.mkdir(parents=True, exist_ok=True)
             (d / "rig.toml").write_text(make_manifest(recipe, root / folder, **rkw))
             rf.import_rig(d / "rig.toml", real, overwrite=True, **ikw)
+        if args.val_rig is not None:
+            val = d / f"val_{args.val_rig}"
+            if not (args.keep and manifest_path(val).exists()):
+                if val.exists():
+                    shutil.rmtree(val)
+                # its own seed: the training corpora's draws (speeds, severities, noise) on another bearing
+                # would tie the selection to them
+                rf.generate(REPO / "configs" / config, val, windows=args.val_windows,
+                            **{**over, "rig": args.val_rig, "seed": VAL_SEED})
+            train_kw = {**train_kw, "val_corpus": val}
         first = None
         for cs in corpus_seeds:
             corpus = d / ("corpus" if cs is None else f"corpus_seed{cs}")

@@ -190,7 +190,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         if other:
             say(f"warning: {val_corpus} is of another bearing ({other}): an order-envelope model reads lines "
                 "at its own bearing's fault orders, so that corpus cannot rank its epochs (held-out scores of "
-                "0.36-0.43 on 4 classes, docs/SIM2REAL.md round 11); validate on a corpus of the same bearing")
+                "0.36-0.46 on 4 classes, docs/SIM2REAL.md round 11); validate on a corpus of the same bearing")
     folded = sorted({(str(a), str(b)) for a, b in zip(ds.stored_labels, ds.mapped_labels) if a != b})
     if folded:
         say(f"labels {labels!r}: " + ", ".join(f"{a} -> {b}" for a, b in folded))
