@@ -6,10 +6,11 @@ draw of where the windows fall. A user's recording starts anywhere. For every mo
 ``sim2real.py`` left in ``--work`` (``run_order_envelope*``), this cuts each healthy real recording
 again with its first window moved by 0, 1/4, 1/2 and 3/4 of a window (the model's window: its
 revolutions at the recording's speed, or its seconds) and prints the share of windows called
-faulty: per phase, the mean over phases, and the worst model, recording and phase.
+faulty: per phase, the mean over phases, and the worst model, recording and phase. With
+``--ensemble`` the models count as one, their class probabilities averaged window by window.
 
 Usage: python benchmarks/false_alarm_phases.py [--work out/sim2real] [--targets user_cwru12k,user_femto]
-       [--runs 'run_order_envelope*'] [--real real] [--phases 0,0.25,0.5,0.75] [--results false_alarm_phases]
+       [--runs 'run_order_envelope*'] [--ensemble] [--real real] [--phases 0,0.25,0.5,0.75] [--results false_alarm_phases]
 """
 
 from __future__ import annotations
@@ -23,43 +24,55 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 
 
-def phase_alarms(run: Path, real: Path, phases: list[float]) -> dict:
-    """{recording: [share called faulty at each phase]} for the healthy recordings of ``real``."""
+def phase_probabilities(run: Path, real: Path, phases: list[float]) -> tuple[list[str], dict]:
+    """The model's classes, and {recording: [[class probabilities (windows, classes)] per piece] per
+    phase} for the healthy recordings of ``real``, cut at each phase of ``phases``."""
     import torch
     from rotorfault.datasets.corpus import CorpusDataset
     from rotorfault.models.train import load_model, transform_windows
 
     model, cfg = load_model(run)
     model.eval()
-    if "normal" not in cfg["classes"]:
-        return {}
-    normal = cfg["classes"].index("normal")
     channels = CorpusDataset(real, verify=False).channels
     ds = CorpusDataset(real, channels=[cfg["channel"] if cfg["channel"] in channels else channels[0]],
                        in_memory=True, verify=False)
     out: dict = {}
     for ks, x in ds.pieces():
         meta = ds.row_meta(ks[0])
-        if meta["label"] != "normal":
+        if meta["label"] != "normal" or "normal" not in cfg["classes"]:
             continue
         if cfg.get("window_revolutions") is not None:
             length = round(float(cfg["window_revolutions"]) * float(meta["fs_hz"]) / float(meta["shaft_hz"]))
         else:
             length = round(float(cfg["window_length"]) / float(cfg["fs_hz"]) * float(meta["fs_hz"]))
-        shares = []
-        for phase in phases:
+        per_phase = out.setdefault(str(meta["run_id"]), [[] for _ in phases])
+        for j, phase in enumerate(phases):
             start = int(phase * length)
             n = (x.shape[1] - start) // length
             if n < 1:
-                shares.append(float("nan"))
                 continue
             windows = [(x[:, start + i * length:start + (i + 1) * length], meta) for i in range(n)]
             X = transform_windows(windows, n, cfg["input"], cfg["transform"])
             with torch.no_grad():
-                pred = model(torch.from_numpy(X)).argmax(1).numpy()
-            shares.append(float(np.mean(pred != normal)))
-        out.setdefault(str(meta["run_id"]), []).append(shares)  # per piece of the recording
-    return {rec: np.nanmean(np.array(v), axis=0).tolist() for rec, v in out.items()}
+                per_phase[j].append(torch.softmax(model(torch.from_numpy(X)), 1).numpy())
+    return list(cfg["classes"]), out
+
+
+def alarm_shares(classes: list[str], probabilities: dict) -> dict:
+    """{recording: [share of windows whose most probable class is not normal, per phase]}."""
+    normal = classes.index("normal")
+    return {rec: [float(np.mean(np.concatenate(p).argmax(1) != normal)) if p else float("nan") for p in per_phase]
+            for rec, per_phase in probabilities.items()}
+
+
+def ensemble(members: list[tuple[list[str], dict]]) -> tuple[list[str], dict]:
+    """The members' class probabilities averaged window by window (one ensemble model)."""
+    classes = members[0][0]
+    if any(c != classes for c, _ in members):
+        raise SystemExit("--ensemble: the models do not share their classes")
+    recs = members[0][1]
+    return classes, {rec: [[np.mean([m[1][rec][j][k] for m in members], axis=0) for k in range(len(pieces))]
+                           for j, pieces in enumerate(per_phase)] for rec, per_phase in recs.items()}
 
 
 def main(argv=None) -> int:
@@ -67,6 +80,8 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--targets", default="user_cwru12k,user_femto")
     ap.add_argument("--runs", default="run_order_envelope*", help="the models in each target's folder (a glob)")
+    ap.add_argument("--ensemble", action="store_true",
+                    help="score the models of --runs as one ensemble (their class probabilities averaged)")
     ap.add_argument("--real", default="real", help="the real corpus in each target's folder (sim2real --calibrate "
                                                     "scores on 'evaluated', the healthy data it did not calibrate on)")
     ap.add_argument("--phases", default="0,0.25,0.5,0.75", help="first-window offsets, fractions of a window")
@@ -91,10 +106,14 @@ def main(argv=None) -> int:
         if not runs or not (d / args.real).is_dir():
             print(f"{d}: no trained runs or real corpus: run benchmarks/sim2real.py --targets {target} first")
             return 1
-        per_model = [phase_alarms(r, d / args.real, phases) for r in runs]
+        probabilities = [phase_probabilities(r, d / args.real, phases) for r in runs]
+        if args.ensemble:
+            probabilities = [ensemble(probabilities)]
+        per_model = [alarm_shares(c, p) for c, p in probabilities if "normal" in c]
         for rec in sorted(set().union(*per_model)):
             m = np.array([pm[rec] for pm in per_model if rec in pm])
-            lines.append(f"| {target} | {rec} | {len(m)} | " + " | ".join(f"{v:.1%}" for v in np.nanmean(m, axis=0))
+            count = f"ensemble of {len(runs)}" if args.ensemble else str(len(m))
+            lines.append(f"| {target} | {rec} | {count} | " + " | ".join(f"{v:.1%}" for v in np.nanmean(m, axis=0))
                          + f" | {np.nanmean(m):.1%} | {np.nanmax(m):.1%} |")
     text = "\n".join(lines)
     (HERE / "results" / f"{args.results}.md").write_text(text + "\n")
