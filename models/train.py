@@ -103,8 +103,10 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
-    ``val_corpus``: a synthetic corpus built with a *different* randomisation (another
-    rig, other ranges), which rewards models that generalise beyond one simulator setting.
+    ``val_corpus``: a synthetic corpus built with a *different* randomisation (another rig
+    structure, other ranges) of the same bearing, which rewards models that generalise beyond one
+    simulator setting; an order-envelope model cannot be ranked on another bearing's fault
+    orders, and training warns where they differ.
     ``out`` must be new, empty or an earlier run of ours (replaced only when the new one is
     complete); training stops with an error on a non-finite loss, saving nothing.
     ``speed_jitter``: the shaft speed the order-envelope input is told is off by up to this
