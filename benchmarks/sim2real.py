@@ -12,7 +12,7 @@ Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general
      [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME] [--val-rig RIG]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, the same reading applied to each scored window by itself (what any
-per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording, balanced accuracy per speed,
+per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording (at evaluate's cut and at four cut phases), balanced accuracy per speed,
 and with --calibrate the same beside a corpus calibrated to half of the healthy recordings.
 With several seeds, each (target, input) is trained once per seed on the same corpus and
 the table gives the mean with the [min, max] over seeds: the spread is part of the result.
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import time
 from pathlib import Path
@@ -56,6 +57,7 @@ TARGETS = {
 
 
 VAL_SEED = 9973  # --val-rig corpora (corpus seeds are small integers)
+PHASES = (0.0, 0.25, 0.5, 0.75)  # first-window offsets (fractions of a window) for the false alarms
 
 
 def main() -> None:
@@ -240,11 +242,15 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
                    **(train_kw or {}))
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
+    phases = _phase_alarms(d / f"run_{tag}", real)
     # the same reading on each window the model was scored on (re-cut as evaluate cut them)
     revs = cfg.get("window_revolutions") if r.get("reframed_to_samples") is not None else None
     per_window = _reading(real, labels, d, reading_name, per_window=True, revolutions=revs)
+    tables = _window_tables(r, reading, real)
+    for h in tables["false_alarms"]:  # evaluate's cut is phase 0 of these
+        h["called_faulty_phases"] = phases.get(h["recording"])
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
-            **_window_tables(r, reading, real), **_window_reading_scores(per_window, reading),
+            **tables, **_window_reading_scores(per_window, reading),
             "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
             "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
@@ -252,6 +258,18 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
             "recordings": r["per_recording"].get("recordings"),
             "heldout_synthetic": cfg["heldout_balanced_accuracy"],
             "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1}
+
+
+def _phase_alarms(run: Path, real: Path) -> dict:
+    """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
+    the false alarms with the windows cut from other starting points, not only evaluate's."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("false_alarm_phases", HERE / "false_alarm_phases.py")
+    fap = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fap)
+    classes, probabilities = fap.phase_probabilities(run, real, list(PHASES))
+    return fap.alarm_shares(classes, probabilities) if "normal" in classes else {}
 
 
 def _reading(real: Path, labels: str, d: Path, name: str = "reading", per_window: bool = False,
@@ -347,11 +365,17 @@ def _markdown(rows) -> str:
                      f"{r['reading_balanced_accuracy']:.3f} | {stat(rs, 'balanced_accuracy_where_reading_sees')} "
                      f"({r['seen_recordings']} recordings) | {_window_reading_cell(r)} | {stat(rs, 'train_s')} |")
     lines += ["", ("False alarms: share of each healthy recording's windows called faulty (mean over seeds; "
-              "target <= 5 %)."), "", "| rig | input | healthy recording | windows | called faulty |", "|---|---|---|---|---|"]
+              "target <= 5 %), at evaluate's cut and with the first window moved by 0, 1/4, 1/2 and 3/4 of a "
+              "window (benchmarks/false_alarm_phases.py): mean over seeds and phases, and the worst seed x phase."),
+              "", "| rig | input | healthy recording | windows | called faulty | over 4 cut phases: mean / worst |",
+              "|---|---|---|---|---|---|"]
     for (target, inp), rs in groups.items():
         for j, h in enumerate(rs[0]["false_alarms"]):
             share = sum(x["false_alarms"][j]["called_faulty"] for x in rs) / len(rs)
-            lines.append(f"| {target} | {inp} | {h['recording']} | {h['windows']} | {share:.1%} |")
+            shares = [v for x in rs for v in (x["false_alarms"][j].get("called_faulty_phases") or [])
+                      if not math.isnan(v)]  # NaN: a phase too late for any window
+            cell = f"{sum(shares) / len(shares):.1%} / {max(shares):.1%}" if shares else ""
+            lines.append(f"| {target} | {inp} | {h['recording']} | {h['windows']} | {share:.1%} | {cell} |")
     lines += ["", ("Per speed (the recordings' nominal rpm): balanced accuracy over the classes recorded at "
               "that speed (mean over seeds)."), "", "| rig | input | rpm | recordings | classes | balanced accuracy |",
               "|---|---|---|---|---|---|"]
