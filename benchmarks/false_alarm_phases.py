@@ -29,6 +29,7 @@ def phase_probabilities(run: Path, real: Path, phases: list[float]) -> tuple[lis
     phase} for the healthy recordings of ``real``, cut at each phase of ``phases``."""
     import torch
     from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.models.evaluate import model_window_samples
     from rotorfault.models.train import load_model, transform_windows
 
     model, cfg = load_model(run)
@@ -41,10 +42,7 @@ def phase_probabilities(run: Path, real: Path, phases: list[float]) -> tuple[lis
         meta = ds.row_meta(ks[0])
         if meta["label"] != "normal" or "normal" not in cfg["classes"]:
             continue
-        if cfg.get("window_revolutions") is not None:
-            length = round(float(cfg["window_revolutions"]) * float(meta["fs_hz"]) / float(meta["shaft_hz"]))
-        else:
-            length = round(float(cfg["window_length"]) / float(cfg["fs_hz"]) * float(meta["fs_hz"]))
+        length = model_window_samples(cfg, meta)
         per_phase = out.setdefault(str(meta["run_id"]), [[] for _ in phases])
         for j, phase in enumerate(phases):
             start = int(phase * length)

@@ -29,6 +29,7 @@ import shutil
 import time
 from pathlib import Path
 
+from false_alarm_phases import alarm_shares, phase_probabilities
 from rotorfault.generator.storage import manifest_path
 
 HERE = Path(__file__).resolve().parent
@@ -263,13 +264,8 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
 def _phase_alarms(run: Path, real: Path) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
     the false alarms with the windows cut from other starting points, not only evaluate's."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("false_alarm_phases", HERE / "false_alarm_phases.py")
-    fap = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fap)
-    classes, probabilities = fap.phase_probabilities(run, real, list(PHASES))
-    return fap.alarm_shares(classes, probabilities) if "normal" in classes else {}
+    classes, probabilities = phase_probabilities(run, real, list(PHASES))
+    return alarm_shares(classes, probabilities) if "normal" in classes else {}
 
 
 def _reading(real: Path, labels: str, d: Path, name: str = "reading", per_window: bool = False,
@@ -307,9 +303,9 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
     recordings whose label the envelope reading sees, false alarms on every healthy
     recording, and balanced accuracy per speed (the recordings' nominal rpm)."""
     from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.signatures import window_balanced
 
-    balanced = window_balanced  # the evaluation's votes have the per-window reading's layout
+    # the evaluation's votes have the per-window reading's layout
+    from rotorfault.models.signatures import window_balanced
 
     votes = report["per_recording"].get("votes", [])
     classes = report["classes"]
@@ -326,9 +322,9 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
         speeds.setdefault(round(float(rpm_of.get(v["recording"], float("nan"))), -1), []).append(v)
     return {"reading_balanced_accuracy": reading["window_balanced_accuracy"],
             "seen_recordings": f"{sum(v['recording'] in sees for v in votes)}/{len(votes)}",
-            "balanced_accuracy_where_reading_sees": balanced([v for v in votes if v["recording"] in sees]),
+            "balanced_accuracy_where_reading_sees": window_balanced([v for v in votes if v["recording"] in sees]),
             "false_alarms": healthy,
-            "per_speed": {f"{k:.0f}": {"recordings": len(vs), "balanced_accuracy": balanced(vs),
+            "per_speed": {f"{k:.0f}": {"recordings": len(vs), "balanced_accuracy": window_balanced(vs),
                                        "classes": sorted({v["label"] for v in vs})}
                           for k, vs in sorted(speeds.items())},
             "classes_scored": classes}

@@ -29,6 +29,7 @@ import torch
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.splits import group_split
+from rotorfault.models.evaluate import model_window_samples
 from rotorfault.models.train import load_model, prepare_inputs, transform_windows
 
 HERE = Path(__file__).resolve().parent
@@ -54,8 +55,7 @@ def real_windows(run: Path, real: Path, grid: np.ndarray) -> list[dict]:
     for e in grid:
         ds = CorpusDataset(real, channels=[ch] if ch else None, in_memory=True, verify=False)
         ds.meta["shaft_hz"] = np.asarray(ds.meta["shaft_hz"], dtype=float) * (1 + e)
-        cut = None if revs is None else ds.recut(
-            lambda m: round(float(revs) * float(m["fs_hz"]) / float(m["shaft_hz"])))
+        cut = None if revs is None else ds.recut(lambda m: model_window_samples(cfg, m))
         if cut is None:
             X, stored, runs = prepare_inputs(ds, cfg["input"], cfg["transform"]), ds.stored_labels, ds.meta["run_id"]
         else:

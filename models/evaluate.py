@@ -59,19 +59,13 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         revs = cfg.get("window_revolutions")
         if revs is not None:  # trained on windows of `revs` shaft revolutions: cut the data alike
             ratio = window_revolutions(ds) / float(revs)
-
-            def length_of(meta):
-                return round(float(revs) * float(meta["fs_hz"]) / float(meta["shaft_hz"]))
             hint = f"re-import with --window-revolutions {float(revs):g}"
         else:
             train_s = float(cfg["window_length"]) / float(cfg["fs_hz"])
             ratio = _window_s(ds) / train_s
-
-            def length_of(meta):
-                return round(train_s * float(meta["fs_hz"]))
             hint = f"re-import with --window {round(train_s * fs)}"
         if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
-            cut = ds.recut(length_of)
+            cut = ds.recut(lambda meta: model_window_samples(cfg, meta))
             if cut is None:
                 warnings.append(
                     f"windows of {data} last {ratio:.2f} x the training windows and are not contiguous "
@@ -108,6 +102,15 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
             write_json_atomic(report, out)
     return report
+
+
+def model_window_samples(cfg: dict, meta: dict) -> int:
+    """Samples of one window as the model of ``cfg`` (its config.json) was trained on, for a
+    recording with ``meta`` (``fs_hz``, ``shaft_hz``): its revolutions at that speed, or its seconds."""
+    revs = cfg.get("window_revolutions")
+    if revs is not None:
+        return round(float(revs) * float(meta["fs_hz"]) / float(meta["shaft_hz"]))
+    return round(float(cfg["window_length"]) / float(cfg["fs_hz"]) * float(meta["fs_hz"]))
 
 
 def _window_s(ds: CorpusDataset) -> float:
