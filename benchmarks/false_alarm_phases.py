@@ -29,30 +29,26 @@ def phase_probabilities(run: Path, real: Path, phases: list[float]) -> tuple[lis
     phase} for the healthy recordings of ``real``, cut at each phase of ``phases``."""
     import torch
     from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import model_window_samples
+    from rotorfault.models.evaluate import model_channel, model_window_samples
     from rotorfault.models.train import load_model, transform_windows
 
     model, cfg = load_model(run)
-    model.eval()
-    channels = CorpusDataset(real, verify=False).channels
-    ds = CorpusDataset(real, channels=[cfg["channel"] if cfg["channel"] in channels else channels[0]],
+    if "normal" not in cfg["classes"]:
+        return list(cfg["classes"]), {}
+    ds = CorpusDataset(real, channels=[model_channel(cfg, CorpusDataset(real, verify=False).channels)],
                        in_memory=True, verify=False)
+    healthy = ds.subset(ds.indices[np.asarray(ds.stored_labels)[ds.indices] == "normal"])
     out: dict = {}
-    for ks, x in ds.pieces():
-        meta = ds.row_meta(ks[0])
-        if meta["label"] != "normal" or "normal" not in cfg["classes"]:
-            continue
-        length = model_window_samples(cfg, meta)
-        per_phase = out.setdefault(str(meta["run_id"]), [[] for _ in phases])
-        for j, phase in enumerate(phases):
-            start = int(phase * length)
-            n = (x.shape[1] - start) // length
-            if n < 1:
-                continue
-            windows = [(x[:, start + i * length:start + (i + 1) * length], meta) for i in range(n)]
-            X = transform_windows(windows, n, cfg["input"], cfg["transform"])
-            with torch.no_grad():
-                per_phase[j].append(torch.softmax(model(torch.from_numpy(X)), 1).numpy())
+    for j, phase in enumerate(phases):
+        cut = healthy.recut(lambda meta: model_window_samples(cfg, meta), offset=phase)
+        if cut is None:
+            raise SystemExit(f"{real}: a healthy recording is shorter than one of the model's windows")
+        windows, _, runs, _ = cut
+        X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
+        with torch.no_grad():
+            p = torch.softmax(model(torch.from_numpy(X)), 1).numpy()
+        for rec in dict.fromkeys(str(r) for r in runs):
+            out.setdefault(rec, [[] for _ in phases])[j].append(p[np.asarray(runs, dtype=str) == rec])
     return list(cfg["classes"]), out
 
 

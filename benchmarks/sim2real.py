@@ -10,6 +10,7 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
      [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME] [--val-rig RIG]
+     [--members N]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, the same reading applied to each scored window by itself (what any
 per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording (at evaluate's cut and at four cut phases), balanced accuracy per speed,
@@ -90,6 +91,9 @@ def main() -> None:
                     help="select each model's epoch on a synthetic corpus of this other rig preset (train --val; "
                          "the target's speeds and classes, --val-windows windows) instead of held-out runs of its own")
     ap.add_argument("--val-windows", type=int, default=3000)
+    ap.add_argument("--members", type=int, default=1,
+                    help="train's members: each model an ensemble of N seeds (SEED..SEED+N-1), its run folders "
+                         "named ..._membersN; give --seeds N apart (0,3) for ensembles without a shared member")
     args = ap.parse_args()
     try:
         seeds = [int(x) for x in args.seeds.split(",")]
@@ -101,7 +105,11 @@ def main() -> None:
         raise SystemExit(f"--corpus-seeds must be comma-separated integers, got {args.corpus_seeds!r}") from None
     if args.snapshot_fraction is not None and not 0 <= args.snapshot_fraction <= 1:
         raise SystemExit(f"--snapshot-fraction must be in [0, 1], got {args.snapshot_fraction}")
+    if args.members < 1:
+        raise SystemExit(f"--members must be >= 1, got {args.members}")
     train_kw = {} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}
+    if args.members > 1:
+        train_kw["members"] = args.members
     root = rigdata_root()
     if not (root / "MANIFEST.json").is_file():
         raise SystemExit(f"real rig data not found at {root}; set ROTORFAULT_RIGDATA")
@@ -239,6 +247,9 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
 
     t1 = time.perf_counter()
     tag = run_tag or (inp if seed == 0 else f"{inp}_seed{seed}")
+    members = (train_kw or {}).get("members", 1)
+    if members > 1:
+        tag += f"_members{members}"
     cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
                    **(train_kw or {}))
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
@@ -251,7 +262,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     for h in tables["false_alarms"]:  # evaluate's cut is phase 0 of these
         h["called_faulty_phases"] = phases.get(h["recording"])
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
-            **tables, **_window_reading_scores(per_window, reading),
+            "members": members, **tables, **_window_reading_scores(per_window, reading),
             "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
             "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
@@ -355,7 +366,8 @@ def _markdown(rows) -> str:
 
     for rs in groups.values():
         r = rs[0]
-        lines.append(f"| {r['target']} | {r['config']} | {', '.join(r['classes'])} | {r['input']} | {len(rs)} | "
+        models = f"{len(rs)}" if r.get("members", 1) == 1 else f"{len(rs)} ensembles of {r['members']}"
+        lines.append(f"| {r['target']} | {r['config']} | {', '.join(r['classes'])} | {r['input']} | {models} | "
                      f"{r['real_windows']} | {stat(rs, 'balanced_accuracy')} | {stat(rs, 'macro_f1')} | "
                      f"{stat(rs, 'recording_accuracy')} ({r['recordings']}) | {stat(rs, 'heldout_synthetic')} | "
                      f"{r['reading_balanced_accuracy']:.3f} | {stat(rs, 'balanced_accuracy_where_reading_sees')} "

@@ -29,8 +29,8 @@ import torch
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.splits import group_split
-from rotorfault.models.evaluate import model_window_samples
-from rotorfault.models.train import load_model, prepare_inputs, transform_windows
+from rotorfault.models.evaluate import model_channel, model_inputs
+from rotorfault.models.train import load_model, transform_windows
 
 HERE = Path(__file__).resolve().parent
 STEP = 0.01  # speed grid, as a fraction of the speed told
@@ -47,20 +47,13 @@ def real_windows(run: Path, real: Path, grid: np.ndarray) -> list[dict]:
     """Per speed factor 1 + e of ``grid``: the real windows cut and read as ``evaluate`` does with
     that speed told (fault probability, true label, recording)."""
     model, cfg = load_model(run)
-    model.eval()
     mapping = get_mapping(cfg["labels"])
-    revs = cfg.get("window_revolutions")
-    ch = cfg["channel"] if cfg["channel"] in CorpusDataset(real, verify=False).channels else None
+    ch = model_channel(cfg, CorpusDataset(real, verify=False).channels)
     out = []
     for e in grid:
-        ds = CorpusDataset(real, channels=[ch] if ch else None, in_memory=True, verify=False)
+        ds = CorpusDataset(real, channels=[ch], in_memory=True, verify=False)
         ds.meta["shaft_hz"] = np.asarray(ds.meta["shaft_hz"], dtype=float) * (1 + e)
-        cut = None if revs is None else ds.recut(lambda m: model_window_samples(cfg, m))
-        if cut is None:
-            X, stored, runs = prepare_inputs(ds, cfg["input"], cfg["transform"]), ds.stored_labels, ds.meta["run_id"]
-        else:
-            windows, stored, runs, _ = cut
-            X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
+        X, stored, runs, _, _ = model_inputs(cfg, ds)
         out.append({"p": _fault_probability(model, cfg, X), "true": np.array([mapping(x) for x in stored]),
                     "runs": np.asarray(runs, dtype=str)})
     return out

@@ -156,11 +156,15 @@ class CorpusDataset(Dataset):
                 start = j
         return out
 
-    def recut(self, length_of):
+    def recut(self, length_of, offset: float = 0.0):
         """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
         revolutions follows each recording's speed) cut from the continuous signals behind the
         windows (``pieces``), as ``(windows [(signal, meta)], stored labels, run ids, lengths)``;
-        None when some recording's signal is shorter than its length (e.g. snapshots)."""
+        None when some recording's signal is shorter than its length (e.g. snapshots).
+        ``offset``: the first window of each signal starts this fraction of a window in (the cut
+        phase; 0: at its first sample)."""
+        if not 0 <= offset < 1:
+            raise ValueError(f"offset must be a fraction of a window in [0, 1), got {offset}")
         pieces = [(ks, x, self.row_meta(ks[0])) for ks, x in self.pieces()]
         if any(x.shape[1] < length_of(meta) for _, x, meta in pieces):
             return None
@@ -168,7 +172,7 @@ class CorpusDataset(Dataset):
         for ks, x, meta in pieces:
             length = length_of(meta)
             lengths.add(length)
-            for s0 in range(0, x.shape[1] - length + 1, length):
+            for s0 in range(int(offset * length), x.shape[1] - length + 1, length):
                 windows.append((x[:, s0:s0 + length], meta))
                 labels.append(self.stored_labels[ks[0]])
                 runs.append(self.meta["run_id"][ks[0]])

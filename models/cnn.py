@@ -3,7 +3,7 @@
 The same backbone serves time windows (wide, strided first layer as in Zhang et al.
 2017, "WDCNN"; global average pooling, so any window length) and order-domain envelope
 spectra (shorter, unstrided first layer; a head that keeps 32 coarse positions, because
-the order of a line is the diagnosis). CPU-friendly: 26 k / 152 k parameters.
+the order of a line is the diagnosis). CPU-friendly: 26 k / 152 k parameters. ``Ensemble`` averages several trained members.
 """
 
 from __future__ import annotations
@@ -41,3 +41,21 @@ class WDCNN(nn.Module):
         h = self.features(x)
         h = h.mean(dim=-1) if self.pool is None else self.pool(h).flatten(1)
         return self.head(h)
+
+
+class Ensemble(nn.Module):
+    """Members trained with different seeds, read as one: their class probabilities averaged.
+
+    ``forward`` returns the log of the mean probability, so ``argmax`` and ``softmax`` of its
+    output read the average (``softmax(log p) = p`` where ``p`` sums to one); inference only.
+    """
+
+    def __init__(self, members: list[nn.Module]):
+        super().__init__()
+        if not members:
+            raise ValueError("an ensemble needs at least one member")
+        self.members = nn.ModuleList(members)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        p = torch.stack([torch.softmax(m(x), dim=1) for m in self.members]).mean(dim=0)
+        return torch.log(p.clamp_min(torch.finfo(p.dtype).tiny))

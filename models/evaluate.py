@@ -47,12 +47,50 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         if out_png.exists() and not out.exists():
             raise OutputError(f"{out_png} exists and belongs to no report of ours; refusing to replace it")
     model, cfg = load_model(run)
-    probe = CorpusDataset(data, verify=False)
-    ch = channel or (cfg["channel"] if cfg["channel"] in probe.channels else probe.channels[0])
+    ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
     ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
+    X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
+    pred = predict(model, X)  # no label has been looked at so far
+    classes = cfg["classes"]
+    mapping = get_mapping(cfg["labels"])
+    true = np.array([mapping(x) for x in stored])
+    lookup = {c: i for i, c in enumerate(classes)}
+    known = np.array([t in lookup for t in true])
+    y = np.array([lookup.get(t, -1) for t in true])
+    report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
+              "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
+              "members": cfg.get("members", 1),
+              "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
+              "reframed_to_samples": reframed, "warnings": warnings}
+    cm = confusion_matrix(y[known], pred[known], len(classes))
+    report.update(summary(cm, classes))
+    report["unpredictable_labels"] = {
+        lab: {"windows": int(np.sum(true == lab)),
+              "predicted_as": dict(Counter(classes[p] for p in pred[true == lab]))}
+        for lab in sorted(set(true[~known]))}
+    report["per_recording"] = _majority_vote(runs, y, pred, known, classes)
+    if out is not None:
+        with output_lock(out):
+            _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
+            write_json_atomic(report, out)
+    return report
+
+
+def model_channel(cfg: dict, channels: list[str], channel: str | None = None) -> str:
+    """The channel a model (``cfg``: its config.json) reads from data with ``channels``: the one
+    asked for, else the model's own where the data has it, else the data's first."""
+    return channel or (cfg["channel"] if cfg["channel"] in channels else channels[0])
+
+
+def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
+    """The windows of ``ds`` as the model of ``cfg`` reads them, before any label is looked at:
+    ``(inputs, stored labels, run ids, samples re-cut to or None, warnings)``. Order-envelope data
+    whose windows last more than WINDOW_RATIO x shorter or longer than the training windows are
+    re-cut from the continuous signals behind them (``model_window_samples``), else warned about;
+    a time-input model needs the training rate."""
     fs = float(np.median(ds.meta["fs_hz"]))
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
-        raise ValueError(f"{data}: sampled at {fs:g} Hz but the time-input model was trained at "
+        raise ValueError(f"{ds.root}: sampled at {fs:g} Hz but the time-input model was trained at "
                          f"{cfg['fs_hz']} Hz; re-import with --fs {cfg['fs_hz']} or use an order_envelope model")
     warnings, cut, reframed = [], None, None
     if cfg["input"] == "order_envelope":
@@ -68,40 +106,17 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             cut = ds.recut(lambda meta: model_window_samples(cfg, meta))
             if cut is None:
                 warnings.append(
-                    f"windows of {data} last {ratio:.2f} x the training windows and are not contiguous "
+                    f"windows of {ds.root} last {ratio:.2f} x the training windows and are not contiguous "
                     f"enough to re-cut; envelope lines are {'broader' if ratio < 1 else 'sharper'} than "
                     f"the model has seen: {hint}")
             else:
                 reframed = cut[3]
     if cut is None:
         X = prepare_inputs(ds, cfg["input"], cfg["transform"], progress=progress)
-        stored, runs = ds.stored_labels, ds.meta["run_id"]
-    else:
-        windows, stored, runs, _ = cut
-        X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"], progress=progress)
-    pred = predict(model, X)  # no label has been looked at so far
-    classes = cfg["classes"]
-    mapping = get_mapping(cfg["labels"])
-    true = np.array([mapping(x) for x in stored])
-    lookup = {c: i for i, c in enumerate(classes)}
-    known = np.array([t in lookup for t in true])
-    y = np.array([lookup.get(t, -1) for t in true])
-    report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
-              "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
-              "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
-              "reframed_to_samples": reframed, "warnings": warnings}
-    cm = confusion_matrix(y[known], pred[known], len(classes))
-    report.update(summary(cm, classes))
-    report["unpredictable_labels"] = {
-        lab: {"windows": int(np.sum(true == lab)),
-              "predicted_as": dict(Counter(classes[p] for p in pred[true == lab]))}
-        for lab in sorted(set(true[~known]))}
-    report["per_recording"] = _majority_vote(runs, y, pred, known, classes)
-    if out is not None:
-        with output_lock(out):
-            _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
-            write_json_atomic(report, out)
-    return report
+        return X, ds.stored_labels, ds.meta["run_id"], reframed, warnings
+    windows, stored, runs, _ = cut
+    return transform_windows(windows, len(windows), cfg["input"], cfg["transform"], progress=progress), \
+        stored, runs, reframed, warnings
 
 
 def model_window_samples(cfg: dict, meta: dict) -> int:

@@ -26,7 +26,7 @@ from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.progress import progress as bar
 from torch import nn
 
-from .cnn import WDCNN
+from .cnn import WDCNN, Ensemble
 from .metrics import confusion_matrix, summary
 
 INPUTS = ("time", "order_envelope")
@@ -99,7 +99,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
           log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER,
-          snapshot_fraction: float = SNAPSHOT_FRACTION) -> dict:
+          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = 1) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
@@ -113,6 +113,10 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     fraction; ``snapshot_fraction``: this share of the training windows (not the held-out ones)
     is cut into short snapshots joined in a random order, as run-to-failure recordings are.
     Both for the order-envelope input only.
+    ``members``: train that many models, member ``i`` exactly as a run of seed ``seed + i``
+    (its own split, draws and initialisation), saved as one ensemble that averages their class
+    probabilities: steadier calls on healthy recordings than any one seed (docs/SIM2REAL.md,
+    round 12), for ``members`` times the training time.
     """
     if input_kind not in INPUTS:
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
@@ -122,12 +126,14 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
         raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
     if not 0 <= snapshot_fraction <= 1:
         raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
+    if isinstance(members, bool) or not isinstance(members, int) or members < 1:
+        raise ValueError(f"members (--members) must be an integer >= 1, got {members!r}")
     out = Path(out)
     # the caller's global torch RNG is left as it was
     with replaced_folder(out, _run_owned, "training run") as tmp, torch.random.fork_rng(devices=[]), \
             _file_logger(tmp / "train.log") as logger:
         return _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                           val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction)
+                           val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members)
 
 
 RUN_FILES = ("model.pt", "config.json", "curves.png", "train.log")
@@ -143,7 +149,7 @@ def _run_owned(folder: Path, names: list[str]) -> set[str] | None:
 
 
 def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction) -> dict:
+                val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members) -> dict:
 
     def say(msg):
         logger.info(msg)
@@ -151,8 +157,6 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
             log(msg)
 
     t_start = time.perf_counter()
-    torch.manual_seed(seed)
-    rng = np.random.default_rng(seed)
     probe = CorpusDataset(corpus, verify=False)
     ch = channel or probe.channels[0]
     ds = CorpusDataset(corpus, channels=[ch], labels=labels, in_memory=True, verify=verify)
@@ -165,29 +169,16 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         raise ValueError(f"{corpus}: its windows are {ds.manifest['window_revolutions']:g} shaft revolutions, so "
                          f"their sample count varies with speed; the {input_kind} input needs windows of one "
                          "sample count (window.length): use --input order_envelope or regenerate with window.length")
-    t0 = time.perf_counter()
-    if val_corpus is None:
-        tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
-    else:
-        tr_idx = np.arange(len(ds))
     if input_kind != "order_envelope":
         speed_jitter = snapshot_fraction = 0.0
-    X = _training_inputs(ds, input_kind, tr_idx, seed, speed_jitter, snapshot_fraction)
-    bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
-    if bad.any():
-        raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
-                         f"{int(np.flatnonzero(bad)[0])}); regenerate the corpus")
-    y = ds.targets
-    if val_corpus is None:
-        Xv, yv = X[va_idx], y[va_idx]
-    else:
+    val = None
+    if val_corpus is not None:
         vds = CorpusDataset(val_corpus, channels=[CorpusDataset(val_corpus, verify=False).channels[0]], labels=labels,
                             classes=classes, in_memory=True, verify=verify)
         if vds.manifest.get("origin") != "synthetic":
             raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
         keep = vds.targets >= 0
-        va_idx = np.flatnonzero(keep)
-        Xv, yv = prepare_inputs(vds, input_kind)[keep], vds.targets[keep]
+        val = (prepare_inputs(vds, input_kind)[keep], vds.targets[keep])
         other = _other_bearing(ds, vds) if input_kind == "order_envelope" else None
         if other:
             say(f"warning: {val_corpus} is of another bearing ({other}): an order-envelope model reads lines "
@@ -196,6 +187,65 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     folded = sorted({(str(a), str(b)) for a, b in zip(ds.stored_labels, ds.mapped_labels) if a != b})
     if folded:
         say(f"labels {labels!r}: " + ", ".join(f"{a} -> {b}" for a, b in folded))
+    if input_kind == "order_envelope":
+        revs = window_revolutions(ds)
+        if revs < MIN_REVOLUTIONS:
+            say(f"warning: windows span {revs:.1f} shaft revolutions (order resolution {1 / revs:.2f}); fault "
+                f"lines 0.4-1 order apart blur together: use windows of >= {MIN_REVOLUTIONS} revolutions")
+    fits = []
+    for i in range(members):
+        tag = f"member {i + 1}/{members} (seed {seed + i}): " if members > 1 else ""
+        fits.append(_fit(ds, corpus, input_kind, classes, ch, epochs, seed + i, batch_size, lr, val_fraction, val,
+                         speed_jitter, snapshot_fraction, lambda msg, tag=tag: say(tag + msg)))
+    nets = [f["model"] for f in fits]
+    model = nets[0] if members == 1 else Ensemble(nets)
+    torch.save(model.state_dict(), out / "model.pt")
+    bests = [f["best"] for f in fits]
+    X_shape = fits[0]["input_shape"]
+    config = {"architecture": ARCHITECTURE, "input": input_kind, "transform": TRANSFORM_DEFAULTS[input_kind],
+              "labels": labels, "classes": classes, "channel": ch,
+              "in_channels": int(X_shape[0]), "input_shape": list(X_shape),
+              "window_length": ds.manifest["window_length"], "fs_hz": ds.manifest["fs_hz"],
+              "window_revolutions": ds.manifest.get("window_revolutions"),
+              "seed": seed, "members": members, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
+              "speed_jitter": speed_jitter, "snapshot_fraction": snapshot_fraction,
+              "corpus_config_hash": ds.manifest.get("config_hash"),
+              "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
+              # an ensemble's members each hold out their own runs, so no split is held out from all
+              # of them: the figure is the members' mean, each on its own held-out runs
+              "heldout_balanced_accuracy": float(np.mean(bests)), "history": fits[0]["history"],
+              "train_s": round(time.perf_counter() - t_start, 1),  # wall time: reading, inputs and epochs
+              "torch_threads": torch.get_num_threads()}
+    if members > 1:
+        config.update(member_seeds=[seed + i for i in range(members)], member_heldout_balanced_accuracy=bests,
+                      member_history=[f["history"] for f in fits])
+    (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    _plot_curves([f["history"] for f in fits], out / "curves.png")
+    what = (f"held-out synthetic balanced accuracy {bests[0]:.3f}" if members == 1 else
+            f"{members} members, held-out synthetic balanced accuracy {', '.join(f'{b:.3f}' for b in bests)}")
+    say(f"saved {final / 'model.pt'} ({what})")
+    return config
+
+
+def _fit(ds: CorpusDataset, corpus, input_kind, classes, ch, epochs, seed, batch_size, lr, val_fraction, val,
+         speed_jitter, snapshot_fraction, say) -> dict:
+    """One model trained with ``seed`` (split, input draws, initialisation, batches), the state with
+    the best held-out balanced accuracy kept: ``{"model", "best", "history", "input_shape"}``.
+    ``val``: ``(inputs, targets)`` of a validation corpus, else the held-out runs of ``ds``."""
+    t0 = time.perf_counter()
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    if val is None:
+        tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
+    else:
+        tr_idx = np.arange(len(ds))
+    X = _training_inputs(ds, input_kind, tr_idx, seed, speed_jitter, snapshot_fraction)
+    bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
+    if bad.any():
+        raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
+                         f"{int(np.flatnonzero(bad)[0])}); regenerate the corpus")
+    y = ds.targets
+    Xv, yv = (X[va_idx], y[va_idx]) if val is None else val
     if len(yv) == 0:
         raise ValueError(f"{corpus}: {len(set(ds.groups()))} runs are too few to hold any out for model selection "
                          "(a run is never split); generate more windows (several runs per class) or give a validation corpus (val_corpus, --val)")
@@ -205,13 +255,8 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
             f"({', '.join(f'{c} {n}' for c, n in zip(classes, small))}): its balanced accuracy is noisy; "
             "generate more windows or give a validation corpus (val_corpus, --val)")
     say(f"corpus {corpus}: {len(ds)} windows, {len(set(ds.groups()))} runs, classes {[str(c) for c in classes]}, "
-        f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(va_idx)} "
+        f"channel {ch}, input {input_kind} {X.shape[1:]}, train {len(tr_idx)} / held-out {len(yv)} "
         f"windows ({time.perf_counter() - t0:.1f} s to prepare)")
-    if input_kind == "order_envelope":
-        revs = window_revolutions(ds)
-        if revs < MIN_REVOLUTIONS:
-            say(f"warning: windows span {revs:.1f} shaft revolutions (order resolution {1 / revs:.2f}); fault "
-                f"lines 0.4-1 order apart blur together: use windows of >= {MIN_REVOLUTIONS} revolutions")
     model = WDCNN(X.shape[1], len(classes), input_kind)
     opt = torch.optim.AdamW(model.parameters(), lr=lr, weight_decay=1e-3)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=epochs * max(1, -(-len(tr_idx) // batch_size)))
@@ -247,23 +292,8 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
         if m["balanced_accuracy"] > best:
             best, best_state = m["balanced_accuracy"], {k: v.clone() for k, v in model.state_dict().items()}
     model.load_state_dict(best_state)
-    torch.save(model.state_dict(), out / "model.pt")
-    config = {"architecture": ARCHITECTURE, "input": input_kind, "transform": TRANSFORM_DEFAULTS[input_kind],
-              "labels": labels, "classes": classes, "channel": ch,
-              "in_channels": int(X.shape[1]), "input_shape": list(X.shape[1:]),
-              "window_length": ds.manifest["window_length"], "fs_hz": ds.manifest["fs_hz"],
-              "window_revolutions": ds.manifest.get("window_revolutions"),
-              "seed": seed, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
-              "speed_jitter": speed_jitter, "snapshot_fraction": snapshot_fraction,
-              "corpus_config_hash": ds.manifest.get("config_hash"),
-              "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
-              "heldout_balanced_accuracy": best, "history": history,
-              "train_s": round(time.perf_counter() - t_start, 1),  # wall time: reading, inputs and epochs
-              "torch_threads": torch.get_num_threads()}
-    (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
-    _plot_curves(history, out / "curves.png")
-    say(f"saved {final / 'model.pt'} (best held-out synthetic balanced accuracy {best:.3f})")
-    return config
+    model.eval()
+    return {"model": model, "best": best, "history": history, "input_shape": tuple(X.shape[1:])}
 
 
 def _other_bearing(ds: CorpusDataset, vds: CorpusDataset, tolerance: float = 0.02) -> str | None:
@@ -294,8 +324,9 @@ class TrainingError(RuntimeError):
     """Training cannot produce a usable model (non-finite loss)."""
 
 
-def load_model(run: str | Path) -> tuple[WDCNN, dict]:
-    """The trained model of ``run`` (state_dict loaded with weights_only=True) and its config."""
+def load_model(run: str | Path) -> tuple[nn.Module, dict]:
+    """The trained model of ``run`` (state_dict loaded with weights_only=True) and its config: one
+    ``WDCNN``, or an ``Ensemble`` of ``config["members"]`` of them."""
     run = Path(run)
     for f in ("model.pt", "config.json"):
         if not (run / f).is_file():
@@ -304,8 +335,16 @@ def load_model(run: str | Path) -> tuple[WDCNN, dict]:
     if config.get("architecture") != ARCHITECTURE:
         raise ValueError(f"{run}: trained by another rotorfault version (network architecture "
                          f"{config.get('architecture', 1)}, this one reads {ARCHITECTURE}); retrain it")
-    model = WDCNN(config["in_channels"], len(config["classes"]), config["input"])
-    model.load_state_dict(torch.load(run / "model.pt", weights_only=True))
+    n = config.get("members", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{run}/config.json: members must be an integer >= 1, got {n!r}")
+    nets = [WDCNN(config["in_channels"], len(config["classes"]), config["input"]) for _ in range(n)]
+    model = nets[0] if n == 1 else Ensemble(nets)
+    try:
+        model.load_state_dict(torch.load(run / "model.pt", weights_only=True))
+    except RuntimeError as e:  # keys or shapes that config.json does not describe
+        raise ValueError(f"{run}/model.pt does not match its config.json ({n} member(s) of "
+                         f"{config['in_channels']} channel(s), {len(config['classes'])} classes): {e}") from None
     model.eval()
     return model, config
 
@@ -371,18 +410,23 @@ def _file_logger(path: Path) -> Iterator[logging.Logger]:
         logger.removeHandler(h)
 
 
-def _plot_curves(history, path: Path) -> None:
-    """Training loss and held-out accuracy per epoch (integer ticks); no backend switching."""
+def _plot_curves(histories, path: Path) -> None:
+    """Training loss and held-out accuracy per epoch, one line per member (integer ticks); no
+    backend switching."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
-    ep = [h["epoch"] for h in history]
     fig = Figure(figsize=(10, 3.5))
     ax = fig.subplots(1, 2)
-    ax[0].plot(ep, [h["train_loss"] for h in history], "o-")
+    for i, history in enumerate(histories):
+        ep = [h["epoch"] for h in history]
+        label = f"member {i + 1}" if len(histories) > 1 else None
+        ax[0].plot(ep, [h["train_loss"] for h in history], "o-", label=label)
+        ax[1].plot(ep, [h["heldout_balanced_accuracy"] for h in history], "o-", label=label)
     ax[0].set(xlabel="epoch", ylabel="training loss (cross-entropy)")
-    ax[1].plot(ep, [h["heldout_balanced_accuracy"] for h in history], "o-")
     ax[1].set(xlabel="epoch", ylabel="held-out synthetic balanced accuracy", ylim=(0, 1))
+    if len(histories) > 1:
+        ax[1].legend(loc="lower right")
     for a in ax:
         a.xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()

@@ -195,6 +195,15 @@ def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
         assert sig.shape == (1, 512 * (len(ks) - 1) + 1024)
         for j, k in enumerate(ks):
             np.testing.assert_array_equal(sig[:, 512 * j:512 * j + 1024], mem.window(k))
+    # re-cut at a phase: 768-sample windows, the first a quarter window (192 samples) in
+    windows, labels, runs, length = mem.recut(lambda meta: 768, offset=0.25)
+    expect = [sig[:, 192 + 768 * i:192 + 768 * (i + 1)] for _, sig in pieces
+              for i in range((sig.shape[1] - 192) // 768)]
+    assert length == 768 and len(windows) == len(expect) == len(labels) == len(runs)
+    for (w, _), e in zip(windows, expect):
+        np.testing.assert_array_equal(w, e)
+    with pytest.raises(ValueError, match=r"offset must be a fraction of a window in \[0, 1\), got 1"):
+        mem.recut(lambda meta: 768, offset=1)
     # windows of one run that are not consecutive stay apart
     gap = mem.subset([k for k in range(24) if mem.meta["window_index"][k] != 1])
     assert all(len(ks) == 1 for ks, _ in gap.pieces())

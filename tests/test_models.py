@@ -174,3 +174,35 @@ def test_a_validation_corpus_of_another_bearing_is_named_as_one(trained, tmp_pat
     train(trained / "train", tmp_path / "run2", input_kind="order_envelope", labels="full", epochs=1,
           val_corpus=trained / "test", log=said.append)
     assert not [m for m in said if "of another bearing" in m]
+
+
+def test_an_ensemble_is_its_members_trained_alone_with_their_probabilities_averaged(trained, tmp_path):
+    import torch
+    from rotorfault.models.train import load_model
+
+    kw = {"input_kind": "order_envelope", "labels": "full", "epochs": 2, "log": None}
+    alone = [train(trained / "train", tmp_path / f"seed{s}", seed=s, **kw) for s in (3, 4)]
+    cfg = train(trained / "train", tmp_path / "ens", seed=3, members=2, **kw)
+    assert cfg["members"] == 2 and cfg["member_seeds"] == [3, 4]
+    assert cfg["member_heldout_balanced_accuracy"] == [a["heldout_balanced_accuracy"] for a in alone]
+    ens, _ = load_model(tmp_path / "ens")
+    singles = [load_model(tmp_path / f"seed{s}")[0] for s in (3, 4)]
+    for member, single in zip(ens.members, singles):  # member i is the run of seed 3 + i, weight for weight
+        for (k, a), b in zip(member.state_dict().items(), single.state_dict().values()):
+            assert torch.equal(a, b), k
+    ds = CorpusDataset(trained / "test", labels="full", in_memory=True)
+    x = torch.from_numpy(prepare_inputs(ds, "order_envelope"))
+    with torch.no_grad():
+        mean = torch.stack([torch.softmax(m(x), 1) for m in singles]).mean(0)
+        torch.testing.assert_close(torch.softmax(ens(x), 1), mean)
+    r = evaluate(tmp_path / "ens", trained / "test")
+    assert r["windows_scored"] == 60 and r["confusion_matrix"] == \
+        confusion_matrix(ds.targets, mean.argmax(1).numpy(), 3).tolist()
+    # a model.pt that its config.json does not describe is refused by name
+    c = json.loads((tmp_path / "ens" / "config.json").read_text())
+    (tmp_path / "ens" / "config.json").write_text(json.dumps({**c, "members": 3}))
+    with pytest.raises(ValueError, match="model.pt does not match its config.json \\(3 member"):
+        load_model(tmp_path / "ens")
+    with pytest.raises(ValueError, match=r"members \(--members\) must be an integer >= 1, got 0"):
+        train(trained / "train", tmp_path / "none", members=0, **kw)
+    assert not (tmp_path / "none").exists()
