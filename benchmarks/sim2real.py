@@ -10,7 +10,7 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
      [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME] [--val-rig RIG]
-     [--members N]
+     [--members N] [--config FILE]
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, the same reading applied to each scored window by itself (what any
 per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording (at evaluate's cut and at four cut phases), balanced accuracy per speed,
@@ -91,6 +91,9 @@ def main() -> None:
                     help="select each model's epoch on a synthetic corpus of this other rig preset (train --val; "
                          "the target's speeds and classes, --val-windows windows) instead of held-out runs of its own")
     ap.add_argument("--val-windows", type=int, default=3000)
+    ap.add_argument("--config", default=None,
+                    help="generate every target's corpus from this config file instead of its own (the target's "
+                         "overrides still apply): a variant of a shipped config, measured as a user would get it")
     ap.add_argument("--members", type=int, default=1,
                     help="train's members: each model an ensemble of N seeds (SEED..SEED+N-1), its run folders "
                          "named ..._membersN; give --seeds N apart (0,3) for ensembles without a shared member")
@@ -105,6 +108,8 @@ def main() -> None:
         raise SystemExit(f"--corpus-seeds must be comma-separated integers, got {args.corpus_seeds!r}") from None
     if args.snapshot_fraction is not None and not 0 <= args.snapshot_fraction <= 1:
         raise SystemExit(f"--snapshot-fraction must be in [0, 1], got {args.snapshot_fraction}")
+    if args.config is not None and not Path(args.config).is_file():
+        raise SystemExit(f"--config: no such file {args.config}")
     if args.members < 1:
         raise SystemExit(f"--members must be >= 1, got {args.members}")
     train_kw = {} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}
@@ -117,6 +122,8 @@ def main() -> None:
     rows, calibration_rows = [], []
     for name in args.targets.split(","):
         config, over, recipe, rkw, ikw, labels, folder = TARGETS[name]
+        config_path = REPO / "configs" / config if args.config is None else Path(args.config).resolve()
+        config = config_path.name
         d = work / name
         t0 = time.perf_counter()
         real = d / "real"
@@ -131,7 +138,7 @@ def main() -> None:
                     shutil.rmtree(val)
                 # its own seed: the training corpora's draws (speeds, severities, noise) on another bearing
                 # would tie the selection to them
-                rf.generate(REPO / "configs" / config, val, windows=args.val_windows,
+                rf.generate(config_path, val, windows=args.val_windows,
                             **{**over, "rig": args.val_rig, "seed": VAL_SEED})
             train_kw = {**train_kw, "val_corpus": val}
         first = None
@@ -141,7 +148,7 @@ def main() -> None:
             if not (args.keep and manifest_path(corpus).exists()):
                 if corpus.exists():
                     shutil.rmtree(corpus)
-                rf.generate(REPO / "configs" / config, corpus, windows=args.windows, **over,
+                rf.generate(config_path, corpus, windows=args.windows, **over,
                             **({} if cs is None else {"seed": cs}))
             gen_s = time.perf_counter() - t0
             for inp in args.inputs.split(","):
@@ -165,7 +172,7 @@ def main() -> None:
                 cal_over = dict(over)
                 if isinstance(real_fs, (int, float)) and "fs" not in cal_over:
                     cal_over["fs"] = float(real_fs)
-                rf.generate(REPO / "configs" / config, cal_corpus, calibrate=held, windows=args.windows, **cal_over)
+                rf.generate(config_path, cal_corpus, calibrate=held, windows=args.windows, **cal_over)
             for inp in args.inputs.split(","):
                 for seed in seeds:
                     for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):

@@ -42,8 +42,10 @@ from .simulate import SimulationSpec, SolverSettings
 MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
 CHANNELS = ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y")
 
+MAX_SPALLS = 8  # severity.<kind>.spalls: defects of one kind on the monitored bearing
 DEFAULT_SEVERITY = {  # each defect kind's from its module (physics/kinds), then misalignment
-    **{name: dict(kind.severity) for name, kind in KINDS.items()},
+    # spalls: 1 (one local defect) unless a config asks for extended, distributed damage
+    **{name: {**dict(kind.severity), "spalls": 1} for name, kind in KINDS.items()},
     "misalignment": {"kinds": list(MISALIGNMENT_KINDS), "tilt_deg": [0.05, 0.3],
                      "angle_deg": [0.05, 0.3], "bearing": 1},
 }
@@ -185,8 +187,10 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     for i, ((label, nw), ss) in enumerate(zip(labels, children)):
         s_par, s_phys, s_noise = ss.spawn(3)
         rng = np.random.default_rng(s_par)
+        # extra spalls draw from a fourth child (spawned after the three), so that turning them on
+        # leaves every other draw of every run as it was
         sim, params, (length, hop) = _draw_simulation(rng, label, rig, rig_ranges, ranges_op, severity, fs,
-                                                      window, transient)
+                                                      window, transient, lambda ss=ss: np.random.default_rng(ss.spawn(1)[0]))
         try:
             spec, _ = parse_simulation(sim)
         except ConfigError as exc:
@@ -237,6 +241,8 @@ def _parse_severity(sev: _Section) -> dict:
                 raise ConfigError(f"unknown key severity.{comp}.{k} (accepted: {', '.join(DEFAULT_SEVERITY[comp])})")
             severity[comp][k] = s.value(k)
         s.done()
+        if "spalls" in severity[comp]:  # checked here, not only when a run of that kind is drawn
+            _draw_count(np.random.default_rng(0), severity[comp]["spalls"], f"severity.{comp}.spalls")
     sev.done()
     return severity
 
@@ -457,7 +463,38 @@ class WindowSpec:
         return length, hop, self.duration_s
 
 
-def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: WindowSpec, transient):
+def _draw_defect(rng, kind: str, s: dict, key: str, d: dict) -> dict:
+    """One defect of ``kind`` (``d``: its kind and bearing) with its size, place and roughness drawn
+    from ``[severity.<kind>]`` ``s`` (user units)."""
+    for k in ("length_mm", "depth_mm", "edge_radius_mm", "roughness_um", "angle_deg"):
+        d[k] = _draw(rng, s[k], f"{key}.{k}")
+    if KINDS[kind].on_ball:
+        d["ball"] = int(rng.integers(0, 3))
+    if KINDS[kind].intermittent:
+        d["track_fraction"] = _draw(rng, s["track_fraction"], f"{key}.track_fraction")
+    return d
+
+
+def _draw_count(rng, value, key: str) -> int:
+    """A whole number in [1, MAX_SPALLS]: fixed, ``[min, max]`` (uniform over the integers, both
+    ends included) or ``{choices = [...]}``."""
+    def whole(v):
+        return isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_SPALLS
+
+    if isinstance(value, list) and len(value) == 2 and all(whole(v) for v in value) and value[0] <= value[1]:
+        return int(rng.integers(value[0], value[1] + 1))
+    if isinstance(value, dict) and set(value) == {"choices"} and isinstance(value["choices"], list) \
+            and value["choices"] and all(whole(v) for v in value["choices"]):
+        return int(value["choices"][int(rng.integers(len(value["choices"])))])
+    if whole(value):
+        return value
+    raise ConfigError(f"{key} must be a whole number of spalls in 1-{MAX_SPALLS}, [min, max] of such numbers "
+                      f"or {{choices = [...]}}, got {value!r}")
+
+
+def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: WindowSpec, transient, spall_rng):
+    """One run's simulation config (user units) and its drawn parameters, from ``rng``;
+    ``spall_rng()``: the generator of extra spalls' draws (``severity.<kind>.spalls``)."""
     rig = copy.deepcopy(rig)
     drawn, params = {}, {}  # drawn rig values reach the rows in SI via parameter_columns
     b, h = rig.setdefault("bearing", {}), rig.setdefault("housing", {})
@@ -494,13 +531,11 @@ def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: Wind
             s = severity[kind]
             key = f"severity.{kind}"
             d = {"kind": kind, "bearing": int(_draw(rng, s["bearing"], f"{key}.bearing"))}
-            for k in ("length_mm", "depth_mm", "edge_radius_mm", "roughness_um", "angle_deg"):
-                d[k] = _draw(rng, s[k], f"{key}.{k}")
-            if KINDS[kind].on_ball:
-                d["ball"] = int(rng.integers(0, 3))
-            if KINDS[kind].intermittent:
-                d["track_fraction"] = _draw(rng, s["track_fraction"], f"{key}.track_fraction")
-            defects.append(d)
+            defects.append(_draw_defect(rng, kind, s, key, d))
+            if s["spalls"] != 1:  # a fixed single spall draws nothing: corpora without extra spalls keep their draws
+                extra = spall_rng()
+                for _ in range(_draw_count(extra, s["spalls"], f"{key}.spalls") - 1):
+                    defects.append(_draw_defect(extra, kind, s, key, {"kind": kind, "bearing": d["bearing"]}))
     if defects:
         sim["defects"] = defects
     if "misalignment" in parts:

@@ -295,7 +295,8 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
         "unbalance_kg_m": rig.unbalance.amount if rig.unbalance else 0.0,
     }
     for kind in DEFECT_KINDS:
-        d = next((d for d in f.defects if d.kind == kind), None)
+        d = next((d for d in f.defects if d.kind == kind), None)  # the first; the count says how many
+        cols[f"{kind}_defect_count"] = sum(x.kind == kind for x in f.defects)
         cols[f"{kind}_defect_bearing"] = d.bearing + 1 if d else 0
         cols[f"{kind}_defect_length_m"] = d.length if d else 0.0
         cols[f"{kind}_defect_depth_m"] = d.depth if d else 0.0

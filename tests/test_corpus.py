@@ -307,3 +307,40 @@ def test_the_hub_loader_reads_an_exported_corpus(reference, tmp_path):
     a = hf.load_dataset(str(dest), cache_dir=str(tmp_path / "cache"))["train"]
     b = hf.load_dataset("parquet", data_files=str(reference / "part-*.parquet"), cache_dir=str(tmp_path / "c2"))["train"]
     assert a.num_rows == b.num_rows == 24 and a[3]["run_id"] == b[3]["run_id"]
+
+
+def test_extra_spalls_come_from_their_own_stream_on_the_first_spalls_bearing():
+    import tomllib
+    from rotorfault.generator.simulate import parameter_columns
+
+    base = tomllib.loads(TINY.read_text())
+    base.update(windows=80, classes=["normal", "outer", "inner+outer"])
+    spalled = {**base, "severity": {"outer": {"spalls": [2, 3]}, "inner": {"spalls": 3}}}
+    one = {**base, "severity": {"outer": {"spalls": 1}}}
+    plain, more = plan_corpus(base), plan_corpus(spalled)
+    # a fixed single spall draws nothing: the plan is the one without the key
+    assert [r.spec for r in plan_corpus(one).runs] == [r.spec for r in plain.runs]
+    counts = set()
+    for a, b in zip(plain.runs, more.runs):
+        # every other draw of every run is as it was: speeds, loads, rig, measurement chain, seeds
+        # (repr: a NaN, e.g. an SNR cap that is off, equals itself there)
+        assert repr((a.measurement, a.params, a.seed, a.noise_seed)) == repr((b.measurement, b.params, b.seed,
+                                                                               b.noise_seed))
+        assert (a.spec.rig, a.spec.operating, a.spec.solver) == (b.spec.rig, b.spec.operating, b.spec.solver)
+        assert (a.spec.faults.tilts, a.spec.faults.misalignment) == (b.spec.faults.tilts, b.spec.faults.misalignment)
+        for kind in ("outer", "inner"):
+            first = [d for d in a.spec.faults.defects if d.kind == kind]
+            spalls = [d for d in b.spec.faults.defects if d.kind == kind]
+            assert spalls[:1] == first  # the first spall of each kind is the one drawn before
+            if first:
+                assert {d.bearing for d in spalls} == {first[0].bearing}
+                assert all(0.2e-3 <= d.length <= 2.5e-3 for d in spalls)  # the kind's severity range
+                n = len(spalls)
+                assert n == 3 if kind == "inner" else n in (2, 3)
+                assert parameter_columns(b.spec)[f"{kind}_defect_count"] == n
+                counts.add((kind, n))
+        assert b.spec.faults.label == a.spec.faults.label
+    assert {("outer", 2), ("outer", 3), ("inner", 3)} <= counts
+    for bad in (0, 9, 2.5, "3", [3, 2]):
+        with pytest.raises(ConfigError, match="severity.outer.spalls must be a whole number of spalls in 1-8"):
+            plan_corpus({**base, "severity": {"outer": {"spalls": bad}}})
