@@ -70,3 +70,26 @@ def test_inner_plus_outer_shows_both(records):
     f, a = envelope_spectrum(r.channels["b1_housing_y"], r.fs, BAND)
     _assert_line(f, a, r.meta["bpfo_hz"], "BPFO")
     _assert_line(f, a, r.meta["bpfi_hz"], "BPFI")
+
+
+def test_two_outer_spalls_half_a_ball_pitch_apart_strike_at_twice_bpfo():
+    # distributed damage (severity.<kind>.spalls) is several defects summed in the kernel. Truth:
+    # kinematics. Two equal spalls half a ball pitch apart (20 deg on the 9-ball 6205, symmetric
+    # about the load zone's centre) are struck alternately, half a ball-pass period apart, so the
+    # impact train runs at 2 x BPFO and its odd harmonics cancel; one pitch apart, both are struck
+    # at once and the lines are one spall's.
+    import copy
+
+    base = resolve_config("configs/examples/outer.toml")
+
+    def lines(angles):
+        c = copy.deepcopy(base)
+        c["defects"] = [{**c["defects"][0], "angle_deg": a} for a in angles]
+        spec, seed = parse_simulation(c)
+        r = simulate(spec, seed, channels=("b1_housing_y",))
+        f, a = envelope_spectrum(r.channels["b1_housing_y"], r.fs, BAND)
+        return [float(a[abs(f - k * r.meta["bpfo_hz"]) <= 1.5].max()) for k in (1, 2)]
+
+    one, half, pitch = lines([-90]), lines([-100, -80]), lines([-110, -70])
+    assert half[0] < 0.05 * half[1] and one[0] > 0.5 * one[1]
+    assert pitch[0] / pitch[1] == pytest.approx(one[0] / one[1], rel=0.2)
