@@ -122,3 +122,9 @@ def make_transform(name: str, params: dict | None = None):
     if name not in _CLASSES:
         raise ValueError(f"unknown input {name!r} (accepted: {', '.join(_CLASSES)})")
     return _CLASSES[name](**(TRANSFORM_DEFAULTS[name] if params is None else params))
+
+
+def apply_to_chunk(transform, chunk: list) -> np.ndarray:
+    """``transform`` over the ``(signal, meta)`` pairs of ``chunk``, stacked: the unit of work a
+    process pool gets (``models.train.transform_windows``)."""
+    return np.stack([transform(x, meta) for x, meta in chunk])

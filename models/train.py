@@ -9,10 +9,15 @@ accuracy on the held-out runs is kept (early stopping); real data is never seen.
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
+import multiprocessing as mp
+import os
 import time
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -21,7 +26,7 @@ import torch
 from rotorfault.datasets.augment import SNAPSHOT_S, join_snapshots
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
-from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, make_transform
+from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, apply_to_chunk, make_transform
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.progress import progress as bar
 from torch import nn
@@ -46,18 +51,25 @@ SPEED_JITTER = 0.02
 # of two had raised CWRU's healthy record to 13-32 % (round 8). 0: continuous windows only.
 SNAPSHOT_FRACTION = 0.5
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
+# the input transform (half of a 10 000-window training run on one core) runs on a process pool
+# from this many windows (below, starting the pool costs more than it saves), in chunks of
+# INPUT_CHUNK, on at most INPUT_POOL_MAX processes
+INPUT_POOL_MIN = 1000
+INPUT_CHUNK = 200
+INPUT_POOL_MAX = 8
 
 
 def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = None,
                    speed_jitter: float = 0.0, rng: np.random.Generator | None = None,
                    progress: bool = False, joined: np.ndarray | None = None,
-                   join_rng: np.random.Generator | None = None) -> np.ndarray:
+                   join_rng: np.random.Generator | None = None, workers: int | None = None) -> np.ndarray:
     """All windows of ``ds`` through the input transform (the kind's defaults, or the
     parameters saved with a model): (n, channels, length) float32. ``speed_jitter`` (a
     fraction) tells the transform a shaft speed off by up to that much, uniformly drawn per
     window from ``rng``: training for speeds that are known only nominally. ``joined``: a
     boolean per window of ``ds``; those are cut into snapshots (a length drawn from
-    ``SNAPSHOT_S`` with ``join_rng``) joined in a random order first (``join_snapshots``)."""
+    ``SNAPSHOT_S`` with ``join_rng``) joined in a random order first (``join_snapshots``).
+    ``workers``: processes for the transform (``transform_windows``)."""
     def meta(k):
         m = ds.row_meta(int(k))
         if speed_jitter > 0:
@@ -71,7 +83,7 @@ def prepare_inputs(ds: CorpusDataset, input_kind: str, transform: dict | None = 
         return x
 
     return transform_windows(((window(j, k), meta(k)) for j, k in enumerate(ds.indices)), len(ds.indices),
-                             input_kind, transform, progress)
+                             input_kind, transform, progress, workers)
 
 
 def window_revolutions(ds: CorpusDataset) -> float:
@@ -83,15 +95,38 @@ def window_revolutions(ds: CorpusDataset) -> float:
 
 
 def transform_windows(windows, n: int, input_kind: str, transform: dict | None = None,
-                      progress: bool = False) -> np.ndarray:
-    """``n`` pairs ``(signal[channels, length], meta)`` through the input transform."""
+                      progress: bool = False, workers: int | None = None) -> np.ndarray:
+    """``n`` pairs ``(signal[channels, length], meta)`` through the input transform. ``windows`` is
+    consumed in order here (any random draws behind it stay in this process); the transforms run
+    on ``workers`` processes (default: the usable cores, one below INPUT_POOL_MIN windows), chunk
+    by chunk, with the same result as on one."""
     tr = make_transform(input_kind, transform)
+    if workers is None:
+        workers = 1 if n < INPUT_POOL_MIN else min(len(os.sched_getaffinity(0)), INPUT_POOL_MAX)
+    items = bar(windows, n, "inputs", "window", progress)
     out = None
-    for j, (w, meta) in enumerate(bar(windows, n, "inputs", "window", progress)):
-        x = tr(w, meta)
+
+    def put(j, x):
+        nonlocal out
         if out is None:
-            out = np.empty((n,) + x.shape, dtype=np.float32)
-        out[j] = x
+            out = np.empty((n,) + x.shape[1:], dtype=np.float32)
+        out[j:j + len(x)] = x
+
+    if workers <= 1:
+        for j, (w, meta) in enumerate(items):
+            put(j, tr(w, meta)[None])
+        return out
+    # spawn, as generate's pool: no fork of a process that holds torch's threads
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+        pending, j, it = deque(), 0, iter(items)
+        while chunk := list(itertools.islice(it, INPUT_CHUNK)):
+            pending.append((j, ex.submit(apply_to_chunk, tr, chunk)))
+            j += len(chunk)
+            while len(pending) > 2 * workers:  # a bounded number of chunks in flight (memory)
+                k, fut = pending.popleft()
+                put(k, fut.result())
+        for k, fut in pending:
+            put(k, fut.result())
     return out
 
 

@@ -206,3 +206,19 @@ def test_an_ensemble_is_its_members_trained_alone_with_their_probabilities_avera
     with pytest.raises(ValueError, match=r"members \(--members\) must be an integer >= 1, got 0"):
         train(trained / "train", tmp_path / "none", members=0, **kw)
     assert not (tmp_path / "none").exists()
+
+
+def test_inputs_on_a_process_pool_are_those_of_one_process_in_order(trained, monkeypatch):
+    import rotorfault.models.train as tr
+
+    monkeypatch.setattr(tr, "INPUT_CHUNK", 32)  # several chunks, in flight out of order
+    ds = CorpusDataset(trained / "train", labels="full", in_memory=True)
+    joined = np.random.default_rng(1).random(len(ds)) < 0.5
+
+    def inputs(workers):  # speed jitter and joins drawn in this process, in window order
+        return prepare_inputs(ds, "order_envelope", speed_jitter=0.05, rng=np.random.default_rng(2), joined=joined,
+                              join_rng=np.random.default_rng(3), workers=workers)
+
+    one, pool = inputs(1), inputs(2)
+    assert one.shape == (len(ds), 1, 512)
+    np.testing.assert_array_equal(pool, one)
