@@ -32,6 +32,7 @@ from pathlib import Path
 
 from false_alarm_phases import alarm_shares, phase_probabilities
 from rotorfault.generator.storage import manifest_path
+from rotorfault.models.train import MEMBERS
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -94,9 +95,10 @@ def main() -> None:
     ap.add_argument("--config", default=None,
                     help="generate every target's corpus from this config file instead of its own (the target's "
                          "overrides still apply): a variant of a shipped config, measured as a user would get it")
-    ap.add_argument("--members", type=int, default=1,
-                    help="train's members: each model an ensemble of N seeds (SEED..SEED+N-1), its run folders "
-                         "named ..._membersN; give --seeds N apart (0,3) for ensembles without a shared member")
+    ap.add_argument("--members", type=int, default=None,
+                    help="train's members (default: train's own, 3): each model an ensemble of N seeds "
+                         "(SEED..SEED+N-1), scored beside its members alone, its run folders named ..._membersN; "
+                         "give --seeds N apart (0,3) for ensembles without a shared member")
     args = ap.parse_args()
     try:
         seeds = [int(x) for x in args.seeds.split(",")]
@@ -110,10 +112,10 @@ def main() -> None:
         raise SystemExit(f"--snapshot-fraction must be in [0, 1], got {args.snapshot_fraction}")
     if args.config is not None and not Path(args.config).is_file():
         raise SystemExit(f"--config: no such file {args.config}")
-    if args.members < 1:
+    if args.members is not None and args.members < 1:
         raise SystemExit(f"--members must be >= 1, got {args.members}")
     train_kw = {} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}
-    if args.members > 1:
+    if args.members is not None:
         train_kw["members"] = args.members
     root = rigdata_root()
     if not (root / "MANIFEST.json").is_file():
@@ -254,7 +256,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
 
     t1 = time.perf_counter()
     tag = run_tag or (inp if seed == 0 else f"{inp}_seed{seed}")
-    members = (train_kw or {}).get("members", 1)
+    members = (train_kw or {}).get("members", MEMBERS)
     if members > 1:
         tag += f"_members{members}"
     cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
@@ -268,8 +270,9 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     tables = _window_tables(r, reading, real)
     for h in tables["false_alarms"]:  # evaluate's cut is phase 0 of these
         h["called_faulty_phases"] = phases.get(h["recording"])
+    alone = {} if members == 1 else {"members_alone": members_alone(d / f"run_{tag}", real, reading)}
     return {"target": name, "config": config, "classes": cfg["classes"], "input": inp, "seed": seed,
-            "members": members, **tables, **_window_reading_scores(per_window, reading),
+            "members": members, **alone, **tables, **_window_reading_scores(per_window, reading),
             "train_s": cfg.get("train_s"),
             "real_windows": r["windows_scored"], "balanced_accuracy": r["balanced_accuracy"],
             "macro_f1": r["macro_f1"], "per_class_recall": r["per_class_recall"],
@@ -277,6 +280,34 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
             "recordings": r["per_recording"].get("recordings"),
             "heldout_synthetic": cfg["heldout_balanced_accuracy"],
             "generate_s": gen_s, "train_eval_s": time.perf_counter() - t1}
+
+
+def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
+    """Each member of the ensemble ``run`` scored by itself, as a run of its own seed would be (a
+    member is that run, weight for weight): balanced accuracy and false alarms per healthy
+    recording, at evaluate's cut and over PHASES. The single-member runs are kept beside ``run``."""
+    import rotorfault as rf
+    import torch
+
+    cfg = json.loads((run / "config.json").read_text())
+    state = torch.load(run / "model.pt", weights_only=True)
+    out = []
+    for i, seed in enumerate(cfg["member_seeds"]):
+        one = run.parent / f"{run.name}_member{i}"
+        one.mkdir(exist_ok=True)
+        prefix = f"members.{i}."
+        torch.save({k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}, one / "model.pt")
+        single = {k: v for k, v in cfg.items() if not k.startswith("member")}
+        single.update(members=1, seed=seed, heldout_balanced_accuracy=cfg["member_heldout_balanced_accuracy"][i],
+                      history=cfg["member_history"][i])
+        (one / "config.json").write_text(json.dumps(single, indent=2) + "\n")
+        r = rf.evaluate(one, real)
+        phases = _phase_alarms(one, real)
+        alarms = _window_tables(r, reading, real)["false_alarms"]
+        for h in alarms:
+            h["called_faulty_phases"] = phases.get(h["recording"])
+        out.append({"seed": seed, "balanced_accuracy": r["balanced_accuracy"], "false_alarms": alarms})
+    return out
 
 
 def _phase_alarms(run: Path, real: Path) -> dict:
@@ -348,6 +379,13 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
             "classes_scored": classes}
 
 
+def _phase_cell(models: list[dict]) -> str:
+    """Mean / worst share of healthy windows called faulty over the models' recordings and phases."""
+    shares = [v for m in models for h in m["false_alarms"] for v in (h.get("called_faulty_phases") or [])
+              if not math.isnan(v)]
+    return f"{sum(shares) / len(shares):.1%} / {max(shares):.1%}" if shares else "(no healthy data)"
+
+
 def _window_reading_cell(r: dict) -> str:
     """The per-window reading's two figures (rows from before it was measured have none)."""
     if "window_reading_balanced_accuracy" not in r:
@@ -391,6 +429,19 @@ def _markdown(rows) -> str:
                       if not math.isnan(v)]  # NaN: a phase too late for any window
             cell = f"{sum(shares) / len(shares):.1%} / {max(shares):.1%}" if shares else ""
             lines.append(f"| {target} | {inp} | {h['recording']} | {h['windows']} | {share:.1%} | {cell} |")
+    ensembles = [r for r in rows if r.get("members_alone")]
+    if ensembles:
+        lines += ["", ("Ensembles beside their members scored alone (each member is the single run of its seed): "
+                  "balanced accuracy, and the false alarms over all healthy recordings at 4 cut phases "
+                  "(mean / worst recording x phase)."), "",
+                  ("| rig | input | ensemble of seeds | ensemble | members alone | false alarms, ensemble | "
+                   "false alarms, members alone |"), "|---|---|---|---|---|---|---|"]
+        for r in ensembles:
+            alone = r["members_alone"]
+            accs = [m["balanced_accuracy"] for m in alone]
+            lines.append(f"| {r['target']} | {r['input']} | {', '.join(str(m['seed']) for m in alone)} | "
+                         f"{r['balanced_accuracy']:.3f} | {sum(accs) / len(accs):.3f} ({', '.join(f'{a:.3f}' for a in accs)}) | "
+                         f"{_phase_cell([r])} | {_phase_cell(alone)} |")
     lines += ["", ("Per speed (the recordings' nominal rpm): balanced accuracy over the classes recorded at "
               "that speed (mean over seeds)."), "", "| rig | input | rpm | recordings | classes | balanced accuracy |",
               "|---|---|---|---|---|---|"]

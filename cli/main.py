@@ -186,9 +186,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
                         "order, as run-to-failure recordings are imported (order_envelope input; default 0.5, "
                         "which also helped on continuous recordings at 10 000 windows; 0: off)")
-    t.add_argument("--members", type=_positive_int, default=1,
+    t.add_argument("--members", type=_positive_int, default=None,
                    help="train N models (seeds SEED..SEED+N-1) saved as one ensemble that averages their class "
-                        "probabilities: steadier calls on healthy recordings, N times the training time (default 1)")
+                        "probabilities: steadier calls on healthy recordings, N times the training time (default 3; "
+                        "1: one model)")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)
@@ -350,8 +351,9 @@ def _train(args) -> int:
     from rotorfault.api import train
 
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
-          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify, members=args.members,
-          **({} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}))
+          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify,
+          **({} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}),
+          **({} if args.members is None else {"members": args.members}))
     return 0
 
 

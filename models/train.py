@@ -51,6 +51,11 @@ SPEED_JITTER = 0.02
 # of two had raised CWRU's healthy record to 13-32 % (round 8). 0: continuous windows only.
 SNAPSHOT_FRACTION = 0.5
 ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved in config.json)
+# models trained (seeds seed..seed+MEMBERS-1) and saved as one ensemble. Its accuracy is the members'
+# mean, but a single seed's false alarms depend on where a healthy recording's windows happen to start:
+# over four cut phases single models called up to 8 % of CWRU's healthy windows and one of FEMTO's
+# Bearing3_1-start's two faulty, two ensembles of three at most 2.8 % and none (docs/SIM2REAL.md, round 12)
+MEMBERS = 3
 # the input transform (half of a 10 000-window training run on one core) runs on a process pool
 # from this many windows (below, starting the pool costs more than it saves), in chunks of
 # INPUT_CHUNK, on at most INPUT_POOL_MAX processes
@@ -134,7 +139,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
           log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER,
-          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = 1) -> dict:
+          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = MEMBERS) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
@@ -148,10 +153,10 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     fraction; ``snapshot_fraction``: this share of the training windows (not the held-out ones)
     is cut into short snapshots joined in a random order, as run-to-failure recordings are.
     Both for the order-envelope input only.
-    ``members``: train that many models, member ``i`` exactly as a run of seed ``seed + i``
-    (its own split, draws and initialisation), saved as one ensemble that averages their class
-    probabilities: steadier calls on healthy recordings than any one seed (docs/SIM2REAL.md,
-    round 12), for ``members`` times the training time.
+    ``members`` (default MEMBERS): train that many models, member ``i`` exactly as a run of seed
+    ``seed + i`` (its own split, draws and initialisation), saved as one ensemble that averages
+    their class probabilities: steadier calls on healthy recordings than any one seed
+    (docs/SIM2REAL.md, round 12), for ``members`` times the training time; 1: one model.
     """
     if input_kind not in INPUTS:
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")

@@ -181,7 +181,7 @@ def test_an_ensemble_is_its_members_trained_alone_with_their_probabilities_avera
     from rotorfault.models.train import load_model
 
     kw = {"input_kind": "order_envelope", "labels": "full", "epochs": 2, "log": None}
-    alone = [train(trained / "train", tmp_path / f"seed{s}", seed=s, **kw) for s in (3, 4)]
+    alone = [train(trained / "train", tmp_path / f"seed{s}", seed=s, members=1, **kw) for s in (3, 4)]
     cfg = train(trained / "train", tmp_path / "ens", seed=3, members=2, **kw)
     assert cfg["members"] == 2 and cfg["member_seeds"] == [3, 4]
     assert cfg["member_heldout_balanced_accuracy"] == [a["heldout_balanced_accuracy"] for a in alone]
@@ -206,6 +206,7 @@ def test_an_ensemble_is_its_members_trained_alone_with_their_probabilities_avera
     with pytest.raises(ValueError, match=r"members \(--members\) must be an integer >= 1, got 0"):
         train(trained / "train", tmp_path / "none", members=0, **kw)
     assert not (tmp_path / "none").exists()
+    assert train(trained / "train", tmp_path / "default", **kw)["members"] == 3  # the default: MEMBERS
 
 
 def test_inputs_on_a_process_pool_are_those_of_one_process_in_order(trained, monkeypatch):
