@@ -20,13 +20,10 @@ import multiprocessing as mp
 import os
 import shutil
 import signal
-import sys
-import threading
 import time
 from collections import Counter, deque
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -36,6 +33,7 @@ import pyarrow.parquet as pq
 
 from .output import OutputError, claimed_files, output_lock, staged_folder
 from .physics.solver import SimulationDiverged
+from .processes import main_hidden, workers_born_ignoring_sigint
 from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .signal import frames
@@ -284,42 +282,6 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-@contextmanager
-def _main_hidden():
-    """Spawned workers re-import the caller's ``__main__`` unless it has no file or spec; the
-    worker function lives in this module, so hiding them while processes start lets a script
-    without a ``__main__`` guard, a notebook or stdin start workers safely."""
-    main = sys.modules.get("__main__")
-    saved = {a: getattr(main, a) for a in ("__file__", "__spec__") if main is not None and hasattr(main, a)}
-    try:
-        if "__file__" in saved:
-            del main.__file__
-        if "__spec__" in saved:
-            main.__spec__ = None
-        yield
-    finally:
-        for a, v in saved.items():
-            setattr(main, a, v)
-
-
-@contextmanager
-def _workers_born_ignoring_sigint():
-    """Processes started in this block ignore Ctrl-C from their first instruction (an ignored
-    signal stays ignored across exec), so a Ctrl-C while a worker boots prints no traceback
-    from it. The client's own Ctrl-C is held blocked meanwhile (Linux queues a blocked
-    signal even while it is ignored) and delivered when the block ends."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
-        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
-
-
 def _run_local(todo, workers, scheduler, tag, say):
     """Runs in order from a pool of spawned processes on this machine, at most two per worker in
     flight. A worker that dies ends the pool at once (``BrokenProcessPool``), never a hang; on any
@@ -333,7 +295,7 @@ def _run_local(todo, workers, scheduler, tag, say):
             r = next(it, None)
             if r is None:
                 return
-            with _main_hidden(), _workers_born_ignoring_sigint():  # processes start inside submit
+            with main_hidden(), workers_born_ignoring_sigint():  # processes start inside submit
                 inflight.append((r, ex.submit(simulate_run, r)))
 
     r = todo[0]
@@ -379,7 +341,7 @@ def _run_dask(todo, workers, scheduler, tag, say):
     if scheduler:
         client = Client(scheduler)
     else:
-        with _main_hidden():
+        with main_hidden():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=":0")
         client = Client(cluster)

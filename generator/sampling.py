@@ -42,7 +42,7 @@ from .simulate import SimulationSpec, SolverSettings
 MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
 CHANNELS = ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y")
 
-MAX_SPALLS = 8  # severity.<kind>.spalls: defects of one kind on the monitored bearing
+MAX_SPALLS = 8  # severity.<kind>.spalls: at most this many defects of one kind, all on the first one's bearing
 DEFAULT_SEVERITY = {  # each defect kind's from its module (physics/kinds), then misalignment
     # spalls: 1 (one local defect) unless a config asks for extended, distributed damage
     **{name: {**dict(kind.severity), "spalls": 1} for name, kind in KINDS.items()},

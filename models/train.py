@@ -28,6 +28,7 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, apply_to_chunk, make_transform
 from rotorfault.generator.output import replaced_folder
+from rotorfault.generator.processes import main_hidden, workers_born_ignoring_sigint
 from rotorfault.generator.progress import progress as bar
 from torch import nn
 
@@ -107,7 +108,9 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
     by chunk, with the same result as on one."""
     tr = make_transform(input_kind, transform)
     if workers is None:
-        workers = 1 if n < INPUT_POOL_MIN else min(len(os.sched_getaffinity(0)), INPUT_POOL_MAX)
+        workers = 1 if n < INPUT_POOL_MIN else min(_usable_cores(), INPUT_POOL_MAX)
+    if mp.current_process().daemon:  # a daemonic worker (a pool's) may not start processes of its own
+        workers = 1
     items = bar(windows, n, "inputs", "window", progress)
     out = None
 
@@ -121,11 +124,13 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
         for j, (w, meta) in enumerate(items):
             put(j, tr(w, meta)[None])
         return out
-    # spawn, as generate's pool: no fork of a process that holds torch's threads
+    # spawn, as generate's pool: no fork of a process that holds torch's threads; processes start
+    # inside submit, there as generate starts its own (any caller's __main__, Ctrl-C while they boot)
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
         pending, j, it = deque(), 0, iter(items)
         while chunk := list(itertools.islice(it, INPUT_CHUNK)):
-            pending.append((j, ex.submit(apply_to_chunk, tr, chunk)))
+            with main_hidden(), workers_born_ignoring_sigint():
+                pending.append((j, ex.submit(apply_to_chunk, tr, chunk)))
             j += len(chunk)
             while len(pending) > 2 * workers:  # a bounded number of chunks in flight (memory)
                 k, fut = pending.popleft()
@@ -133,6 +138,11 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
         for k, fut in pending:
             put(k, fut.result())
     return out
+
+
+def _usable_cores() -> int:
+    """Cores this process may run on (its affinity where the platform tells it)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope", labels: str = "location",

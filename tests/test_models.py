@@ -26,7 +26,8 @@ def trained(tmp_path_factory):
     cfg = load_toml(SMALL)
     generate(plan_corpus(cfg), d / "train", workers=2, progress=False)
     generate(plan_corpus(apply_cli_overrides(cfg, seed=99, windows=60)), d / "test", workers=2, progress=False)
-    train(d / "train", d / "run", input_kind="time", labels="full", epochs=10, seed=0, log=None)
+    # one model: the tests on it are of evaluation, checkpoints and reports (ensembles: their own test)
+    train(d / "train", d / "run", input_kind="time", labels="full", epochs=10, seed=0, members=1, log=None)
     return d
 
 
@@ -223,3 +224,14 @@ def test_inputs_on_a_process_pool_are_those_of_one_process_in_order(trained, mon
     one, pool = inputs(1), inputs(2)
     assert one.shape == (len(ds), 1, 512)
     np.testing.assert_array_equal(pool, one)
+
+
+def test_inputs_on_a_pool_from_a_script_without_main_guard(trained, tmp_path):
+    # spawned workers re-import the caller's __main__ unless it is hidden while they start
+    script = tmp_path / "noguard.py"
+    script.write_text("from rotorfault.datasets.corpus import CorpusDataset\n"
+                      "from rotorfault.models.train import prepare_inputs\n"
+                      f"ds = CorpusDataset({str(trained / 'train')!r}, in_memory=True)\n"
+                      "print('inputs', prepare_inputs(ds, 'order_envelope', workers=2).shape)\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, check=False)
+    assert r.returncode == 0 and r.stdout.count("inputs (150, 1, 512)") == 1, r.stderr[-2000:]
