@@ -55,7 +55,8 @@ ARCHITECTURE = 2  # 2: position-aware spectral head, pre-whitened inputs (saved 
 # models trained (seeds seed..seed+MEMBERS-1) and saved as one ensemble. Its accuracy is the members'
 # mean, but a single seed's false alarms depend on where a healthy recording's windows happen to start:
 # over four cut phases single models called up to 8 % of CWRU's healthy windows and one of FEMTO's
-# Bearing3_1-start's two faulty, two ensembles of three at most 2.8 % and none (docs/SIM2REAL.md, round 12)
+# Bearing3_1-start's two faulty, two ensembles of three per rig at most 2.8 % and none; what every
+# member calls (another FEMTO corpus), the ensemble still calls (docs/SIM2REAL.md, round 12)
 MEMBERS = 3
 # the input transform (half of a 10 000-window training run on one core) runs on a process pool
 # from this many windows (below, starting the pool costs more than it saves), in chunks of
