@@ -47,8 +47,9 @@ def phase_probabilities(run: Path, real: Path, phases: list[float]) -> tuple[lis
         X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
         with torch.no_grad():
             p = torch.softmax(model(torch.from_numpy(X)), 1).numpy()
-        for rec in dict.fromkeys(str(r) for r in runs):
-            out.setdefault(rec, [[] for _ in phases])[j].append(p[np.asarray(runs, dtype=str) == rec])
+        runs = np.asarray(runs, dtype=str)
+        for rec in dict.fromkeys(runs):
+            out.setdefault(rec, [[] for _ in phases])[j].append(p[runs == rec])
     return list(cfg["classes"]), out
 
 
