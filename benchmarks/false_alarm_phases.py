@@ -24,15 +24,15 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 
 
-def phase_probabilities(run: Path, real: Path, phases: list[float]) -> tuple[list[str], dict]:
-    """The model's classes, and {recording: [[class probabilities (windows, classes)] per piece] per
-    phase} for the healthy recordings of ``real``, cut at each phase of ``phases``."""
+def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tuple[list[str], dict]:
+    """The classes of ``model`` (with its run's ``cfg``), and {recording: [[class probabilities
+    (windows, classes)] per piece] per phase} for the healthy recordings of ``real``, cut at each
+    phase of ``phases``."""
     import torch
     from rotorfault.datasets.corpus import CorpusDataset
     from rotorfault.models.evaluate import model_channel, model_window_samples
-    from rotorfault.models.train import load_model, transform_windows
+    from rotorfault.models.train import transform_windows
 
-    model, cfg = load_model(run)
     if "normal" not in cfg["classes"]:
         return list(cfg["classes"]), {}
     ds = CorpusDataset(real, channels=[model_channel(cfg, CorpusDataset(real, verify=False).channels)],
@@ -60,17 +60,24 @@ def alarm_shares(classes: list[str], probabilities: dict) -> dict:
             for rec, per_phase in probabilities.items()}
 
 
-def ensemble(members: list[tuple[list[str], dict]]) -> tuple[list[str], dict]:
-    """The members' class probabilities averaged window by window (one ensemble model)."""
-    classes = members[0][0]
-    if any(c != classes for c, _ in members):
-        raise SystemExit("--ensemble: the models do not share their classes")
-    recs = members[0][1]
-    return classes, {rec: [[np.mean([m[1][rec][j][k] for m in members], axis=0) for k in range(len(pieces))]
-                           for j, pieces in enumerate(per_phase)] for rec, per_phase in recs.items()}
+def as_ensemble(runs: list[Path]):
+    """The models of ``runs`` read as one ``Ensemble`` (class probabilities averaged, each run
+    weighted alike), with the first run's config; the runs must read their windows alike."""
+    from rotorfault.models.cnn import Ensemble
+    from rotorfault.models.train import load_model
+
+    loaded = [load_model(r) for r in runs]
+    cfg = loaded[0][1]
+    keys = ("classes", "input", "transform", "channel", "window_length", "window_revolutions", "fs_hz")
+    for r, (_, c) in zip(runs, loaded):
+        if any(c.get(k) != cfg.get(k) for k in keys):
+            raise SystemExit(f"--ensemble: {r} and {runs[0]} differ in classes, input or window ({', '.join(keys)})")
+    return Ensemble([m for m, _ in loaded]).eval(), cfg
 
 
 def main(argv=None) -> int:
+    from rotorfault.models.train import load_model
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--targets", default="user_cwru12k,user_femto")
@@ -101,9 +108,8 @@ def main(argv=None) -> int:
         if not runs or not (d / args.real).is_dir():
             print(f"{d}: no trained runs or real corpus: run benchmarks/sim2real.py --targets {target} first")
             return 1
-        probabilities = [phase_probabilities(r, d / args.real, phases) for r in runs]
-        if args.ensemble:
-            probabilities = [ensemble(probabilities)]
+        models = [as_ensemble(runs)] if args.ensemble else [load_model(r) for r in runs]
+        probabilities = [phase_probabilities(m, cfg, d / args.real, phases) for m, cfg in models]
         per_model = [alarm_shares(c, p) for c, p in probabilities if "normal" in c]
         for rec in sorted(set().union(*per_model)):
             m = np.array([pm[rec] for pm in per_model if rec in pm])

@@ -287,20 +287,13 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
     member is that run, weight for weight): balanced accuracy and false alarms per healthy
     recording, at evaluate's cut and over PHASES. The single-member runs are kept beside ``run``."""
     import rotorfault as rf
-    import torch
+    from rotorfault.models.train import save_member
 
-    cfg = json.loads((run / "config.json").read_text())
-    state = torch.load(run / "model.pt", weights_only=True)
+    n = json.loads((run / "config.json").read_text())["members"]
     out = []
-    for i, seed in enumerate(cfg["member_seeds"]):
+    for i in range(n):
         one = run.parent / f"{run.name}_member{i}"
-        one.mkdir(exist_ok=True)
-        prefix = f"members.{i}."
-        torch.save({k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}, one / "model.pt")
-        single = {k: v for k, v in cfg.items() if not k.startswith("member")}
-        single.update(members=1, seed=seed, heldout_balanced_accuracy=cfg["member_heldout_balanced_accuracy"][i],
-                      history=cfg["member_history"][i])
-        (one / "config.json").write_text(json.dumps(single, indent=2) + "\n")
+        seed = save_member(run, i, one)["seed"]
         r = rf.evaluate(one, real)
         phases = _phase_alarms(one, real)
         alarms = _window_tables(r, reading, real)["false_alarms"]
@@ -313,7 +306,9 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
 def _phase_alarms(run: Path, real: Path) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
     the false alarms with the windows cut from other starting points, not only evaluate's."""
-    classes, probabilities = phase_probabilities(run, real, list(PHASES))
+    from rotorfault.models.train import load_model
+
+    classes, probabilities = phase_probabilities(*load_model(run), real, list(PHASES))
     return alarm_shares(classes, probabilities) if "normal" in classes else {}
 
 

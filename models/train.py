@@ -177,8 +177,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
         raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
     if not 0 <= snapshot_fraction <= 1:
         raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
-    if isinstance(members, bool) or not isinstance(members, int) or members < 1:
-        raise ValueError(f"members (--members) must be an integer >= 1, got {members!r}")
+    _check_members(members, "members (--members)")
     out = Path(out)
     # the caller's global torch RNG is left as it was
     with replaced_folder(out, _run_owned, "training run") as tmp, torch.random.fork_rng(devices=[]), \
@@ -387,8 +386,7 @@ def load_model(run: str | Path) -> tuple[nn.Module, dict]:
         raise ValueError(f"{run}: trained by another rotorfault version (network architecture "
                          f"{config.get('architecture', 1)}, this one reads {ARCHITECTURE}); retrain it")
     n = config.get("members", 1)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"{run}/config.json: members must be an integer >= 1, got {n!r}")
+    _check_members(n, f"{run}/config.json: members")
     nets = [WDCNN(config["in_channels"], len(config["classes"]), config["input"]) for _ in range(n)]
     model = nets[0] if n == 1 else Ensemble(nets)
     try:
@@ -398,6 +396,33 @@ def load_model(run: str | Path) -> tuple[nn.Module, dict]:
                          f"{config['in_channels']} channel(s), {len(config['classes'])} classes): {e}") from None
     model.eval()
     return model, config
+
+
+def save_member(run: str | Path, i: int, out: str | Path) -> dict:
+    """Member ``i`` of the trained ``run`` written to ``out`` as the run of its own seed
+    (``model.pt``, ``config.json``: what ``train`` with ``members=1`` and that seed writes, less
+    its log and curves), to score or ship one member alone; returns its config. ``out`` must be
+    new, empty or an earlier run of ours."""
+    model, cfg = load_model(run)
+    n = cfg.get("members", 1)
+    if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < n:
+        raise ValueError(f"{run} has {n} member(s) (0 to {n - 1}), not {i!r}")
+    single = {k: v for k, v in cfg.items() if not k.startswith("member")}
+    single["members"] = 1
+    if n > 1:
+        single.update(seed=cfg["member_seeds"][i], heldout_balanced_accuracy=cfg["member_heldout_balanced_accuracy"][i],
+                      history=cfg["member_history"][i])
+    net = model if n == 1 else model.members[i]
+    with replaced_folder(out, _run_owned, "training run") as tmp:
+        torch.save(net.state_dict(), tmp / "model.pt")
+        (tmp / "config.json").write_text(json.dumps(single, indent=2) + "\n")
+    return single
+
+
+def _check_members(n, what: str) -> None:
+    """``n`` must be a member count: an integer >= 1 (not a bool)."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{what} must be an integer >= 1, got {n!r}")
 
 
 @torch.no_grad()

@@ -199,6 +199,19 @@ def test_an_ensemble_is_its_members_trained_alone_with_their_probabilities_avera
     r = evaluate(tmp_path / "ens", trained / "test")
     assert r["windows_scored"] == 60 and r["confusion_matrix"] == \
         confusion_matrix(ds.targets, mean.argmax(1).numpy(), 3).tolist()
+    # a member saved alone is the run of its seed: weights, seed, held-out figure and history
+    from rotorfault.models.train import save_member
+
+    one = save_member(tmp_path / "ens", 1, tmp_path / "member1")
+    m1, c1 = load_model(tmp_path / "member1")
+    assert c1 == one and not isinstance(m1, type(ens))
+    for (k, a), b in zip(m1.state_dict().items(), singles[1].state_dict().values()):
+        assert torch.equal(a, b), k
+    assert {k: c1[k] for k in ("members", "seed", "heldout_balanced_accuracy", "history")} == \
+        {k: alone[1][k] for k in ("members", "seed", "heldout_balanced_accuracy", "history")}
+    with pytest.raises(ValueError, match="has 2 member"):
+        save_member(tmp_path / "ens", 2, tmp_path / "member2")
+    assert not (tmp_path / "member2").exists()
     # a model.pt that its config.json does not describe is refused by name
     c = json.loads((tmp_path / "ens" / "config.json").read_text())
     (tmp_path / "ens" / "config.json").write_text(json.dumps({**c, "members": 3}))
