@@ -9,6 +9,7 @@ that a config error names the key and a limit is never written twice.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -63,6 +64,7 @@ def check_ranges(obj, prefix: str) -> None:
             raise ValueError(f"{prefix}.{f.name} must be {r.text(1.0, f.metadata['unit'])}, got {v!r}")
 
 
+@functools.cache  # a class's fields never change; a corpus plan asks for them ~40 000 times
 def _field(cls, name: str) -> dataclasses.Field:
     return next(f for f in dataclasses.fields(cls) if f.name == name)
 
@@ -75,10 +77,11 @@ def field_default(cls, name: str):
     return f.default
 
 
+@functools.cache  # per (class, field, units): once per plan, not once per run; callers unpack it (**)
 def config_spec(cls, name: str, scale: float = 1.0, unit: str = "", required: bool = False) -> dict:
     """Keyword arguments for a config getter (``default``, ``check``, ``accepted``) for a
     key that sets field ``name`` of ``cls`` in units of ``scale`` SI (``unit`` names them):
-    the default and the range are the field's own."""
+    the default and the range are the field's own. Shared between calls: do not modify it."""
     f = _field(cls, name)
     r = f.metadata.get("range", Range())
     out = {"check": lambda v: r.contains(v * scale), "accepted": r.text(scale, unit or f.metadata.get("unit", ""))}

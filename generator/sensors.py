@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.fft
 import scipy.signal
 from numba import njit
 
@@ -175,15 +176,36 @@ def _sines(n: int, fs: float, lines) -> np.ndarray:
 def _sine_sum(n, w, a, phase):
     """The sines of ``_sines`` (w rad per sample), each phasor turned one sample at a time and
     restarted exactly every 256 samples (round-off below 1e-12 of a): one sine and cosine per
-    256 samples instead of per sample, a third of the measurement chain's time."""
+    256 samples instead of per sample, a third of the measurement chain's time. Four lines turn
+    side by side (four independent recurrences instead of one waiting on itself), each added to
+    ``out[i]`` in the lines' order, so the sums are those of one line after another."""
     out = np.zeros(n)
-    for j in range(len(w)):
-        cw, sw = math.cos(w[j]), math.sin(w[j])
+    nl = len(w)
+    for j0 in range(0, nl, 4):
+        g = min(4, nl - j0)
+        cw, sw, zr, zi, aa = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
+        for q in range(g):
+            cw[q], sw[q], aa[q] = math.cos(w[j0 + q]), math.sin(w[j0 + q]), a[j0 + q]
         for start in range(0, n, 256):
-            zr, zi = math.cos(w[j] * start + phase[j]), math.sin(w[j] * start + phase[j])
-            for i in range(start, min(start + 256, n)):
-                out[i] += a[j] * zi
-                zr, zi = zr * cw - zi * sw, zr * sw + zi * cw
+            for q in range(g):
+                zr[q] = math.cos(w[j0 + q] * start + phase[j0 + q])
+                zi[q] = math.sin(w[j0 + q] * start + phase[j0 + q])
+            stop = min(start + 256, n)
+            if g == 4:
+                r0, r1, r2, r3 = zr[0], zr[1], zr[2], zr[3]
+                i0, i1, i2, i3 = zi[0], zi[1], zi[2], zi[3]
+                for i in range(start, stop):
+                    out[i] = (((out[i] + aa[0] * i0) + aa[1] * i1) + aa[2] * i2) + aa[3] * i3
+                    r0, i0 = r0 * cw[0] - i0 * sw[0], r0 * sw[0] + i0 * cw[0]
+                    r1, i1 = r1 * cw[1] - i1 * sw[1], r1 * sw[1] + i1 * cw[1]
+                    r2, i2 = r2 * cw[2] - i2 * sw[2], r2 * sw[2] + i2 * cw[2]
+                    r3, i3 = r3 * cw[3] - i3 * sw[3], r3 * sw[3] + i3 * cw[3]
+            else:
+                for q in range(g):
+                    r, z = zr[q], zi[q]
+                    for i in range(start, stop):
+                        out[i] += aa[q] * z
+                        r, z = r * cw[q] - z * sw[q], r * sw[q] + z * cw[q]
     return out
 
 
@@ -245,11 +267,14 @@ def _noise(n, fs, rms, pink_fraction, rng):
         return np.zeros(n)
     white = rng.standard_normal(n)
     if pink_fraction > 0:
-        spec = np.fft.rfft(rng.standard_normal(n))
-        f = np.fft.rfftfreq(n, 1 / fs)
+        # drawn at the next fast FFT length and cut to n: a record of revolutions can have any
+        # length, and one with a large prime factor costs ten times as much
+        n_fft = scipy.fft.next_fast_len(n, real=True)
+        spec = np.fft.rfft(rng.standard_normal(n_fft))
+        f = np.fft.rfftfreq(n_fft, 1 / fs)
         spec[1:] /= np.sqrt(f[1:] / f[1])
         spec[0] = 0
-        pink = np.fft.irfft(spec, n)
-        pink /= pink.std()
+        pink = np.fft.irfft(spec, n_fft)[:n]
+        pink = (pink - pink.mean()) / pink.std()
         white = math.sqrt(1 - pink_fraction) * white + math.sqrt(pink_fraction) * pink
     return rms * white / white.std()

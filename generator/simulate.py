@@ -13,8 +13,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.signal
 
+from .decimation import decimate
 from .limits import check_ranges, within
 from .physics.assembly import RotorModel, assemble, craig_bampton
 from .physics.bearing import (
@@ -30,10 +30,6 @@ from .physics.loads import ShaftMisalignment, Unbalance, build_loads
 from .physics.solver import SimulationDiverged, integrate
 from .rig import BearingGeometry, characteristic_columns
 from .schema import canonical_label
-
-# output samples decimated beyond each end of the kept span: the Kaiser filter of resample_poly
-# reaches 10 output samples either way at any oversampling, and the record has 64 to spare after it
-DECIMATION_MARGIN = 32
 
 
 @dataclass(frozen=True)
@@ -241,15 +237,8 @@ def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | No
             raise ValueError(f"no channel {unknown[0]!r} on this rig (has {', '.join(sources)})")
         sources = {c: sources[c] for c in channels}
     channels = {}
-    # decimate only the kept span and a margin of DECIMATION_MARGIN output samples each side, well
-    # beyond the filter's half-length (10 output samples), so every kept sample sees the same input
-    # samples and taps as when the whole record, transient included, was decimated
-    lo = max(n_skip - DECIMATION_MARGIN, 0)
-    hi = n_skip + n_out + DECIMATION_MARGIN
-    for name, (x, col) in sources.items():  # per column: the same filter, the same samples
-        span = x[lo * m:hi * m, col]
-        y = scipy.signal.resample_poly(span, 1, m, window=("kaiser", 8.0)) if m > 1 else span
-        channels[name] = y[n_skip - lo:n_skip - lo + n_out]
+    for name, (x, col) in sources.items():  # only the kept samples, straight from the record
+        channels[name] = decimate(x[:, col], m, n_skip, n_out) if m > 1 else x[n_skip:n_skip + n_out, col].copy()
     geom = rig.bearings[spec.monitored_bearing]
     meta = {"fs_hz": float(sv.fs), "rpm": op.rpm, **characteristic_columns(geom, op.rpm),
             "label": spec.faults.label, "seed": int(seed),

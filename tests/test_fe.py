@@ -85,3 +85,36 @@ def test_gyroscopic_matrix_is_skew_and_forward_whirl_stiffens():
 
     slow, fast = first_pair(100.0), first_pair(1500.0)
     assert fast["forward"] > slow["forward"] > slow["backward"] > fast["backward"]
+
+
+def test_shaft_and_interior_modes_are_computed_once_per_shaft_and_exactly_as_afresh():
+    """A corpus changes housings from run to run, not the shaft: the cached shaft matrices and
+    Craig-Bampton interior modes must give what a fresh computation gives, for another housing too."""
+    import pytest
+    from rotorfault.generator.physics import assembly
+
+    elements = tuple(ShaftElement(L / NEL, D, STEEL) for _ in range(NEL))
+    disks = (Disk(node=5, mass=2.0, polar_inertia=4e-3, diametral_inertia=2e-3),)
+
+    def reduced(housing_mass):
+        model = RotorModel(elements, disks, (1, NEL - 1), (Housing(housing_mass, 5e7, 300.0),) * 2)
+        full = assemble(model)
+        boundary = np.concatenate([full.shaft_node_dofs[[1, NEL - 1], :2].ravel(), full.housing_dofs.ravel()])
+        return full, assembly.craig_bampton(full, boundary, 5000.0)
+
+    assembly._shaft_matrices.cache_clear()
+    assembly._interior_modes.cache_clear()
+    reduced(1.0)
+    cached_full, cached = reduced(3.0)  # the second housing: the shaft's matrices and modes from the cache
+    assert assembly._shaft_matrices.cache_info().hits >= 1 and assembly._interior_modes.cache_info().hits >= 1
+    assembly._shaft_matrices.cache_clear()
+    assembly._interior_modes.cache_clear()
+    fresh_full, fresh = reduced(3.0)
+    for a, b in ((cached_full.M, fresh_full.M), (cached_full.K, fresh_full.K), (cached.M, fresh.M),
+                 (cached.K, fresh.K), (cached.C, fresh.C), (cached.G, fresh.G), (cached.transform, fresh.transform)):
+        np.testing.assert_array_equal(a, b)
+    h = fresh.housing_dofs[0, 0]  # the housing is the run's own, not the cached one's
+    assert cached.M[h, h] - reduced(1.0)[1].M[h, h] == pytest.approx(2.0)
+    M, _, _ = assembly._shaft_matrices(elements, disks)
+    with pytest.raises(ValueError):  # shared between calls: read-only
+        M[0, 0] = 1.0

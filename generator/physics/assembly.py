@@ -7,6 +7,7 @@ nonlinear contact force (see ``bearing.py``) and a linear ring-to-ring damper.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -107,21 +108,35 @@ class LinearSystem:
         return self.transform[full_dofs]
 
 
+@functools.lru_cache(maxsize=8)
+def _shaft_matrices(elements: tuple[ShaftElement, ...], disks: tuple[Disk, ...]):
+    """M, K, G (read-only) of the shaft and disks alone, 4 DOFs per node. A corpus varies the
+    housings and bearings from run to run but seldom the shaft, so a worker assembles each
+    shaft once (a quarter of a run's model build)."""
+    n = 4 * (len(elements) + 1)
+    M, K, G = (np.zeros((n, n)) for _ in range(3))
+    for e, el in enumerate(elements):
+        idx = np.arange(4 * e, 4 * e + 8)
+        M[np.ix_(idx, idx)] += el.mass_matrix()
+        K[np.ix_(idx, idx)] += el.stiffness_matrix()
+        G[np.ix_(idx, idx)] += el.gyroscopic_matrix()
+    for d in disks:
+        idx = np.arange(4 * d.node, 4 * d.node + 4)
+        M[np.ix_(idx, idx)] += d.mass_matrix()
+        G[np.ix_(idx, idx)] += d.gyroscopic_matrix()
+    for a in (M, K, G):
+        a.flags.writeable = False  # shared by every call with this shaft
+    return M, K, G
+
+
 def assemble(model: RotorModel) -> LinearSystem:
     """Assemble global M, K, C, G and the bearing coupling of ``model``."""
     n_shaft = 4 * model.n_nodes
     nb = len(model.bearing_nodes)
     n = n_shaft + 2 * nb
     M, K, G = (np.zeros((n, n)) for _ in range(3))
-    for e, el in enumerate(model.elements):
-        idx = np.arange(4 * e, 4 * e + 8)
-        M[np.ix_(idx, idx)] += el.mass_matrix()
-        K[np.ix_(idx, idx)] += el.stiffness_matrix()
-        G[np.ix_(idx, idx)] += el.gyroscopic_matrix()
-    for d in model.disks:
-        idx = np.arange(4 * d.node, 4 * d.node + 4)
-        M[np.ix_(idx, idx)] += d.mass_matrix()
-        G[np.ix_(idx, idx)] += d.gyroscopic_matrix()
+    for a, shaft in zip((M, K, G), _shaft_matrices(model.elements, model.disks)):
+        a[:n_shaft, :n_shaft] = shaft
     C = model.rayleigh_alpha * M + model.rayleigh_beta * K  # shaft part only, so far
 
     shaft_node_dofs = np.arange(n_shaft).reshape(model.n_nodes, 4)
@@ -161,6 +176,23 @@ def natural_frequencies(system: LinearSystem, spin: float = 0.0, extra_stiffness
     return lam.imag[order] / (2 * np.pi), vec[:, order]
 
 
+@functools.lru_cache(maxsize=8)
+def _interior_modes(kii: bytes, kib: bytes, mii: bytes, n_i: int, n_b: int, cutoff_hz: float):
+    """Static constraint modes and the fixed-interface modes below ``cutoff_hz`` (read-only),
+    from the interior blocks given as bytes, so that equal blocks hit the cache: with the
+    housings on the boundary the interior is the shaft alone, the same from run to run, and its
+    eigenproblem was a quarter of a run's model build. Exact: equal inputs, the same result."""
+    Kii = np.frombuffer(kii).reshape(n_i, n_i)
+    Kib = np.frombuffer(kib).reshape(n_i, n_b)
+    Mii = np.frombuffer(mii).reshape(n_i, n_i)
+    psi = -np.linalg.solve(Kii, Kib)
+    w2, phi = scipy.linalg.eigh(Kii, Mii)
+    phi = np.ascontiguousarray(phi[:, np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi) < cutoff_hz])
+    for a in (psi, phi):
+        a.flags.writeable = False  # shared by every call with these blocks
+    return psi, phi
+
+
 def craig_bampton(system: LinearSystem, boundary: np.ndarray, cutoff_hz: float) -> LinearSystem:
     """Reduce to the ``boundary`` DOFs plus fixed-interface modes below ``cutoff_hz``.
 
@@ -174,10 +206,8 @@ def craig_bampton(system: LinearSystem, boundary: np.ndarray, cutoff_hz: float) 
     Kii = system.K[np.ix_(interior, interior)]
     Kib = system.K[np.ix_(interior, boundary)]
     Mii = system.M[np.ix_(interior, interior)]
-    psi = -np.linalg.solve(Kii, Kib)
-    w2, phi = scipy.linalg.eigh(Kii, Mii)
-    keep = np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi) < cutoff_hz
-    phi = phi[:, keep]
+    psi, phi = _interior_modes(Kii.tobytes(), Kib.tobytes(), Mii.tobytes(), len(interior), len(boundary),
+                               float(cutoff_hz))
     nbnd, nm = len(boundary), phi.shape[1]
     T = np.zeros((n, nbnd + nm))
     T[boundary, np.arange(nbnd)] = 1.0

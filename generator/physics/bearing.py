@@ -16,6 +16,7 @@ import statistics
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.fft
 from numba import njit
 
 from ..rig import BearingGeometry
@@ -329,7 +330,7 @@ def with_track_gates(arrays: BearingArrays, defects, duration: float, rng: np.ra
     rows = arrays.defect.copy()
     parts = [arrays.rough]
     start = len(arrays.rough)
-    n = int(np.ceil(duration / dt)) + 2
+    n = fast_length(int(np.ceil(duration / dt)) + 2)
     for k, d in enumerate(defects):
         if not KINDS[d.kind].intermittent or d.track_fraction >= 1.0:
             continue
@@ -365,9 +366,16 @@ def cage_slip_table(n_bearings: int, duration: float, cage_hz: float, slip_rms: 
     band-limited Gaussian noise (RMS ``slip_rms`` of the cage speed, below
     ``bandwidth_hz``); the slip angle is its integral.
     """
-    n = int(np.ceil(duration / dt)) + 2
+    n = fast_length(int(np.ceil(duration / dt)) + 2)
     eps = slip_rms * band_limited_noise((n_bearings, n), dt, bandwidth_hz, rng)
     return np.cumsum(eps, axis=1) * (2 * np.pi * cage_hz * dt), dt
+
+
+def fast_length(n: int) -> int:
+    """The least length >= ``n`` whose real FFT is fast. A table that covers a run can be longer
+    than the run, and a length with a large prime factor costs ten times as much: the cage-slip
+    table of a 1.4 s run, 5602 = 2 x 2801 samples, took 5 ms of its 25 ms model build."""
+    return scipy.fft.next_fast_len(n, real=True)
 
 
 def band_limited_noise(shape, dt: float, bandwidth_hz: float, rng: np.random.Generator) -> np.ndarray:
