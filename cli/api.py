@@ -78,12 +78,13 @@ def plan(config: str | Path | dict, *, calibrate: Any = None, **overrides):
     bundled name or dict) with ``overrides`` (rig, rpm, load_n, fs, classes, windows,
     window_length, window_revolutions, seed) and an optional calibration (a ``Calibration``
     or the healthy recordings to estimate it from)."""
-    from rotorfault.datasets.calibration import Calibration, apply
     from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 
     cfg, base = load_config(config)
     cfg = apply_cli_overrides(cfg, **overrides)
-    if calibrate is not None:
+    if calibrate is not None:  # the data layer (and torch with it) only where a calibration is asked for
+        from rotorfault.datasets.calibration import Calibration, apply
+
         cal = calibrate if isinstance(calibrate, Calibration) else globals()["calibrate"](calibrate)
         cfg = apply(cfg, cal)
     return plan_corpus(cfg, base)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-import scipy.signal
 from numba import njit
 
 WINDOW = ("kaiser", 8.0)  # resample_poly's window for the simulator's records (stop band ~ -80 dB)
@@ -23,7 +22,11 @@ def decimation_filter(m: int) -> np.ndarray:
     """The 20 m + 1 taps (read-only) that resample_poly designs for a decimation by ``m``."""
     if not isinstance(m, int) or m < 2:
         raise ValueError(f"decimation factor must be an integer >= 2, got {m!r}")
-    h = scipy.signal.firwin(20 * m + 1, 1.0 / m, window=WINDOW)
+    # firwin(20 m + 1, 1 / m, window=WINDOW), written out so that a worker needs no scipy.signal
+    # (a second of import): the ideal low-pass sinc at the output Nyquist, Kaiser-windowed, unit DC gain
+    n = 20 * m + 1
+    h = np.sinc((np.arange(n) - (n - 1) / 2) / m) / m * np.kaiser(n, WINDOW[1])
+    h /= h.sum()
     h.flags.writeable = False
     return h
 

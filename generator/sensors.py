@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft
-import scipy.signal
 from numba import njit
 
 G0 = 9.80665  # m/s^2 per g
@@ -247,7 +246,22 @@ def _resonance(x, fs, fn, q):
     a0 = k * k + wn / q * k + wn * wn
     b = np.array([wn * wn, 2 * wn * wn, wn * wn]) / a0
     a = np.array([1.0, 2 * (wn * wn - k * k) / a0, (k * k - wn / q * k + wn * wn) / a0])
-    return scipy.signal.lfilter(b, a, x)
+    return _biquad(b, a, np.ascontiguousarray(x, dtype=np.float64))
+
+
+@njit(cache=True)
+def _biquad(b, a, x):
+    """``scipy.signal.lfilter(b, a, x)`` for 3 taps and a[0] = 1, from rest: the transposed direct
+    form II in lfilter's own order of operations, so that a worker needs no scipy.signal."""
+    y = np.empty_like(x)
+    z0 = z1 = 0.0
+    for i in range(x.shape[0]):
+        xi = x[i]
+        yi = z0 + b[0] * xi
+        z0 = z1 + xi * b[1] - yi * a[1]
+        z1 = xi * b[2] - yi * a[2]
+        y[i] = yi
+    return y
 
 
 def _shaped(noise: np.ndarray, fs: float, f_hz, amplitude) -> np.ndarray:

@@ -6,7 +6,6 @@ Ground floor: used by tests, plots, the data layer and the feature benchmark.
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 
 def frames(x: np.ndarray, n_windows: int, length: int, hop: int) -> np.ndarray:
@@ -25,6 +24,8 @@ def amplitude_spectrum(x: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray
 
 def envelope_spectrum(x: np.ndarray, fs: float, band: tuple[float, float] | None = None):
     """Spectrum of the Hilbert envelope after an optional band-pass ``band`` (Hz)."""
+    import scipy.signal  # here, not at the top: corpus workers import this module for frames only
+
     x = np.asarray(x, dtype=float) - np.mean(x)
     if band is not None:
         lo, hi = band

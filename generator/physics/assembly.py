@@ -11,7 +11,6 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 
 from ..limits import check_ranges, within
 from .shaft import Disk, ShaftElement
@@ -186,7 +185,11 @@ def _interior_modes(kii: bytes, kib: bytes, mii: bytes, n_i: int, n_b: int, cuto
     Kib = np.frombuffer(kib).reshape(n_i, n_b)
     Mii = np.frombuffer(mii).reshape(n_i, n_i)
     psi = -np.linalg.solve(Kii, Kib)
-    w2, phi = scipy.linalg.eigh(Kii, Mii)
+    # K phi = w^2 M phi through the Cholesky factor M = L L^T (what LAPACK's sygv does, here in
+    # numpy so that a worker needs no scipy.linalg): modes normalised to phi^T M phi = I
+    L_inv = np.linalg.inv(np.linalg.cholesky(Mii))
+    w2, v = np.linalg.eigh(L_inv @ Kii @ L_inv.T)
+    phi = L_inv.T @ v
     phi = np.ascontiguousarray(phi[:, np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi) < cutoff_hz])
     for a in (psi, phi):
         a.flags.writeable = False  # shared by every call with these blocks
