@@ -344,3 +344,18 @@ def test_extra_spalls_come_from_their_own_stream_on_the_first_spalls_bearing():
     for bad in (0, 9, 2.5, "3", [3, 2]):
         with pytest.raises(ConfigError, match="severity.outer.spalls must be a whole number of spalls in 1-8"):
             plan_corpus({**base, "severity": {"outer": {"spalls": bad}}})
+
+
+def test_a_corpus_worker_and_plan_import_neither_torch_nor_scipy_signal():
+    """Every worker imports the simulation afresh (spawn) and generate's client plans before any
+    worker starts: both on the critical path of a corpus (issue 15). torch (the learning side)
+    and scipy.signal / scipy.linalg (a second of import, for one filter design and one eigh)
+    must stay out of them."""
+    import subprocess
+    import sys
+
+    code = ("import sys, rotorfault as rf, rotorfault.generator.corpus\n"
+            "rf.plan('rig_25k6', windows=16)\n"
+            "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'pandas') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]", r.stdout + r.stderr
