@@ -74,22 +74,47 @@ def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArra
     # reference stiffness alone) can be 0.1-1 mm away and cost ~60 limited steps. The equilibrium is
     # unique (a convex contact energy plus K), so the start does not change the point reached.
     # (Steps doubled while the residual fell were tried: near a one-ball contact they cycle.)
+    # The loop is compiled (_static_newton): in Python it was 3 ms of every corpus run.
     r = np.zeros(m)
-    step_limit = 2e-6
-    for _ in range(max_iter):
-        contact_forces(r, bearings.bearing, *states, f, jac, qmax)
-        g = r - r0 - S @ (f + k_ref * r)
-        if np.max(np.abs(g)) < 1e-13:
-            break
-        J = np.eye(m) - S @ (jac - 1e-3 * k_ref * np.eye(m) + k_ref * np.eye(m))
-        dr = np.linalg.solve(J, -g)
-        big = np.max(np.abs(dr))
-        if big > step_limit:
-            dr *= step_limit / big
-        r = r + dr
-    else:
-        raise SimulationDiverged(f"static equilibrium did not converge (residual {np.max(np.abs(g)):.3e} m)")
+    residual = _static_newton(r, r0, np.ascontiguousarray(S), k_ref, 2e-6, max_iter, bearings.bearing,
+                              *states, f, jac, qmax, np.zeros(m), np.zeros((m, m)))
+    if residual >= 1e-13:
+        raise SimulationDiverged(f"static equilibrium did not converge (residual {residual:.3e} m)")
     return Kinv_F + Kinv_P @ (f + k_ref * r)
+
+
+@njit(cache=True, **NO_REFCOUNT)
+def _static_newton(r, r0, S, k_ref, step_limit, max_iter, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax,
+                   g, J):
+    """Solve g(r) = r - r0 - S (f(r) + k_ref r) = 0 in place from ``r`` (f, jac at the solution);
+    returns the max |g| reached (< 1e-13 m when converged). A small regulariser (1e-3 k_ref)
+    keeps J invertible when one ball carries the load (MODEL_NOTES)."""
+    m = r.shape[0]
+    err = math.inf
+    for _ in range(max_iter):
+        contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax)
+        err = 0.0
+        for i in range(m):
+            s = r[i] - r0[i]
+            for k in range(m):
+                s -= S[i, k] * (f[k] + k_ref * r[k])
+            g[i] = -s
+            err = max(err, abs(s))
+        if err < 1e-13:
+            return err
+        for i in range(m):  # J = I - S (jac + (1 - 1e-3) k_ref I)
+            for k in range(m):
+                J[i, k] = (1.0 if i == k else 0.0) - S[i, k] * (1.0 - 1e-3) * k_ref
+                for l in range(m):
+                    J[i, k] -= S[i, l] * jac[l, k]
+        _solve_small(J, g)  # g becomes the step dr
+        big = 0.0
+        for i in range(m):
+            big = max(big, abs(g[i]))
+        scale = step_limit / big if big > step_limit else 1.0
+        for i in range(m):
+            r[i] += g[i] * scale
+    return err
 
 
 def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega: float,
