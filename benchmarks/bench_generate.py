@@ -107,6 +107,10 @@ def main() -> None:
               f"about {estimated:.0%} of the wall time outside integration at the one-core solver rate{measured}")
         if line:
             print(f"  stages, {line}")
+            inner = re.search(r"of ([0-9.]+) s x", line)
+            if inner is not None:  # the command's wall time before and after generate's own
+                print(f"  before and after generate (interpreter start, imports, the plan, exit): "
+                      f"{wall - float(inner.group(1)):.1f} s ({1 - float(inner.group(1)) / wall:.1%} of the wall time)")
     print(f"windows_per_s={args.windows / wall:.1f}")
 
 

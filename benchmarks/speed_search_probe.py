@@ -119,17 +119,22 @@ def main() -> None:
     ap.add_argument("--thresholds", default="0.5,0.65")
     ap.add_argument("--errors", default="0,0.03,-0.03,0.06,-0.06,0.1,-0.1")
     ap.add_argument("--results", default="speed_search_probe")
+    ap.add_argument("--skip-synthetic", action="store_true",
+                    help="only the real recordings (the synthetic threshold study reads the whole corpus 31 times)")
+    ap.add_argument("--runs", default="run_order_envelope_seed*_corpus*",
+                    help="the models in the target's folder (a glob; sim2real --members leaves ..._membersN and "
+                         "its members alone, ..._membersN_memberI)")
     args = ap.parse_args()
     d = Path(args.work) / args.target
-    runs = sorted(p for p in d.glob("run_order_envelope_seed*_corpus*") if (p / "model.pt").exists())
+    runs = sorted(p for p in d.glob(args.runs) if (p / "model.pt").exists())
     if not runs:
         raise SystemExit(f"no models in {d} (run benchmarks/sim2real.py --targets {args.target} --corpus-seeds ... first)")
     errors = [float(x) for x in args.errors.split(",")]
     reach = max(abs(e) for e in errors) + args.tolerance
     grid = np.round(np.arange(-reach, reach + 1e-9, STEP), 4)
     per_model = [real_windows(r, d / "real", grid) for r in runs]
-    syn = synthetic_threshold(runs[0], args.tolerance)
-    thresholds = [float(x) for x in args.thresholds.split(",")] + [syn["threshold"]]
+    syn = None if args.skip_synthetic else synthetic_threshold(runs[0], args.tolerance)
+    thresholds = [float(x) for x in args.thresholds.split(",")] + ([] if syn is None else [syn["threshold"]])
     lines = [f"# Speed searched with the model ({args.target}, {len(runs)} models; not shipped)", "",
              (f"Per recording the speed told is searched within +-{args.tolerance:.0%} ({STEP:.0%} steps) for the "
              "largest mean fault probability; balanced accuracy per window (mean over models); false alarms: "
@@ -137,17 +142,26 @@ def main() -> None:
              "| mode | " + " | ".join(f"{e:+.0%} error" for e in errors) + " | false alarms at 0 % (worst) |",
              "|---|" + "---|" * len(errors) + "---|"]
     modes = [("the speed told", None, 0.5)] + [
-        (f"searched +-{args.tolerance:.0%}, fault at p >= {t:.2f}" + (" (set on synthetic data)" if t == syn["threshold"] else ""),
+        (f"searched +-{args.tolerance:.0%}, fault at p >= {t:.2f}"
+         + (" (set on synthetic data)" if syn is not None and t == syn["threshold"] else ""),
          args.tolerance, t) for t in thresholds]
+    alarm_rows = []
     for name, tol, t in modes:
-        cells, fa0 = [], None
+        cells, fa0, fa_cells = [], None, []
         for e in errors:
             res = [score(pm, grid, e, tol, t) for pm in per_model]
             cells.append(f"{np.mean([r[0] for r in res]):.3f}")
+            fa = (np.mean([np.mean(r[1]) for r in res]), max(max(r[1]) for r in res))
+            fa_cells.append(f"{fa[0]:.1%} ({fa[1]:.0%})")
             if e == 0:
-                fa0 = (np.mean([np.mean(r[1]) for r in res]), max(max(r[1]) for r in res))
+                fa0 = fa
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {fa0[0]:.1%} ({fa0[1]:.0%}) |")
-    lines += ["", (f"Synthetic held-out windows of {syn['model']} (search +-{args.tolerance:.0%}, "
+        alarm_rows.append(f"| {name} | " + " | ".join(fa_cells) + " |")
+    lines += ["", "False alarms at each injected error: mean over healthy recordings and models (worst recording).", "",
+              "| mode | " + " | ".join(f"{e:+.0%} error" for e in errors) + " |", "|---|" + "---|" * len(errors),
+              *alarm_rows]
+    if syn is not None:
+        lines += ["", (f"Synthetic held-out windows of {syn['model']} (search +-{args.tolerance:.0%}, "
               f"{syn['healthy_windows']} healthy windows): false alarms {syn['fa_known']:.1%} at the known speed, "
               f"{syn['fa_searched']:.1%} searched at 0.5; the threshold for {syn['alpha']:.1%} is "
               f"{syn['threshold']:.2f}, where fault recall is {syn['recall_searched']:.3f} "
