@@ -8,7 +8,7 @@ model trained by ``benchmarks/sim2real.py`` on synthetic data only is evaluated 
 Also per speed: the accuracy at each distinct nominal speed of the recordings.
 
 Usage: python benchmarks/speed_robustness.py [--work out/sim2real] [--targets cwru12k,mfpt]
-       [--errors 0,3,6,10] [--seed 0] [--results NAME]   (needs the sim2real runs of those targets;
+       [--errors 0,3,6,10] [--seed 0 | --run FOLDER] [--results NAME]   (needs the sim2real runs of those targets;
        the user route: --work <sim2real --work> --targets user_cwru12k,user_mfpt,user_femto)
 """
 
@@ -51,13 +51,17 @@ def main(argv=None) -> int:
     ap.add_argument("--input", default="order_envelope")
     ap.add_argument("--seed", type=int, default=0, help="which sim2real training seed's run")
     ap.add_argument("--results", default="speed_robustness", help="name of the table in benchmarks/results (.md)")
+    ap.add_argument("--run", default=None,
+                    help="the model's folder in each target's folder (sim2real's run_<input>_seed<S>_corpus<C>"
+                         "[_members<N>]); default: run_<input>, or run_<input>_seed<S> with --seed")
     args = ap.parse_args(argv)
     work = Path(args.work)
     errors = [float(e) / 100 for e in args.errors.split(",")]
     rows = []
     for target in args.targets.split(","):
         manifest = work / target / "rig.toml"
-        run = work / target / (f"run_{args.input}" if args.seed == 0 else f"run_{args.input}_seed{args.seed}")
+        name = args.run or (f"run_{args.input}" if args.seed == 0 else f"run_{args.input}_seed{args.seed}")
+        run = work / target / name
         if not manifest.is_file() or not run.is_dir():
             print(f"{target}: no {manifest} or {run}: run benchmarks/sim2real.py first; skipped")
             continue
