@@ -13,7 +13,9 @@ the solver's wall s per simulated s, measured here on one core) / (wall s x work
 measured: the workers time each stage of every run (model build, integrator setup and static
 equilibrium, the Newmark kernel, decimation, the sensor chain) and the client its writes
 (``generate``'s summary line ``time of ...``); 1 - kernel s / (wall s x workers) is the share
-outside the kernel, with process start and numba's cache load in the wall time.
+outside the kernel, with process start and numba's cache load in the wall time. Last, the time the
+command spends before and after ``generate`` (interpreter start, imports, the plan, exit): the
+command's wall time less generate's own.
 
 Run: python benchmarks/bench_generate.py [--windows 10000] [--shipped-windows 2000] [--workers N]
 """
