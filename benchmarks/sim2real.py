@@ -376,9 +376,18 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
 
 def _phase_cell(models: list[dict]) -> str:
     """Mean / worst share of healthy windows called faulty over the models' recordings and phases."""
-    shares = [v for m in models for h in m["false_alarms"] for v in (h.get("called_faulty_phases") or [])
-              if not math.isnan(v)]
-    return f"{sum(shares) / len(shares):.1%} / {max(shares):.1%}" if shares else "(no healthy data)"
+    return _mean_worst(_phase_shares(h for m in models for h in m["false_alarms"]), "(no healthy data)")
+
+
+def _phase_shares(alarms) -> list[float]:
+    """The shares called faulty at each cut phase of these false-alarm entries (NaN, a phase too late
+    for any window, left out)."""
+    return [v for h in alarms for v in (h.get("called_faulty_phases") or []) if not math.isnan(v)]
+
+
+def _mean_worst(shares: list[float], empty: str = "") -> str:
+    """``mean / worst`` of ``shares`` as percentages, or ``empty`` when there are none."""
+    return f"{sum(shares) / len(shares):.1%} / {max(shares):.1%}" if shares else empty
 
 
 def _window_reading_cell(r: dict) -> str:
@@ -420,9 +429,7 @@ def _markdown(rows) -> str:
     for (target, inp), rs in groups.items():
         for j, h in enumerate(rs[0]["false_alarms"]):
             share = sum(x["false_alarms"][j]["called_faulty"] for x in rs) / len(rs)
-            shares = [v for x in rs for v in (x["false_alarms"][j].get("called_faulty_phases") or [])
-                      if not math.isnan(v)]  # NaN: a phase too late for any window
-            cell = f"{sum(shares) / len(shares):.1%} / {max(shares):.1%}" if shares else ""
+            cell = _mean_worst(_phase_shares(x["false_alarms"][j] for x in rs))
             lines.append(f"| {target} | {inp} | {h['recording']} | {h['windows']} | {share:.1%} | {cell} |")
     ensembles = [r for r in rows if r.get("members_alone")]
     if ensembles:

@@ -29,6 +29,7 @@ from .bearing import (
 from .jit import NO_REFCOUNT
 from .loads import N_HARMONICS, Loads
 
+STATIC_TOL = 1e-13  # m: the static equilibrium's residual on the bearing coordinates at convergence
 GAMMA, BETA = 0.5, 0.25  # average acceleration: unconditionally stable, no numerical damping
 
 
@@ -76,18 +77,18 @@ def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArra
     # (Steps doubled while the residual fell were tried: near a one-ball contact they cycle.)
     # The loop is compiled (_static_newton): in Python it was 3 ms of every corpus run.
     r = np.zeros(m)
-    residual = _static_newton(r, r0, np.ascontiguousarray(S), k_ref, 2e-6, max_iter, bearings.bearing,
+    residual = _static_newton(r, r0, np.ascontiguousarray(S), k_ref, 2e-6, STATIC_TOL, max_iter, bearings.bearing,
                               *states, f, jac, qmax, np.zeros(m), np.zeros((m, m)))
-    if residual >= 1e-13:
+    if residual >= STATIC_TOL:
         raise SimulationDiverged(f"static equilibrium did not converge (residual {residual:.3e} m)")
     return Kinv_F + Kinv_P @ (f + k_ref * r)
 
 
 @njit(cache=True, **NO_REFCOUNT)
-def _static_newton(r, r0, S, k_ref, step_limit, max_iter, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax,
+def _static_newton(r, r0, S, k_ref, step_limit, tol, max_iter, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax,
                    g, J):
     """Solve g(r) = r - r0 - S (f(r) + k_ref r) = 0 in place from ``r`` (f, jac at the solution);
-    returns the max |g| reached (< 1e-13 m when converged). A small regulariser (1e-3 k_ref)
+    returns the max |g| reached (< ``tol`` m when converged). A small regulariser (1e-3 k_ref)
     keeps J invertible when one ball carries the load (MODEL_NOTES)."""
     m = r.shape[0]
     err = math.inf
@@ -100,7 +101,7 @@ def _static_newton(r, r0, S, k_ref, step_limit, max_iter, bearing, cos_t, sin_t,
                 s -= S[i, k] * (f[k] + k_ref * r[k])
             g[i] = -s
             err = max(err, abs(s))
-        if err < 1e-13:
+        if err < tol:
             return err
         for i in range(m):  # J = I - S (jac + (1 - 1e-3) k_ref I)
             for k in range(m):
