@@ -5,7 +5,9 @@ motors slip 1-5 %, belts more). Every fault order is read relative to the shaft,
 per cent of speed error moves BPFO/BPFI lines by whole bins. This finds the shaft frequency
 from the vibration itself: the harmonic comb (1x..Kx) that stands out most in the whitened
 amplitude and envelope spectra, searched within ``tolerance`` of the nominal speed, refined
-to a fraction of a bin through the higher harmonics. No physics, no numba: numpy and scipy.
+to a fraction of a bin through the higher harmonics. A comb that stands out only at every
+second or third harmonic (mains lines, a fault's comb) is not taken for the shaft: the estimate
+is then unsure and the nominal speed kept. No physics, no numba: numpy and scipy.
 """
 
 from __future__ import annotations
@@ -23,6 +25,11 @@ MAX_SECONDS = 20.0  # of signal used: resolution 0.05 Hz, refined further by the
 LINE_CAP = 1.5  # a harmonic counts up to e^1.5 = 4.5 x its neighbourhood
 ENVELOPE_WEIGHT = 0.5
 MIN_CONFIDENCE = 4.0  # comb score over the spread of the other candidates (robust z)
+# the same for the harmonics off each sub-comb (k not a multiple of p, p in SUBLATTICES): combs of
+# a shaft's own lines reach 4.7-10 in the tests' synthetic machines, a mains comb at 2 f or a fault
+# comb at 3.08 f with no shaft line at most 1.8 (tests/test_speed.py)
+OFF_MIN_CONFIDENCE = 2.5
+SUBLATTICES = (2, 3)
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,8 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     step = df / (2 * harmonics)
     cand = np.arange(lo, hi + step, step)
     score = np.zeros(len(cand))
+    off = [k % p != 0 for p in SUBLATTICES]  # the harmonics off each sub-comb
+    off_score = np.zeros((len(SUBLATTICES), len(cand)))
     for weight, (fw, w) in spectra:
         grid = cand[:, None] * k[None, :]
         valid = grid < fw[-1]
@@ -92,10 +101,15 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
         # many moderate shaft harmonics of the right one
         vals = np.where(valid, np.minimum(np.interp(grid, fw, w), LINE_CAP), 0.0)
         score += weight * vals.sum(axis=1) / np.maximum(valid.sum(axis=1), 1)
+        for j, o in enumerate(off):
+            off_score[j] += weight * vals[:, o].sum(axis=1) / np.maximum(valid[:, o].sum(axis=1), 1)
     i = int(np.argmax(score))
-    spread = np.median(np.abs(score - np.median(score))) * 1.4826 + 1e-12
-    z = float((score[i] - np.median(score)) / spread)
-    if z < MIN_CONFIDENCE:
+    z = _robust_z(score, i)
+    # a comb at p f alone is every p-th harmonic of a candidate at f: mains lines at 50 Hz near a
+    # 25 Hz shaft (p = 2), a race fault's comb at 3.08 x with no shaft line (p = 3, its BPFO then
+    # read at exactly 3x, where a diagnoser sees a shaft harmonic). The shaft's own comb must also
+    # stand out at the harmonics off every such sub-comb, or the candidate is ambiguous
+    if z < MIN_CONFIDENCE or min(_robust_z(o, i) for o in off_score) < OFF_MIN_CONFIDENCE:
         return SpeedEstimate(float(nominal_hz), float(nominal_hz), z, True)
     best = float(cand[i])
     if segment is not None and segment < n:
@@ -107,6 +121,12 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
         grid = cand[near, None] * k[None, :]
         best = float(cand[near][np.argmax(np.where(grid < fw[-1], np.interp(grid, fw, w), 0.0).sum(axis=1))])
     return SpeedEstimate(best, float(nominal_hz), z, False)
+
+
+def _robust_z(score: np.ndarray, i: int) -> float:
+    """How far candidate i's score stands above the others (median and MAD, as a z-score)."""
+    spread = np.median(np.abs(score - np.median(score))) * 1.4826 + 1e-12
+    return float((score[i] - np.median(score)) / spread)
 
 
 def _whitened_spectrum(x: np.ndarray, fs: float, top_hz: float) -> tuple[np.ndarray, np.ndarray]:

@@ -1,16 +1,19 @@
 """Tacholess speed estimation against independent truths: a known harmonic comb under noise,
-line interference and a stronger fault comb, and CWRU's tachometer readings."""
+line interference and a stronger fault comb, combs that are not the shaft's, and CWRU's
+tachometer readings."""
 
 import numpy as np
 import pytest
 from rotorfault.datasets.speed import estimate_shaft_hz
 
 
-def _machine(true_hz, fs=25600, seconds=8, fault_hz=None, seed=0):
+def _machine(true_hz, fs=25600, seconds=8, fault_hz=None, seed=0, shaft=(0.02, 0.2), mains=1):
     rng = np.random.default_rng(seed)
     t = np.arange(int(seconds * fs)) / fs
-    x = sum(rng.uniform(0.02, 0.2) * np.sin(2 * np.pi * k * true_hz * t + rng.uniform(0, 6)) for k in range(1, 9))
-    x = x + rng.normal(0, 1, len(t)) + 0.3 * np.sin(2 * np.pi * 50 * t)  # broadband floor, a mains line
+    x = sum(rng.uniform(*shaft) * np.sin(2 * np.pi * k * true_hz * t + rng.uniform(0, 6)) for k in range(1, 9))
+    x = x + rng.normal(0, 1, len(t))  # broadband floor
+    # mains: 50 Hz and its next harmonics (falling as 1 / sqrt(k))
+    x = x + sum(0.3 / k**0.5 * np.sin(2 * np.pi * 50 * k * t + rng.uniform(0, 6)) for k in range(1, mains + 1))
     if fault_hz:  # a strong fault comb of impacts ringing a 4 kHz resonance
         ring = np.exp(-t[:200] * 3000) * np.sin(2 * np.pi * 4000 * t[:200])
         pulses = np.zeros(len(t))
@@ -32,6 +35,21 @@ def test_a_strong_fault_comb_does_not_capture_the_estimate():
     x, fs = _machine(24.8, fault_hz=80.1)
     e = estimate_shaft_hz(x, fs, 25.0)
     assert abs(e.shaft_hz / 24.8 - 1) < 0.003
+
+
+@pytest.mark.parametrize("what", ["mains", "fault"])
+def test_a_comb_at_every_second_or_third_harmonic_is_not_taken_for_the_shaft(what):
+    """No shaft line at all, the shaft at 24.4 Hz (2.4 % slip under a nominal 25 Hz): six mains
+    harmonics at 50 Hz k are every second harmonic of 25 Hz, and an outer-race comb at 3.08 x every
+    third harmonic of 25.05 Hz. Each stands out within +-15 %; taken for the shaft it is 2.5 % off, and
+    the fault's BPFO is read at exactly 3x, a shaft harmonic. The estimate must say it is unsure and
+    keep the nominal. The same machines with their shaft lines are found within 0.3 %."""
+    kw = {"mains": 6} if what == "mains" else {"fault_hz": 3.08 * 24.4}
+    for seed in range(3):
+        e = estimate_shaft_hz(_machine(24.4, seed=seed, shaft=(0.0, 0.001), **kw)[0], 25600, 25.0)
+        assert e.unsure and e.shaft_hz == 25.0, (seed, e)
+        e = estimate_shaft_hz(_machine(24.4, seed=seed, **kw)[0], 25600, 25.0)
+        assert not e.unsure and abs(e.shaft_hz / 24.4 - 1) < 0.003, (seed, e)
 
 
 def test_no_comb_or_too_short_a_record_is_unsure_and_keeps_the_nominal():
