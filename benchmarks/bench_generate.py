@@ -31,6 +31,8 @@ import sys
 import tempfile
 import time
 
+from rotorfault.generator.processes import usable_cores
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(HERE, "..", "configs", "rig_25k6.toml")
 
@@ -88,7 +90,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--windows", type=int, default=10000)
     ap.add_argument("--shipped-windows", type=int, default=2000)
-    ap.add_argument("--workers", type=int, default=os.cpu_count())
+    ap.add_argument("--workers", type=int, default=usable_cores())
     args = ap.parse_args()
     solver = _solver_s_per_s()
     print(f"solver alone (xjtu_uer204 rig, 1800 rpm, one core): {solver:.4f} wall s per simulated s")

@@ -96,7 +96,7 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--backend", choices=("local", "dask"), default="local",
                    help="local process pool, or Dask distributed workers")
     g.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (default: start a local cluster)")
-    g.add_argument("--workers", type=_positive_int, help="worker processes (default: all cores)")
+    g.add_argument("--workers", type=_positive_int, help="worker processes (default: the cores this process may use)")
     g.add_argument("--resume", action="store_true", help="finish an interrupted corpus of the same config")
     g.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
     g.add_argument("--rig", help="rig preset name or RIG.toml (overrides rig)")
@@ -207,7 +207,7 @@ def _parser() -> argparse.ArgumentParser:
     q = sub.add_parser("quickstart", help="generate a small corpus, train, evaluate (the main job, end to end)")
     q.add_argument("--out", default="quickstart", help="working directory (default ./quickstart)")
     q.add_argument("--real", help="also evaluate on this real corpus directory or rig manifest (TOML)")
-    q.add_argument("--workers", type=_positive_int, help="worker processes (default: all cores)")
+    q.add_argument("--workers", type=_positive_int, help="worker processes (default: the cores this process may use)")
     q.add_argument("--epochs", type=_positive_int, default=12, help="training epochs (default 12)")
     q.set_defaults(func=_quickstart)
 

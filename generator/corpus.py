@@ -33,7 +33,7 @@ import pyarrow.parquet as pq
 
 from .output import OutputError, claimed_files, output_lock, staged_folder
 from .physics.solver import SimulationDiverged
-from .processes import main_hidden, workers_born_ignoring_sigint
+from .processes import main_hidden, usable_cores, workers_born_ignoring_sigint
 from .sampling import CorpusPlan, RunPlan
 from .sensors import measure
 from .signal import frames
@@ -213,7 +213,7 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
         if resume and len(done) < len(shards) and store.exists(m):
             store.remove(m)  # a corrupt shard is being redone: the corpus is not complete meanwhile
     todo = [r for j, runs in enumerate(shards) if j not in done for r in runs]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    workers = max(1, min(workers or usable_cores(), len(todo) or 1))
     retried, pending = [], {}
     timings = Counter()
     keys = _column_order(plan)

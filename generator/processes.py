@@ -4,10 +4,17 @@ cluster, the input transforms' pool in training)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
 from contextlib import contextmanager
+
+
+def usable_cores() -> int:
+    """Cores this process may run on: its CPU affinity where the platform tells it (a container,
+    a Slurm allocation or ``taskset`` restrict it below ``os.cpu_count()``, which counts the host's)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 @contextmanager

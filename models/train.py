@@ -13,7 +13,6 @@ import itertools
 import json
 import logging
 import multiprocessing as mp
-import os
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -28,7 +27,7 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, apply_to_chunk, make_transform
 from rotorfault.generator.output import replaced_folder
-from rotorfault.generator.processes import main_hidden, workers_born_ignoring_sigint
+from rotorfault.generator.processes import main_hidden, usable_cores, workers_born_ignoring_sigint
 from rotorfault.generator.progress import progress as bar
 from torch import nn
 
@@ -109,7 +108,7 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
     by chunk, with the same result as on one."""
     tr = make_transform(input_kind, transform)
     if workers is None:
-        workers = 1 if n < INPUT_POOL_MIN else min(_usable_cores(), INPUT_POOL_MAX)
+        workers = 1 if n < INPUT_POOL_MIN else min(usable_cores(), INPUT_POOL_MAX)
     if mp.current_process().daemon:  # a daemonic worker (a pool's) may not start processes of its own
         workers = 1
     items = bar(windows, n, "inputs", "window", progress)
@@ -139,11 +138,6 @@ def transform_windows(windows, n: int, input_kind: str, transform: dict | None =
         for k, fut in pending:
             put(k, fut.result())
     return out
-
-
-def _usable_cores() -> int:
-    """Cores this process may run on (its affinity where the platform tells it)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope", labels: str = "location",

@@ -49,6 +49,21 @@ def test_the_summary_says_where_the_time_went(tmp_path):
     assert again.timings == {} and "time of" not in again.text()  # nothing simulated: no stages
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="no CPU affinity on this platform")
+def test_default_workers_are_the_cores_this_process_may_use(tmp_path):
+    """A container, a Slurm allocation or taskset gives a process fewer cores than the host has
+    (os.cpu_count()): generate's default pool must not oversubscribe them."""
+    code = ("import os, sys; os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}); "
+            "from rotorfault.generator.config import load_toml; "
+            "from rotorfault.generator.corpus import generate; "
+            "from rotorfault.generator.sampling import plan_corpus; "
+            "s = generate(plan_corpus(load_toml(sys.argv[1])), sys.argv[2], progress=False); print(s.workers)")
+    r = subprocess.run([sys.executable, "-c", code, str(TINY), str(tmp_path / "c")], check=False, capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[-1] == "1"
+
+
 def test_schema_and_manifest(reference):
     man = json.loads((reference / "_manifest.json").read_text())
     assert man["schema_version"] == "1" and man["windows"] == 24 and man["origin"] == "synthetic"
