@@ -41,10 +41,11 @@ REPO = HERE.parent
 TARGETS = {
     "cwru12k": ("cwru_6205_12k.toml", {}, "cwru", {}, {}, "location", "CWRU"),
     "cwru48k": ("cwru_6205_48k.toml", {}, "cwru", {"rate_khz": 48}, {"window": 16384}, "location", "CWRU"),
-    "femto": ("femto_25k6.toml", {}, "femto", {}, {"window": 2560}, "binary", "FEMTO"),
-    # the same with windows of 16 shaft revolutions: evaluate re-cuts the stitched snapshots of
-    # each run segment (20 x 0.1 s, in time order) to 16 revolutions, as the reading reads 1 s
-    "femto_rev16": ("femto_25k6.toml", {"window_revolutions": 16}, "femto", {}, {"window": 2560}, "binary", "FEMTO"),
+    # the shipped FEMTO config with 0.1 s windows (one snapshot each). As shipped (session 14 on) it
+    # is the general config aimed at FEMTO, whose runs are user_femto's: windows of 16 revolutions,
+    # evaluate re-cutting the stitched snapshots of each run segment (20 x 0.1 s, in time order).
+    # Before, it had 0.1 s windows and ranges of its own ("femto" and "femto_rev16" in rounds 3-8)
+    "femto": ("femto_25k6.toml", {"window_length": 2560}, "femto", {}, {"window": 2560}, "binary", "FEMTO"),
     "mfpt": ("mfpt_48k8.toml", {}, "mfpt", {}, {"window": 16384}, "location", "MFPT"),
     "general": ("rig_25k6.toml", {"rig": "femto", "window_length": 2560, "rpm": "1400:1900"},
                 "femto", {}, {"window": 2560}, "binary", "FEMTO"),

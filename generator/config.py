@@ -52,18 +52,62 @@ def rig_presets() -> list[str]:
                   if p.name.endswith(".toml"))
 
 
-def load_toml(path: str | Path) -> dict:
+# keys a config that names a ``base`` replaces whole rather than merging into the base's: a rig
+# is one preset or table, the classes one set, and a window one form (samples or revolutions)
+REPLACED_WHOLE = ("rig", "classes", "window")
+
+
+def load_toml(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict:
+    """A config file as a dict. ``base = "NAME"`` (a bundled config) or ``"PATH"`` (relative to
+    this file) starts it from another config: its tables merge key by key into the base's, except
+    ``REPLACED_WHOLE``, so a config can say only where it differs (``configs/femto_25k6.toml``)."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"config file not found: {p}")
     try:
-        return reject_non_finite(tomllib.loads(p.read_text()))
+        data = reject_non_finite(tomllib.loads(p.read_text()))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{p}: not a text (TOML) file") from None
     except ConfigError as exc:
         raise ConfigError(f"{p}: {exc}") from None
+    if "base" not in data:
+        return data
+    name = data.pop("base")
+    base_path = _base_path(name, p)
+    if base_path.resolve() in (*_seen, p.resolve()):
+        raise ConfigError(f"{p}: base = {name!r} leads back to a config already on the way ({base_path})")
+    base = load_toml(base_path, (*_seen, p.resolve()))
+    rig = base.get("rig")
+    if isinstance(rig, str) and rig not in rig_presets() and not Path(rig).is_absolute():
+        base["rig"] = str(base_path.parent / rig)  # the base's rig file, read from the base's folder
+    return _merged(base, data)
+
+
+def _base_path(name: Any, config: Path) -> Path:
+    """The file a ``base`` names: a path relative to ``config``'s folder, or a bundled config."""
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"{config}: base must be a bundled config's name or a path, got {name!r}")
+    local = config.parent / name
+    if local.is_file():
+        return local
+    bundled = Path(str(resources.files("rotorfault.configs").joinpath(name if name.endswith(".toml")
+                                                                       else name + ".toml")))
+    if bundled.is_file():
+        return bundled
+    raise ConfigError(f"{config}: base = {name!r} is neither a file beside it nor a bundled config")
+
+
+def _merged(base: dict, over: dict, top: bool = True) -> dict:
+    """``over`` merged into a copy of ``base``: tables key by key, everything else replaced."""
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and not (top and key in REPLACED_WHOLE):
+            out[key] = _merged(out[key], value, top=False)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
 
 
 def resolve_rig(value: Any, base_dir: Path | None = None) -> dict:

@@ -2,8 +2,10 @@
 errors in Python terms, bundled configs by name; the module's examples run as doctests."""
 
 import doctest
+import math
 import subprocess
 import sys
+from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -82,3 +84,32 @@ def test_reading_a_corpus_needs_neither_numba_nor_the_physics(tmp_path):
     r = subprocess.run([sys.executable, "-c", code, str(tmp_path / "c")], capture_output=True, text=True, check=False)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[] 24 24 ['run_id', 'window_index', 'label'] True"
+
+
+def test_a_config_can_start_from_another_and_say_only_where_it_differs(tmp_path):
+    """``base``: the shipped FEMTO config is the general one aimed at its bearing, speeds and
+    classes; it must plan the very runs that the same three settings give on the command line."""
+    femto = rf.plan("femto_25k6")
+    general = rf.plan("rig_25k6", rig="femto", rpm="1400:1900", classes="normal,inner,outer,ball")
+    assert femto.runs == general.runs
+    # tables merge key by key, a [window] is one form and replaces the base's whole
+    (tmp_path / "rigs").mkdir()
+    (tmp_path / "rigs" / "mine.toml").write_text(
+        resources.files("rotorfault.configs.rigs").joinpath("cwru_6205.toml").read_text())
+    (tmp_path / "a.toml").write_text('base = "rig_25k6"\nrig = "rigs/mine.toml"\nwindows = 40\n'
+                                     "[window]\nlength = 2048\n[measurement]\nfs_hz = 12000\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.toml").write_text('base = "../a.toml"\n[operating]\nrpm = [900, 1000]\n')
+    cfg, _ = rf.load_config(tmp_path / "sub" / "b.toml")
+    assert cfg["window"] == {"length": 2048} and cfg["measurement"]["fs_hz"] == 12000
+    assert cfg["measurement"]["snr_db"] == [-6.0, 15.0]  # the general config's, kept
+    assert cfg["operating"]["rpm"] == [900, 1000] and cfg["operating"]["load_n"]["max"] == 12000
+    p = rf.plan(tmp_path / "sub" / "b.toml")  # the rig file is read from a.toml's folder
+    assert p.n_windows == 40 and all(900 <= r.spec.operating.speed * 30 / math.pi <= 1000 for r in p.runs)
+    assert {r.spec.rig.bearings[0].n_balls for r in p.runs} == {9}  # the 6205 of mine.toml, not the base's UER204
+    (tmp_path / "loop.toml").write_text('base = "loop.toml"\n')
+    with pytest.raises(ConfigError, match="leads back"):
+        rf.plan(tmp_path / "loop.toml")
+    (tmp_path / "none.toml").write_text('base = "no_such_config"\n')
+    with pytest.raises(ConfigError, match="no_such_config.*neither a file beside it nor a bundled config"):
+        rf.plan(tmp_path / "none.toml")
