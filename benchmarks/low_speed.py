@@ -54,6 +54,7 @@ def _corpus(out: Path, window: dict, rpm: str, windows: int, seed: int, keep: bo
 
 def main(argv=None) -> None:
     from rotorfault import evaluate, train
+    from rotorfault.models.train import MEMBERS
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--windows", type=int, default=3000)
@@ -97,7 +98,8 @@ def main(argv=None) -> None:
     (HERE / "results").mkdir(exist_ok=True)
     (HERE / "results" / "low_speed.md").write_text(
         f"Trained on {args.windows} windows over 300-1800 rpm (configs/rig_25k6.toml, classes {CLASSES}, "
-        f"{args.epochs} epochs), scored on {args.test_windows} held-out windows per speed (another seed).\n\n"
+        f"{args.epochs} epochs, train's default ensemble of {MEMBERS}), scored on {args.test_windows} held-out "
+        f"windows per speed (another seed).\n\n"
         + table + "\n")
     (HERE / "results" / "low_speed.json").write_text(json.dumps(rows, indent=2) + "\n")
     print(table)
