@@ -35,14 +35,13 @@ def bundled_configs() -> list[str]:
 def config_path(config: str | Path) -> Path:
     """A config file: an existing path, or the name of a bundled config (``rig_25k6``,
     ``rig_25k6.toml``, ``examples/outer``)."""
+    from rotorfault.configs import bundled
+
     p = Path(config)
     if p.is_file():
         return p
-    name = str(config)
-    name = name if name.endswith(".toml") else name + ".toml"
-    bundled = Path(str(ir.files("rotorfault.configs").joinpath(name)))
-    if bundled.is_file():
-        return bundled
+    if (shipped := bundled(str(config))) is not None:
+        return shipped
     raise FileNotFoundError(f"config file not found: {config} (nor a bundled config of that name; bundled: "
                             f"{', '.join(bundled_configs())})")
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import tomllib
+from rotorfault.configs import bundled
 
 from .limits import config_spec, field_default
 from .physics.assembly import Housing, RotorModel
@@ -92,10 +93,8 @@ def _base_path(name: Any, config: Path) -> Path:
     local = config.parent / name
     if local.is_file():
         return local
-    bundled = Path(str(resources.files("rotorfault.configs").joinpath(name if name.endswith(".toml")
-                                                                       else name + ".toml")))
-    if bundled.is_file():
-        return bundled
+    if (shipped := bundled(name)) is not None:
+        return shipped
     raise ConfigError(f"{config}: base = {name!r} is neither a file beside it nor a bundled config")
 
 
