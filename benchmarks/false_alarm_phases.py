@@ -39,6 +39,8 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
                        in_memory=True, verify=False)
     healthy = ds.subset(ds.indices[np.asarray(ds.stored_labels)[ds.indices] == "normal"])
     out: dict = {}
+    if len(healthy.indices) == 0:  # a rig without healthy recordings (CWRU at 48 kHz)
+        return list(cfg["classes"]), out
     for j, phase in enumerate(phases):
         cut = healthy.recut(lambda meta: model_window_samples(cfg, meta), offset=phase)
         if cut is None:

@@ -53,6 +53,10 @@ TARGETS = {
     # only the rig's bearing, speed range and classes; evaluate re-cuts the real windows to match
     "user_cwru12k": ("rig_25k6.toml", {"rig": "cwru_6205", "rpm": "1700:1800", "classes": "normal,inner,outer,ball"},
                      "cwru", {}, {}, "location", "CWRU"),
+    # CWRU's 48 kHz records read by the same user's model: the corpus is user_cwru12k's, draw for
+    # draw (same config, overrides and seed), so --keep with that corpus and model reuses both
+    "user_cwru48k": ("rig_25k6.toml", {"rig": "cwru_6205", "rpm": "1700:1800", "classes": "normal,inner,outer,ball"},
+                     "cwru", {"rate_khz": 48}, {}, "location", "CWRU"),
     "user_femto": ("rig_25k6.toml", {"rig": "femto", "rpm": "1400:1900", "classes": "normal,inner,outer,ball"},
                    "femto", {}, {"window": 2560}, "binary", "FEMTO"),
     "user_mfpt": ("rig_25k6.toml", {"rig": "mfpt", "rpm": "1450:1550", "classes": "inner,outer"},
@@ -81,7 +85,8 @@ def main() -> None:
                          "corpus at the config's own seed). The spread from one corpus to the next is 0.03-0.08, "
                          "larger than from one training seed to the next; --calibrate uses the first")
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
-    ap.add_argument("--keep", action="store_true", help="reuse corpora already generated in --work")
+    ap.add_argument("--keep", action="store_true",
+                    help="reuse corpora and finished models (a run folder with its config.json) already in --work")
     ap.add_argument("--results", default="sim2real", help="name of the tables in benchmarks/results (.md, .json)")
     ap.add_argument("--snapshot-fraction", type=float, default=None,
                     help="train's snapshot_fraction (default: train's own, 0.5): the share of training windows "
@@ -158,7 +163,8 @@ def main() -> None:
                 for seed in seeds:
                     tag = None if cs is None else f"{inp}_seed{seed}_corpus{cs}"
                     rows.append({**_train_and_score(name, config, corpus, real, d, inp, seed, labels, args.epochs,
-                                                    gen_s, run_tag=tag, train_kw=train_kw), "corpus_seed": cs})
+                                                    gen_s, run_tag=tag, train_kw=train_kw, keep=args.keep),
+                                 "corpus_seed": cs})
                     print(json.dumps(rows[-1]))
             t0 = time.perf_counter()
         corpus = first
@@ -181,7 +187,7 @@ def main() -> None:
                     for tag, c in (("uncalibrated", corpus), ("calibrated", cal_corpus)):
                         row = _train_and_score(name, config, c, evaluated, d, inp, seed, labels, args.epochs, 0.0,
                                                run_tag=f"{tag}_{inp}_seed{seed}", train_kw=train_kw,
-                                               reading_name="reading_evaluated")
+                                               reading_name="reading_evaluated", keep=args.keep)
                         calibration_rows.append({**row, "calibration": tag})
                         print(json.dumps(calibration_rows[-1]))
     table = _markdown(rows) + ("\n\n" + _calibration_markdown(calibration_rows) if calibration_rows else "")
@@ -250,9 +256,10 @@ def _calibration_markdown(rows) -> str:
 
 
 def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, gen_s, run_tag=None,
-                     train_kw=None, reading_name="reading") -> dict:
+                     train_kw=None, reading_name="reading", keep=False) -> dict:
     """Train one model (synthetic only; ``train_kw``: more of train's options), then score it on the
-    real corpus (whose envelope reading is kept as ``d / reading_name``.json)."""
+    real corpus (whose envelope reading is kept as ``d / reading_name``.json). ``keep``: a finished
+    model already in its folder is scored as it is (train writes the folder whole or not at all)."""
     import rotorfault as rf
 
     t1 = time.perf_counter()
@@ -260,8 +267,12 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     members = (train_kw or {}).get("members", MEMBERS)
     if members > 1:
         tag += f"_members{members}"
-    cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
-                   **(train_kw or {}))
+    done = d / f"run_{tag}" / "config.json"
+    if keep and done.is_file():
+        cfg = json.loads(done.read_text())
+    else:
+        cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
+                       **(train_kw or {}))
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
     phases = _phase_alarms(d / f"run_{tag}", real)

@@ -160,7 +160,8 @@ class CorpusDataset(Dataset):
         """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
         revolutions follows each recording's speed) cut from the continuous signals behind the
         windows (``pieces``), as ``(windows [(signal, meta)], stored labels, run ids, lengths)``;
-        None when some recording's signal is shorter than its length (e.g. snapshots).
+        None when some recording's signal is shorter than its length (e.g. snapshots). An empty
+        dataset gives no windows, and None for the lengths.
         ``offset``: the first window of each signal starts this fraction of a window in (the cut
         phase; 0: at its first sample)."""
         if not 0 <= offset < 1:
@@ -178,7 +179,7 @@ class CorpusDataset(Dataset):
                 runs.append(self.meta["run_id"][ks[0]])
         span = sorted(lengths)
         return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
-                span[0] if len(span) == 1 else [span[0], span[-1]])
+                None if not span else span[0] if len(span) == 1 else [span[0], span[-1]])
 
     def subset(self, indices) -> CorpusDataset:
         """The same dataset restricted to ``indices`` (positions in the full corpus)."""

@@ -204,6 +204,9 @@ def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
         np.testing.assert_array_equal(w, e)
     with pytest.raises(ValueError, match=r"offset must be a fraction of a window in \[0, 1\), got 1"):
         mem.recut(lambda meta: 768, offset=1)
+    # no windows at all (a rig without healthy recordings, its healthy subset): nothing to cut
+    windows, labels, runs, length = mem.subset([]).recut(lambda meta: 768)
+    assert windows == [] and len(labels) == len(runs) == 0 and length is None
     # windows of one run that are not consecutive stay apart
     gap = mem.subset([k for k in range(24) if mem.meta["window_index"][k] != 1])
     assert all(len(ks) == 1 for ks, _ in gap.pieces())
