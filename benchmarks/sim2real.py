@@ -10,7 +10,9 @@ held-out synthetic runs only), evaluate on the real data, and write a Markdown t
 Run: python benchmarks/sim2real.py [--targets cwru12k,cwru48k,femto,mfpt,general]
      [--windows N] [--inputs time,order_envelope] [--epochs 15] [--seeds 0,1,2] [--work DIR]
      [--calibrate] [--snapshot-fraction F] [--corpus-seeds 0,1] [--results NAME] [--val-rig RIG]
-     [--members N] [--config FILE]
+     [--members N] [--config FILE] [--keep]
+(the user route: --targets user_cwru12k,user_cwru48k,user_femto,user_mfpt; --keep reuses corpora and
+finished models already in --work, so user_cwru48k can read user_cwru12k's, copied beside it)
 Besides the main table: the envelope reading's score and the CNN's on the recordings whose
 fault the reading sees, the same reading applied to each scored window by itself (what any
 per-window diagnoser can be expected to see, on all recordings and on those the reading sees), false alarms on every healthy recording (at evaluate's cut and at four cut phases), balanced accuracy per speed,

@@ -9,7 +9,7 @@ Also per speed: the accuracy at each distinct nominal speed of the recordings.
 
 Usage: python benchmarks/speed_robustness.py [--work out/sim2real] [--targets cwru12k,mfpt]
        [--errors 0,3,6,10] [--seed 0 | --run FOLDER] [--results NAME]   (needs the sim2real runs of those targets;
-       the user route: --work <sim2real --work> --targets user_cwru12k,user_mfpt,user_femto)
+       the user route: --work <sim2real --work> --targets user_cwru12k,user_cwru48k,user_mfpt,user_femto)
 """
 
 from __future__ import annotations
