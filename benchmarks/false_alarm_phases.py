@@ -30,7 +30,7 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     phase of ``phases``."""
     import torch
     from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import model_channel, model_window_samples
+    from rotorfault.models.evaluate import WINDOW_RATIO, model_channel, model_window_samples
     from rotorfault.models.train import transform_windows
 
     if "normal" not in cfg["classes"]:
@@ -42,9 +42,9 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     if len(healthy.indices) == 0:  # a rig without healthy recordings (CWRU at 48 kHz)
         return list(cfg["classes"]), out
     for j, phase in enumerate(phases):
-        cut = healthy.recut(lambda meta: model_window_samples(cfg, meta), offset=phase)
-        if cut is None:
-            raise SystemExit(f"{real}: a healthy recording is shorter than one of the model's windows")
+        # as evaluate cuts them (a recording shorter than a window is one window, or its stored ones)
+        cut = healthy.recut(lambda meta: model_window_samples(cfg, meta), offset=phase,
+                            shortest=1 / WINDOW_RATIO, keep_short=True)
         windows, _, runs, _ = cut
         X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
         with torch.no_grad():

@@ -156,30 +156,49 @@ class CorpusDataset(Dataset):
                 start = j
         return out
 
-    def recut(self, length_of, offset: float = 0.0):
+    def recut(self, length_of, offset: float = 0.0, shortest: float = 1.0, keep_short: bool = False):
         """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
         revolutions follows each recording's speed) cut from the continuous signals behind the
-        windows (``pieces``), as ``(windows [(signal, meta)], stored labels, run ids, lengths)``;
-        None when some recording's signal is shorter than its length (e.g. snapshots). An empty
-        dataset gives no windows, and None for the lengths.
+        windows (``pieces``), as ``(windows [(signal, meta)], stored labels, run ids, lengths)``.
         ``offset``: the first window of each signal starts this fraction of a window in (the cut
-        phase; 0: at its first sample)."""
+        phase; 0: at its first sample).
+        A signal shorter than its length but at least ``shortest`` of it is one window, the whole
+        signal (a model's lines a little broader than in training, instead of none). A signal
+        shorter still (a snapshot) keeps its stored windows with ``keep_short``; without it, the
+        answer is None (``short_pieces`` names them). ``lengths``: the window length in samples, or
+        [shortest, longest] where they differ; None for an empty dataset (no windows)."""
         if not 0 <= offset < 1:
             raise ValueError(f"offset must be a fraction of a window in [0, 1), got {offset}")
+        if not 0 < shortest <= 1:
+            raise ValueError(f"shortest must be a fraction of a window in (0, 1], got {shortest}")
         pieces = [(ks, x, self.row_meta(ks[0])) for ks, x in self.pieces()]
-        if any(x.shape[1] < length_of(meta) for _, x, meta in pieces):
+        if not keep_short and any(_too_short(x, length_of(meta), shortest) for _, x, meta in pieces):
             return None
         windows, labels, runs, lengths = [], [], [], set()
         for ks, x, meta in pieces:
             length = length_of(meta)
-            lengths.add(length)
-            for s0 in range(int(offset * length), x.shape[1] - length + 1, length):
-                windows.append((x[:, s0:s0 + length], meta))
+            if _too_short(x, length, shortest):
+                cuts = [(self.window(k), self.row_meta(k)) for k in ks]  # as stored
+            elif x.shape[1] < length:
+                cuts = [(x, meta)]  # the whole signal, at every phase
+            else:
+                cuts = [(x[:, s0:s0 + length], meta)
+                        for s0 in range(int(offset * length), x.shape[1] - length + 1, length)]
+            for w, m in cuts:
+                windows.append((w, m))
                 labels.append(self.stored_labels[ks[0]])
                 runs.append(self.meta["run_id"][ks[0]])
+                lengths.add(w.shape[1])
         span = sorted(lengths)
         return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
                 None if not span else span[0] if len(span) == 1 else [span[0], span[-1]])
+
+    def short_pieces(self, length_of, shortest: float = 1.0) -> list[str]:
+        """The recordings (run ids, in corpus order, once each) with a continuous signal shorter
+        than ``shortest`` of ``length_of(meta)`` samples: those ``recut`` cannot serve."""
+        out = [self.meta["run_id"][ks[0]] for ks, x in self.pieces()
+               if _too_short(x, length_of(self.row_meta(ks[0])), shortest)]
+        return list(dict.fromkeys(out))
 
     def subset(self, indices) -> CorpusDataset:
         """The same dataset restricted to ``indices`` (positions in the full corpus)."""
@@ -262,3 +281,9 @@ def _concat_columns(tables) -> dict[str, np.ndarray]:
 
 def _py(v):
     return v.item() if isinstance(v, np.generic) else v
+
+
+def _too_short(x: np.ndarray, length: int, shortest: float) -> bool:
+    """Whether signal ``x`` (channels, samples) holds less than ``shortest`` of a ``length``-sample
+    window (1e-9: a length that is exactly that share is not short)."""
+    return x.shape[1] < shortest * length - 1e-9

@@ -103,14 +103,24 @@ def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
             ratio = _window_s(ds) / train_s
             hint = f"re-import with --window {round(train_s * fs)}"
         if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
-            cut = ds.recut(lambda meta: model_window_samples(cfg, meta))
-            if cut is None:
+            def length_of(meta):
+                return model_window_samples(cfg, meta)
+
+            # per recording: a signal down to 1 / WINDOW_RATIO of a training window is one window (the
+            # tolerance the stored windows get); one shorter still keeps its stored windows, named
+            short = ds.short_pieces(length_of, 1 / WINDOW_RATIO)
+            everyone = len(dict.fromkeys(ds.meta["run_id"][k] for k in ds.indices))
+            if len(short) < everyone:
+                cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True)
+                reframed = cut[3]
+            if short:
+                some = "" if len(short) == everyone else (
+                    f"{len(short)} of {everyone} recordings ({', '.join(map(str, short[:3]))}"
+                    f"{', ...' if len(short) > 3 else ''}): ")
                 warnings.append(
-                    f"windows of {ds.root} last {ratio:.2f} x the training windows and are not contiguous "
+                    f"{some}windows of {ds.root} last {ratio:.2f} x the training windows and are not contiguous "
                     f"enough to re-cut; envelope lines are {'broader' if ratio < 1 else 'sharper'} than "
                     f"the model has seen: {hint}")
-            else:
-                reframed = cut[3]
     if cut is None:
         X = prepare_inputs(ds, cfg["input"], cfg["transform"], progress=progress)
         return X, ds.stored_labels, ds.meta["run_id"], reframed, warnings

@@ -30,6 +30,7 @@ from rotorfault.datasets.transforms import prewhiten
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.signal import envelope_spectrum, peak_prominence
 
+from .evaluate import WINDOW_RATIO
 from .metrics import confusion_matrix, summary
 
 # fault class -> characteristic-frequency column of the corpus (Hz per window)
@@ -202,7 +203,8 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
     line shows only in the 1 s segments averaged over the whole recording (``audit``), no
     per-window reading (nor model) can be expected to see it in every window. ``revolutions``:
     re-cut each recording into windows of that many shaft revolutions, as ``evaluate`` does for a
-    model trained on such windows (kept as stored where a recording is shorter, e.g. snapshots).
+    model trained on such windows (a recording a little shorter is one window; one shorter than
+    1 / WINDOW_RATIO of that, e.g. a snapshot, keeps its stored windows).
     Returns per recording its windows' verdict counts (``predicted``), and the balanced accuracy
     over windows.
     """
@@ -211,7 +213,10 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
     ds, ch = _open(data, threshold, channel)
     cut = None
     if revolutions is not None:
-        cut = ds.recut(lambda m: round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"])))
+        # as evaluate cuts them: a recording down to 1 / WINDOW_RATIO of a window is one window,
+        # one shorter still keeps its stored windows
+        cut = ds.recut(lambda m: round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"])),
+                       shortest=1 / WINDOW_RATIO, keep_short=True)
     if cut is None:
         windows = [(ds.window(k), ds.row_meta(k)) for k in ds.indices]
         stored, runs = ds.stored_labels[ds.indices], np.asarray(ds.meta["run_id"])[ds.indices]

@@ -210,6 +210,26 @@ def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):
     # windows of one run that are not consecutive stay apart
     gap = mem.subset([k for k in range(24) if mem.meta["window_index"][k] != 1])
     assert all(len(ks) == 1 for ks, _ in gap.pieces())
+    # one recording shorter than a window must not cost the others their re-cut: with keep_short a
+    # signal down to `shortest` of a window is one window (all of it), one shorter keeps its
+    # stored windows, and every other recording is re-cut as before
+    first = mem.meta["run_id"][0]
+    mixed = mem.subset([k for k in range(24) if mem.meta["run_id"][k] != first or mem.meta["window_index"][k] == 0])
+    lone = [ks[0] for ks, sig in mixed.pieces() if sig.shape[1] == 1024]  # the first run: 1024 samples
+    assert len(lone) == 1 and {sig.shape[1] for _, sig in mixed.pieces()} == {1024, 1536}
+    assert mixed.recut(lambda meta: 1200) is None  # the strict cut refuses, as it always did
+    windows, _, runs, length = mixed.recut(lambda meta: 1200, shortest=0.8, keep_short=True)
+    assert mixed.short_pieces(lambda meta: 1200, 0.8) == [] and length == [1024, 1200]
+    assert len(windows) == len(mixed.pieces()) and sum(w.shape[1] == 1200 for w, _ in windows) == len(windows) - 1
+    np.testing.assert_array_equal(windows[list(runs).index(first)][0], mixed.window(lone[0]))  # taken whole
+    windows, labels, runs, length = mixed.recut(lambda meta: 1600, shortest=0.8, keep_short=True)
+    assert mixed.short_pieces(lambda meta: 1600, 0.8) == [first] and length == [1024, 1536]
+    i = list(runs).index(first)  # kept as stored, once, with its own label
+    assert list(runs).count(first) == 1 and labels[i] == mixed.stored_labels[lone[0]]
+    np.testing.assert_array_equal(windows[i][0], mixed.window(lone[0]))
+    assert mixed.recut(lambda meta: 1600, shortest=0.8) is None
+    with pytest.raises(ValueError, match=r"shortest must be a fraction of a window in \(0, 1\], got 0"):
+        mixed.recut(lambda meta: 768, shortest=0)
 
 
 def test_order_envelope_puts_a_defect_line_at_its_order():

@@ -140,6 +140,20 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     r = evaluate(tmp_path / "run", tmp_path / "real")
     assert r["reframed_to_samples"] == 2048 and r["windows"] == 144000 // 2048 and r["warnings"] == []
     assert r["per_recording"]["recordings"] == 1
+    # a recording shorter than a training window (a slow machine's short record) costs no other
+    # recording its re-cut: 3/4 of a window is one window, all of it; 1/4 keeps its stored window, named
+    rng = np.random.default_rng(1)
+    np.save(tmp_path / "three_quarters.npy", rng.standard_normal(1536))
+    np.save(tmp_path / "quarter.npy", rng.standard_normal(512))
+    with open(tmp_path / "m.toml", "a") as fh:
+        fh.writelines(f'[[recording]]\npath = "{name}.npy"\nlabel = "normal"\nrpm = 1750\n'
+                      for name in ("three_quarters", "quarter"))
+    import_rig(tmp_path / "m.toml", tmp_path / "real3", window=512)
+    r = evaluate(tmp_path / "run", tmp_path / "real3")
+    assert r["windows"] == 144000 // 2048 + 1 + 1 and r["reframed_to_samples"] == [512, 2048]
+    assert len(r["warnings"]) == 1 and r["warnings"][0].startswith("1 of 3 recordings (")
+    assert "quarter" in r["warnings"][0] and "three_quarters" not in r["warnings"][0]
+    assert "--window 2048" in r["warnings"][0]
 
 
 def test_training_joins_only_the_windows_it_is_told_and_records_the_share(trained, tmp_path):
