@@ -47,12 +47,21 @@ def test_generate_train_evaluate_from_python(tmp_path):
     assert reading["recordings"] == summary.runs
 
 
-def test_errors_speak_python_and_configs_come_by_name(tmp_path):
+def test_errors_speak_python_and_configs_come_by_name(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="windows = 0 is out of range"):
         rf.plan(TINY, windows=0)
     with pytest.raises(FileNotFoundError, match="nor a bundled config"):
         rf.plan("no_such_config")
     assert rf.config_path("rig_25k6").name == "rig_25k6.toml"
+    # the README's clone-relative path works outside a clone too (a user's own folder)
+    monkeypatch.chdir(tmp_path)
+    assert rf.config_path("configs/rig_25k6.toml") == rf.config_path("rig_25k6")
+    assert rf.config_path("configs/examples/outer.toml").parent.name == "examples"
+    with pytest.raises(FileNotFoundError, match="nor a bundled config"):
+        rf.config_path("configs/no_such_config.toml")
+    (tmp_path / "configs").mkdir()
+    (tmp_path / "configs" / "rig_25k6.toml").write_text('windows = 7\n')  # a file there is the user's
+    assert rf.load_config("configs/rig_25k6.toml")[0] == {"windows": 7}
     assert {"quickstart", "rig_25k6", "cwru_6205_12k"} <= set(rf.bundled_configs())
     plan = rf.plan("quickstart", windows=12)
     assert plan.n_windows == 12
