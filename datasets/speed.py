@@ -23,6 +23,17 @@ DEFAULT_TOLERANCE = 0.15  # +-15 % of nominal: motor slip, set-points, belt rati
 HARMONICS = 10  # 1x .. 10x
 MAX_SECONDS = 20.0  # of signal used: resolution 0.05 Hz, refined further by the harmonics
 LINE_CAP = 1.5  # a harmonic counts up to e^1.5 = 4.5 x its neighbourhood
+# the 1x line (unbalance, runout: on a rotating machine the surest line of the shaft's own) counts
+# twice in the amplitude spectrum, up to e^3 = 20 x: in line-dense spectra a comb at 6/5 or 4/5 of
+# the shaft (multiples of 3 or 2 cage orders, whose third harmonic lands on a 6205's BPFO) saturates
+# the capped score as fully as the shaft's comb, and it is the 1x line that tells them apart
+# (docs/SIM2REAL.md, round 16: wrong estimates on CWRU and MFPT from 9 to 5 of 448, 61 to 23 on 2 s)
+ONE_X_WEIGHT = 2.0
+ONE_X_CAP = 3.0
+# ... except where the 1x line cannot be told from a mains line (50 or 60 Hz, or twice that: the
+# magnetic pull of an induction motor), which a two-pole motor's shaft runs 0.5-1.5 Hz below
+MAINS_HZ = (50.0, 60.0, 100.0, 120.0)
+MAINS_GUARD_HZ = 0.3
 ENVELOPE_WEIGHT = 0.5
 MIN_CONFIDENCE = 4.0  # comb score over the spread of the other candidates (robust z)
 # the same for the harmonics off each sub-comb (k not a multiple of p, p in SUBLATTICES): combs of
@@ -94,12 +105,16 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     score = np.zeros(len(cand))
     off = [k % p != 0 for p in SUBLATTICES]  # the harmonics off each sub-comb
     off_score = np.zeros((len(SUBLATTICES), len(cand)))
-    for weight, (fw, w) in spectra:
+    for j_spec, (weight, (fw, w)) in enumerate(spectra):
         grid = cand[:, None] * k[None, :]
         valid = grid < fw[-1]
         # saturated: a strong fault comb (BPFO at 3x a wrong candidate) cannot outvote the
         # many moderate shaft harmonics of the right one
         vals = np.where(valid, np.minimum(np.interp(grid, fw, w), LINE_CAP), 0.0)
+        if j_spec == 0:  # the amplitude spectrum: its 1x line counts more (ONE_X_WEIGHT), off mains
+            guard = max(MAINS_GUARD_HZ, 2 * (fw[1] - fw[0]))
+            on_mains = np.any(np.abs(cand[:, None] - np.asarray(MAINS_HZ)[None, :]) <= guard, axis=1)
+            vals[:, 0] = np.where(on_mains, vals[:, 0], ONE_X_WEIGHT * np.minimum(np.interp(grid[:, 0], fw, w), ONE_X_CAP))
         score += weight * vals.sum(axis=1) / np.maximum(valid.sum(axis=1), 1)
         for j, o in enumerate(off):
             off_score[j] += weight * vals[:, o].sum(axis=1) / np.maximum(valid[:, o].sum(axis=1), 1)

@@ -52,6 +52,31 @@ def test_a_comb_at_every_second_or_third_harmonic_is_not_taken_for_the_shaft(wha
         assert not e.unsure and abs(e.shaft_hz / 24.4 - 1) < 0.003, (seed, e)
 
 
+def test_a_comb_at_six_fifths_whose_first_line_is_weak_does_not_outvote_the_shaft():
+    """A line-dense spectrum (CWRU's): a comb at 1.195 x the shaft (multiples of three cage orders of
+    a 6205, its third line on BPFO) whose lines from the second on stand higher than the shaft's own
+    2x-10x, but whose first line is lost in the floor, beside a shaft with a strong 1x (unbalance).
+    Both combs saturate the capped score; the shaft is the one whose 1x line stands out."""
+    fs, f, seconds = 25600, 25.0, 8
+    t = np.arange(seconds * fs) / fs
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        x = rng.normal(0, 1, len(t)) + 0.16 * np.sin(2 * np.pi * f * t + rng.uniform(0, 6))  # 1x ~30 x floor
+        x += sum(0.02 * np.sin(2 * np.pi * k * f * t + rng.uniform(0, 6)) for k in range(2, 11))  # ~3 x
+        x += sum(0.045 * np.sin(2 * np.pi * k * 1.195 * f * t + rng.uniform(0, 6)) for k in range(2, 11))  # ~9 x
+        e = estimate_shaft_hz(x, fs, 1.1 * f)  # the nominal between the two
+        assert not e.unsure and abs(e.shaft_hz / f - 1) < 0.003, (seed, e)
+
+
+def test_a_two_pole_motors_shaft_is_not_taken_for_the_mains_line_beside_it():
+    """A shaft at 49.3 Hz (1.4 % slip of a two-pole motor on 50 Hz mains) under mains lines (50 Hz and
+    five harmonics) stronger than any of its own: the 1x line's extra weight must not go to a line at
+    the mains frequency, or the estimate reads the mains comb and puts every order 1.4 % off."""
+    for seed in range(10):
+        e = estimate_shaft_hz(_machine(49.3, seed=seed, mains=6)[0], 25600, 50.0)
+        assert not e.unsure and abs(e.shaft_hz / 49.3 - 1) < 0.003, (seed, e)
+
+
 def test_no_comb_or_too_short_a_record_is_unsure_and_keeps_the_nominal():
     rng = np.random.default_rng(1)
     e = estimate_shaft_hz(rng.normal(size=25600 * 4), 25600, 30.0)
