@@ -86,8 +86,9 @@ def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
     """The windows of ``ds`` as the model of ``cfg`` reads them, before any label is looked at:
     ``(inputs, stored labels, run ids, samples re-cut to or None, warnings)``. Order-envelope data
     whose windows last more than WINDOW_RATIO x shorter or longer than the training windows are
-    re-cut from the continuous signals behind them (``model_window_samples``), else warned about;
-    a time-input model needs the training rate."""
+    re-cut from the continuous signals behind them (``model_window_samples``), recording by recording
+    (one a little shorter than a window is one window; one shorter than 1 / WINDOW_RATIO of it keeps its
+    stored windows and is named in a warning); a time-input model needs the training rate."""
     fs = float(np.median(ds.meta["fs_hz"]))
     if cfg["input"] == "time" and abs(fs / float(cfg["fs_hz"]) - 1) > 0.01:
         raise ValueError(f"{ds.root}: sampled at {fs:g} Hz but the time-input model was trained at "
@@ -109,13 +110,13 @@ def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
             # per recording: a signal down to 1 / WINDOW_RATIO of a training window is one window (the
             # tolerance the stored windows get); one shorter still keeps its stored windows, named
             short = ds.short_pieces(length_of, 1 / WINDOW_RATIO)
-            everyone = len(dict.fromkeys(ds.meta["run_id"][k] for k in ds.indices))
-            if len(short) < everyone:
+            n_recordings = len(dict.fromkeys(ds.meta["run_id"][k] for k in ds.indices))
+            if len(short) < n_recordings:
                 cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True)
                 reframed = cut[3]
             if short:
-                some = "" if len(short) == everyone else (
-                    f"{len(short)} of {everyone} recordings ({', '.join(map(str, short[:3]))}"
+                some = "" if len(short) == n_recordings else (
+                    f"{len(short)} of {n_recordings} recordings ({', '.join(map(str, short[:3]))}"
                     f"{', ...' if len(short) > 3 else ''}): ")
                 warnings.append(
                     f"{some}windows of {ds.root} last {ratio:.2f} x the training windows and are not contiguous "
