@@ -27,7 +27,7 @@ LINE_CAP = 1.5  # a harmonic counts up to e^1.5 = 4.5 x its neighbourhood
 # twice in the amplitude spectrum, up to e^3 = 20 x: in line-dense spectra a comb at 6/5 or 4/5 of
 # the shaft (multiples of 3 or 2 cage orders, whose third harmonic lands on a 6205's BPFO) saturates
 # the capped score as fully as the shaft's comb, and it is the 1x line that tells them apart
-# (docs/SIM2REAL.md, round 16: wrong estimates on CWRU and MFPT from 9 to 5 of 448, 61 to 23 on 2 s)
+# (docs/SIM2REAL.md, round 16: wrong and sure on CWRU and MFPT from 12 to 8 of 704, 82 to 32 on 2 s)
 ONE_X_WEIGHT = 2.0
 ONE_X_CAP = 3.0
 # ... except where the 1x line cannot be told from a mains line (50 or 60 Hz, or twice that: the
