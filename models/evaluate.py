@@ -50,6 +50,13 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
     ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
+    speeds, unsure = _speed_sources(ds)
+    if unsure:
+        warnings.append(
+            f"{len(unsure)} of {len(speeds)} recordings are scored at their nominal speed, the estimate from "
+            f"the vibration being unsure ({', '.join(map(str, unsure[:3]))}{', ...' if len(unsure) > 3 else ''}): "
+            "their fault orders are off by as much as the nominal is; mark a measured speed exact "
+            "(speed_exact = true, or import-rig --speed exact)")
     pred = predict(model, X)  # no label has been looked at so far
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
@@ -61,7 +68,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
               "members": cfg.get("members", 1),
               "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
-              "reframed_to_samples": reframed, "warnings": warnings}
+              "reframed_to_samples": reframed, "warnings": warnings,
+              "speed_sources": dict(Counter(speeds.values())) if speeds else None}
     cm = confusion_matrix(y[known], pred[known], len(classes))
     report.update(summary(cm, classes))
     report["unpredictable_labels"] = {
@@ -74,6 +82,18 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
             write_json_atomic(report, out)
     return report
+
+
+def _speed_sources(ds: CorpusDataset) -> tuple[dict, list]:
+    """Per recording, where its speed came from (import-rig's ``speed_source``: estimated, exact, or
+    the nominal where the estimate was unsure), and the recordings of the last kind; ({}, []) for
+    data without that column (synthetic corpora, older imports)."""
+    if "speed_source" not in ds.meta:
+        return {}, []
+    src: dict = {}
+    for k in ds.indices:
+        src.setdefault(ds.meta["run_id"][k], str(ds.meta["speed_source"][k]))
+    return src, [r for r, v in src.items() if v.startswith("nominal")]
 
 
 def model_channel(cfg: dict, channels: list[str], channel: str | None = None) -> str:

@@ -138,8 +138,15 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
                                      'label = "normal"\nrpm = 1750\n')
     import_rig(tmp_path / "m.toml", tmp_path / "real", window=512)
     r = evaluate(tmp_path / "run", tmp_path / "real")
-    assert r["reframed_to_samples"] == 2048 and r["windows"] == 144000 // 2048 and r["warnings"] == []
+    assert r["reframed_to_samples"] == 2048 and r["windows"] == 144000 // 2048
     assert r["per_recording"]["recordings"] == 1
+    # white noise has no shaft comb: its speed is the nominal one, and the report says so
+    assert r["speed_sources"] == {"nominal (estimate unsure)": 1}
+    assert len(r["warnings"]) == 1 and r["warnings"][0].startswith("1 of 1 recordings are scored at their nominal")
+    assert "rec.npy" in r["warnings"][0] and "speed_exact" in r["warnings"][0]
+    import_rig(tmp_path / "m.toml", tmp_path / "real_exact", window=512, speed="exact")
+    r = evaluate(tmp_path / "run", tmp_path / "real_exact")
+    assert r["speed_sources"] == {"exact": 1} and r["warnings"] == []
     # a recording shorter than a training window (a slow machine's short record) costs no other
     # recording its re-cut: 3/4 of a window is one window, all of it; 1/4 keeps its stored window, named
     rng = np.random.default_rng(1)
@@ -148,7 +155,7 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     with open(tmp_path / "m.toml", "a") as fh:
         fh.writelines(f'[[recording]]\npath = "{name}.npy"\nlabel = "normal"\nrpm = 1750\n'
                       for name in ("three_quarters", "quarter"))
-    import_rig(tmp_path / "m.toml", tmp_path / "real3", window=512)
+    import_rig(tmp_path / "m.toml", tmp_path / "real3", window=512, speed="exact")
     r = evaluate(tmp_path / "run", tmp_path / "real3")
     assert r["windows"] == 144000 // 2048 + 1 + 1 and r["reframed_to_samples"] == [512, 2048]
     assert len(r["warnings"]) == 1 and r["warnings"][0].startswith("1 of 3 recordings (")
