@@ -30,7 +30,8 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     phase of ``phases``."""
     import torch
     from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import WINDOW_RATIO, model_channel, model_window_samples
+    from rotorfault.datasets.transforms import WINDOW_RATIO
+    from rotorfault.models.evaluate import model_channel, model_window_samples
     from rotorfault.models.train import transform_windows
 
     if "normal" not in cfg["classes"]:

@@ -44,6 +44,7 @@ from rotorfault.generator.storage import (
 )
 
 from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
+from .transforms import WINDOW_RATIO
 
 FORMATS = ("mat", "csv", "npy", "parquet")
 RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "bearing",
@@ -253,7 +254,8 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
 def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_revolutions, progress=False) -> list:
     """``(group, members, windows, speed estimate, speed source, window length, hop)`` per
     group, after reading every recording and finding its speed: a recording shorter than one
-    window stops the import before anything is written."""
+    window stops the import before anything is written, except that with windows in revolutions
+    one down to 1 / WINDOW_RATIO of a window is one window of all of it (as ``evaluate`` cuts)."""
     plans = []
     for gname, members in bar(groups, len(groups), "read", "recording", progress):
         x, rate, segment = _load_group(members, fs)
@@ -268,6 +270,8 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
             length = round(revolutions * rate / est.shaft_hz)
             step = max(1, round(hop_revolutions * rate / est.shaft_hz))
         n = 0 if len(x) < length else 1 + (len(x) - length) // step
+        if n == 0 and revolutions is not None and len(x) >= length / WINDOW_RATIO - 1e-9:
+            n, length = 1, len(x)  # a slow machine's short record: one window, all of it (lines a little broader)
         if n == 0:
             what = f"{revolutions:g} revolutions = {length} samples" if revolutions is not None else str(length)
             raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "

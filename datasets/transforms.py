@@ -106,6 +106,12 @@ class OrderEnvelope:
         return np.log1p(out).astype(np.float32)
 
 
+# order-envelope lines are as wide as 1 / window duration: data windows up to this factor shorter
+# or longer than a model's training windows read as its own (models.evaluate re-cuts the rest;
+# import-rig takes a record down to 1 / WINDOW_RATIO of a window in revolutions as one window)
+WINDOW_RATIO = 1.5
+
+
 # the input transform of each model kind, as saved with a trained model (config.json
 # "transform"): a model is always fed exactly what it was trained on
 TRANSFORM_DEFAULTS = {

@@ -15,17 +15,12 @@ from pathlib import Path
 import numpy as np
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
+from rotorfault.datasets.transforms import WINDOW_RATIO  # data windows read as a model's own
 from rotorfault.generator.output import OutputError, file_is_ours, json_has_key, output_lock
 from rotorfault.generator.storage import write_json_atomic
 
 from .metrics import confusion_matrix, summary
 from .train import load_model, predict, prepare_inputs, transform_windows, window_revolutions
-
-# order-envelope lines are as wide as 1 / window duration: data windows more than this
-# factor shorter or longer than the training windows are re-cut to the training duration
-# (from the continuous signal behind them), or, where they cannot be, get a warning
-WINDOW_RATIO = 1.5
-
 
 REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only such a file
 

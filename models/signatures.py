@@ -26,11 +26,10 @@ from pathlib import Path
 import numpy as np
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
-from rotorfault.datasets.transforms import prewhiten
+from rotorfault.datasets.transforms import WINDOW_RATIO, prewhiten
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.signal import envelope_spectrum, peak_prominence
 
-from .evaluate import WINDOW_RATIO
 from .metrics import confusion_matrix, summary
 
 # fault class -> characteristic-frequency column of the corpus (Hz per window)

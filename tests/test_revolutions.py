@@ -154,3 +154,18 @@ def test_import_rig_in_revolutions_follows_each_recordings_speed(tmp_path):
     assert ds.manifest["window_revolutions"] == 10 and "10 shaft revolutions" in _cli("info", str(tmp_path / "real")).stdout
     r = _cli("import-rig", str(raw / "m.toml"), "--out", str(tmp_path / "x"), "--hop-revolutions", "5")
     assert r.returncode == 2 and "hop_revolutions (--hop-revolutions) needs window_revolutions (--window-revolutions)" in r.stderr
+    # a slow machine's short record: 8.5 revolutions of 10 at 600 rpm is one window of all of it
+    # (as evaluate cuts); 5 of 10 (under 1 / 1.5 of a window) still stops the import, naming the file
+    np.save(raw / "short.npy", np.load(raw / "slow.npy")[:int(0.85 * fs)])
+    np.save(raw / "shorter.npy", np.load(raw / "slow.npy")[:int(0.5 * fs)])
+    base = (raw / "m.toml").read_text()
+    (raw / "m2.toml").write_text(base + '[[recording]]\npath = "short.npy"\nlabel = "normal"\nrpm = 600\nspeed_exact = true\n')
+    r = _cli("import-rig", str(raw / "m2.toml"), "--out", str(tmp_path / "real2"), "--window-revolutions", "10")
+    assert r.returncode == 0, r.stderr
+    ds = CorpusDataset(tmp_path / "real2")
+    short = [k for k in range(len(ds)) if "short" in ds.meta["run_id"][k]]
+    assert len(short) == 1 and ds.window(short[0]).shape[1] == int(0.85 * fs)
+    (raw / "m3.toml").write_text(base + '[[recording]]\npath = "shorter.npy"\nlabel = "normal"\nrpm = 600\nspeed_exact = true\n')
+    r = _cli("import-rig", str(raw / "m3.toml"), "--out", str(tmp_path / "real3"), "--window-revolutions", "10")
+    assert r.returncode == 2 and "shorter.npy" in r.stderr and "shorter than the window" in r.stderr
+    assert not (tmp_path / "real3").exists()
