@@ -110,11 +110,12 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
         valid = grid < fw[-1]
         # saturated: a strong fault comb (BPFO at 3x a wrong candidate) cannot outvote the
         # many moderate shaft harmonics of the right one
-        vals = np.where(valid, np.minimum(np.interp(grid, fw, w), LINE_CAP), 0.0)
+        lines = np.interp(grid, fw, w)
+        vals = np.where(valid, np.minimum(lines, LINE_CAP), 0.0)
         if j_spec == 0:  # the amplitude spectrum: its 1x line counts more (ONE_X_WEIGHT), off mains
             guard = max(MAINS_GUARD_HZ, 2 * (fw[1] - fw[0]))
             on_mains = np.any(np.abs(cand[:, None] - np.asarray(MAINS_HZ)[None, :]) <= guard, axis=1)
-            vals[:, 0] = np.where(on_mains, vals[:, 0], ONE_X_WEIGHT * np.minimum(np.interp(grid[:, 0], fw, w), ONE_X_CAP))
+            vals[:, 0] = np.where(on_mains, vals[:, 0], ONE_X_WEIGHT * np.minimum(lines[:, 0], ONE_X_CAP))
         score += weight * vals.sum(axis=1) / np.maximum(valid.sum(axis=1), 1)
         for j, o in enumerate(off):
             off_score[j] += weight * vals[:, o].sum(axis=1) / np.maximum(valid[:, o].sum(axis=1), 1)
