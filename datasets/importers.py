@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -164,6 +165,10 @@ def read_signal(rec: Recording) -> np.ndarray:
         raise ValueError(f"{rec.path}: {int(np.sum(~np.isfinite(x)))} NaN or infinite samples")
     if np.ptp(x) == 0:
         raise ValueError(f"{rec.path}: constant signal")
+    d = np.diff(x)
+    if x.size >= 16 and (np.all(d > 0) or np.all(d < 0)):  # vibration is never monotonic over 16 samples
+        raise ValueError(f"{rec.path}: the data only {'rises' if d[0] > 0 else 'falls'}, like a time or index "
+                         "column, not a vibration signal; check column / variable")
     return x
 
 
@@ -384,24 +389,75 @@ def _bearing(value, where) -> BearingGeometry:
 
 
 def _read_mat(rec: Recording):
-    data = scipy.io.loadmat(rec.path, squeeze_me=True, struct_as_record=False)
+    try:
+        data = scipy.io.loadmat(rec.path, squeeze_me=True, struct_as_record=False)
+    except NotImplementedError:  # scipy reads MATLAB v4-v7.2; v7.3 files are HDF5
+        raise ValueError(f"{rec.path}: a MATLAB v7.3 (HDF5) file, which scipy cannot read: save it with "
+                         "save(..., '-v7') or export the signal to .npy or .csv") from None
     names = [k for k in data if not k.startswith("__")]
     if rec.variable:
-        head, *rest = rec.variable.split(".")
-        if head not in data:
-            raise ValueError(f"{rec.path}: no variable {head!r} (has {', '.join(names)})")
-        v = data[head]
-        for field in rest:
-            if not hasattr(v, field):
-                raise ValueError(f"{rec.path}: {head} has no field {field!r}")
-            v = getattr(v, field)
-        return v
+        v = _mat_path(data, names, rec)
+        return _one_channel(v, rec, f"variable {rec.variable}")
     vectors = [k for k in names if isinstance(data[k], np.ndarray) and data[k].dtype.kind in "fiu"
                and data[k].size > 16 and min(np.atleast_2d(data[k]).shape) == 1]
     if len(vectors) != 1:
         raise ValueError(f"{rec.path}: variable is ambiguous or missing ({len(vectors)} numeric vectors: "
                          f"{', '.join(vectors) or 'none'}); set variable = ...")
     return data[vectors[0]]
+
+
+def _mat_path(data: dict, names: list, rec: Recording):
+    """The value at ``rec.variable``: a variable, then struct fields, dotted; ``name(i)`` picks the
+    i-th element (1-based, as MATLAB writes it) of a struct array, e.g. ``X.Y(7).Data``."""
+    v, where = data, ""
+    for i, part in enumerate(rec.variable.split(".")):
+        m = re.fullmatch(r"([A-Za-z_]\w*)(?:\((\d+)\))?", part)
+        if m is None:
+            raise ValueError(f"{rec.path}: variable {rec.variable!r}: cannot read {part!r} (write names, dotted, "
+                             "and name(i) for the i-th element of a struct array, 1-based)")
+        name, index = m.group(1), m.group(2)
+        if i == 0:
+            if name not in data:
+                raise ValueError(f"{rec.path}: no variable {name!r} (has {', '.join(names)})")
+            v = data[name]
+        else:
+            if not hasattr(v, name):
+                fields = getattr(v, "_fieldnames", None)
+                raise ValueError(f"{rec.path}: {where} has no field {name!r}"
+                                 + (f" (has {', '.join(fields)})" if fields else ""))
+            v = getattr(v, name)
+        where = f"{where}.{name}" if where else name
+        if index is not None:
+            arr = np.atleast_1d(v if isinstance(v, np.ndarray) else np.asarray(v, dtype=object))
+            k = int(index)
+            if arr.ndim != 1 or not 1 <= k <= len(arr):
+                raise ValueError(f"{rec.path}: {where}({k}): {where} has {arr.size} element(s) "
+                                 f"(indices are 1-based, as in MATLAB)")
+            v = arr[k - 1]
+            where = f"{where}({k})"
+    return v
+
+
+def _one_channel(x: np.ndarray, rec: Recording, what: str) -> np.ndarray:
+    """One channel of ``x``: a vector as it is; of a matrix (samples along the longer side), the
+    ``column`` the manifest names (0-based), which it must name when there are several. Raveling a
+    matrix would interleave its channels into one signal, silently."""
+    x = np.asarray(x)
+    if x.dtype.kind not in "fiu":
+        return x  # read_signal names the type
+    if x.ndim <= 1 or min(x.shape) == 1 and x.ndim == 2:
+        return x.ravel()
+    if x.ndim > 2:
+        raise ValueError(f"{rec.path}: {what} has {x.ndim} dimensions {x.shape}; a recording is a vector "
+                         "or a samples x channels matrix")
+    channels = min(x.shape)
+    if rec.column is None:
+        raise ValueError(f"{rec.path}: {what} is a {x.shape[0]} x {x.shape[1]} matrix ({channels} channels); "
+                         f"set column = 0..{channels - 1} to pick one")
+    if isinstance(rec.column, bool) or not isinstance(rec.column, int) or not 0 <= rec.column < channels:
+        raise ValueError(f"{rec.path}: column must be an integer in 0..{channels - 1} for {what} "
+                         f"({x.shape[0]} x {x.shape[1]}), got {rec.column!r}")
+    return x[:, rec.column] if x.shape[0] >= x.shape[1] else x[rec.column]
 
 
 def _read_csv(rec: Recording):
@@ -413,11 +469,18 @@ def _read_csv(rec: Recording):
             delim = csv.Sniffer().sniff(sample, delimiters=",;\t ").delimiter
         except csv.Error:
             delim = ","
-    rows = list(csv.reader(io.StringIO(text), delimiter=delim))
+    if delim == " ":  # space-aligned columns: runs of spaces are one separator
+        rows = [line.split() for line in text.splitlines()]
+    else:
+        rows = list(csv.reader(io.StringIO(text), delimiter=delim))
     rows = [r for r in rows if any(c.strip() for c in r)]
     header = None
     if rows and not _numeric_row(rows[0]):
         header, rows = rows[0], rows[1:]
+    width = len([c for c in rows[0] if c.strip()]) if rows else 0
+    if rec.column is None and width > 1:
+        raise ValueError(f"{rec.path}: {width} columns" + (f" ({', '.join(h.strip() for h in header)})" if header else "")
+                         + f"; set column = 0..{width - 1}" + (" or a header name" if header else "") + " to pick one")
     col = rec.column if rec.column is not None else 0
     if isinstance(col, str):
         if header is None or col not in [h.strip() for h in header]:
@@ -441,15 +504,14 @@ def _numeric_row(row) -> bool:
 
 
 def _read_npy(rec: Recording):
-    x = np.load(rec.path, allow_pickle=False)
-    if x.ndim == 2:
-        col = 0 if rec.column is None else int(rec.column)
-        x = x[:, col] if x.shape[0] >= x.shape[1] else x[col]
-    return x
+    return _one_channel(np.load(rec.path, allow_pickle=False), rec, "the array")
 
 
 def _read_parquet(rec: Recording):
     t = pq.read_table(rec.path)
+    if rec.column is None and t.num_columns > 1:
+        raise ValueError(f"{rec.path}: {t.num_columns} columns ({', '.join(t.column_names)}); set column = a name "
+                         f"or 0..{t.num_columns - 1} to pick one")
     col = rec.column if rec.column is not None else t.column_names[0]
     if isinstance(col, int):
         col = t.column_names[col]

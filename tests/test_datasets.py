@@ -122,6 +122,15 @@ def _write(tmp_path, name, text):
     ('path = "ok.csv"\nlabel = "normal"\nbearing = "no_such"', "neither a preset"),
     ('path = "two.mat"\nlabel = "normal"', "ambiguous"),
     ('path = "ok.csv"\nlabel = "normal"\ncolour = 1', "unknown key colour"),
+    # a file with several channels must say which: raveling a matrix interleaved them into one signal
+    ('path = "matrix.mat"\nlabel = "normal"\nvariable = "data"', "2 channels.*set column"),
+    ('path = "matrix.mat"\nlabel = "normal"\nvariable = "data"\ncolumn = 2', "column must be an integer in 0..1"),
+    ('path = "cube.npy"\nlabel = "normal"', "3 dimensions"),
+    ('path = "wide.npy"\nlabel = "normal"', "3 channels.*set column"),
+    ('path = "timed.csv"\nlabel = "normal"', "2 columns.*set column"),
+    ('path = "timed.csv"\nlabel = "normal"\ncolumn = "t"', "like a time or index column"),
+    ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Y(3).Data"', r"rec.Y\(3\): rec.Y has 2 element"),
+    ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Z"', "rec has no field 'Z'"),
 ])
 def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     import scipy.io
@@ -130,11 +139,41 @@ def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     _write(tmp_path, "text.csv", "1\n2\nabc\n" * 100)
     _write(tmp_path, "ok.csv", "\n".join(str(v) for v in np.random.default_rng(0).standard_normal(500)))
     scipy.io.savemat(tmp_path / "two.mat", {"a": np.arange(100.0), "b": np.arange(100.0) * 2})
+    noise = np.random.default_rng(1).standard_normal((600, 3))
+    scipy.io.savemat(tmp_path / "matrix.mat", {"data": noise[:, :2]})
+    np.save(tmp_path / "cube.npy", noise.reshape(100, 6, 3))
+    np.save(tmp_path / "wide.npy", noise.T)
+    _write(tmp_path, "timed.csv", "t,acc\n" + "\n".join(f"{i / 1000},{v}" for i, v in enumerate(noise[:, 0])))
+    scipy.io.savemat(tmp_path / "s.mat", {"rec": {"Y": np.array([{"Data": noise[:, 0]}, {"Data": noise[:, 1]}],
+                                                               dtype=object)}})
     m = _write(tmp_path, "m.toml", '[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
                f'[[recording]]\n{body}\n')
     with pytest.raises((ValueError, ConfigError), match=message):
         import_rig(m, tmp_path / "out", window=64)
     assert not (tmp_path / "out").exists()
+
+
+def test_the_channel_named_is_the_one_imported(tmp_path):
+    """A matrix's column, a struct array's element (MATLAB's 1-based index), a header name, and
+    space-aligned text: each import holds exactly the samples of the channel the manifest names."""
+    import scipy.io
+    rng = np.random.default_rng(2)
+    x = rng.standard_normal((3000, 3)) * [1.0, 10.0, 100.0]  # the channels told apart by their level
+    scipy.io.savemat(tmp_path / "m.mat", {"data": x, "rec": {"Y": np.array([{"Data": x[:, 0]}, {"Data": x[:, 2]}],
+                                                                            dtype=object)}})
+    np.save(tmp_path / "rows.npy", x.T)  # channels along the rows: samples are the longer side
+    (tmp_path / "h.csv").write_text("t,a,b\n" + "\n".join(f"{i / 1000},{float(a)!r},{float(b)!r}" for i, (a, b, _) in enumerate(x)))
+    (tmp_path / "s.txt").write_text("\n".join(f"  {float(a)!r}    {float(b)!r}  " for a, b, _ in x))
+    cases = [("m.mat", 'variable = "data"\ncolumn = 1', x[:, 1]), ("m.mat", 'variable = "rec.Y(2).Data"', x[:, 2]),
+             ("rows.npy", "column = 2", x[:, 2]), ("h.csv", 'column = "b"', x[:, 1]), ("s.txt", "column = 1", x[:, 1])]
+    for i, (path, keys, want) in enumerate(cases):
+        (tmp_path / f"{i}.toml").write_text('[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
+                                            'units = "m/s2"\n'
+                                            f'[[recording]]\npath = "{path}"\nlabel = "normal"\n{keys}\n')
+        import_rig(tmp_path / f"{i}.toml", tmp_path / f"out{i}", window=3000, speed="exact")
+        t = pq.read_table(tmp_path / f"out{i}" / "part-00000.parquet")
+        got = np.asarray(t.column("acc")[0].as_py())
+        assert got == pytest.approx(want.astype(np.float32), rel=1e-6), (path, keys)
 
 
 def test_group_split_keeps_groups_apart_and_stratifies():
