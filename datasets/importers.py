@@ -137,7 +137,7 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
             path=file, rel=str(e["path"]), format=fmt, variable=e.get("variable"), column=e.get("column"),
             delimiter=e.get("delimiter"), fs_hz=float(e["fs_hz"]), units=units, bearing=bearings[bkey],
             label=label, rpm=float(e["rpm"]), load_n=float(load), group=str(e.get("group", e["path"])),
-            channel=str(e.get("channel", "acc")), stitch=bool(e.get("stitch", False)),
+            channel=str(e.get("channel", "acc")), stitch=_flag(e.get("stitch", False), f"{where}: stitch"),
             speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact")))
     if len({r.channel for r in out}) > 1:
         raise ConfigError(f"{path}: all recordings must use one channel name, got "

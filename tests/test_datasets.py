@@ -131,6 +131,7 @@ def _write(tmp_path, name, text):
     ('path = "timed.csv"\nlabel = "normal"\ncolumn = "t"', "like a time or index column"),
     ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Y(3).Data"', r"rec.Y\(3\): rec.Y has 2 element"),
     ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Z"', "rec has no field 'Z'"),
+    ('path = "ok.csv"\nlabel = "normal"\nstitch = "false"', "stitch must be true or false"),  # was read as true
 ])
 def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     import scipy.io
