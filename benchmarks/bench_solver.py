@@ -3,22 +3,27 @@
 For each rig (the paper rig and the two-bearing ``cwru_6205`` rig, each with an outer-race
 defect at 1500 rpm), at the production step: Newmark repeated ``--repeats`` times over
 ``--seconds`` simulated seconds, LSODA (rtol 1e-6, the same equations) repeated over
-``--ivp-seconds`` (>= 0.2 s by default, so one noisy second cannot move the ratio), min and
-median of each printed, and the speed-up taken as the ratio of the minima (the least disturbed
-runs). The two solutions are compared first. Last lines, per rig and then overall (the slower rig):
+``--ivp-seconds`` (>= 0.2 s by default, so one noisy second cannot move the ratio), in each of
+``--processes`` fresh interpreters run one after another (on a shared machine a whole process
+can run slow), min and median over all runs printed, and the speed-up taken as the ratio of the
+minima (the least disturbed runs). The two solutions are compared first. Last lines, per rig
+and then overall (the slower rig):
 
   wall_s_per_simulated_s=<min Newmark wall s per simulated s>
   speedup_vs_solve_ivp=<min LSODA / min Newmark>
 
 Run: python benchmarks/bench_solver.py [--rigs paper,cwru_6205] [--seconds 2] [--ivp-seconds 0.2]
-     [--repeats 3]
+     [--repeats 3] [--processes 3]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
+import sys
 import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
@@ -35,8 +40,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(HERE, "..", "configs", "examples", "outer.toml")
 
 
-def bench(rig: str, seconds: float, ivp_seconds: float, repeats: int) -> tuple[float, float]:
-    """(min Newmark wall s per simulated s, min LSODA wall s per simulated s) for one rig."""
+def bench(rig: str, seconds: float, ivp_seconds: float, repeats: int) -> tuple[list[float], list[float]]:
+    """Newmark and LSODA wall s per simulated s of each of ``repeats`` runs, for one rig."""
     spec, seed = parse_simulation(resolve_config(CONFIG, [f"rig='{rig}'", "operating.rpm=1500"]))
     m = build_model(spec, seed)
     fs, k = spec.solver.fs, spec.solver.oversample
@@ -70,9 +75,16 @@ def bench(rig: str, seconds: float, ivp_seconds: float, repeats: int) -> tuple[f
           f"{w * dt:.2f} s {wave:.2%}; LSODA {calls} right-hand sides")
     if level > 0.01 or wave > 0.05:
         raise SystemExit(f"{rig}: solvers disagree: the speed-up would not be meaningful")
-    print(f"  Newmark wall s per simulated s over {repeats} runs of {seconds} s: min {min(newmark):.4f}, "
+    return newmark, ivp
+
+
+def report(rig: str, newmark: list[float], ivp: list[float], seconds: float, ivp_seconds: float,
+           processes: int) -> tuple[float, float]:
+    """Print min and median of each integrator's runs (from every process); returns the minima."""
+    where = f"{len(newmark)} runs in {processes} processes" if processes > 1 else f"{len(newmark)} runs"
+    print(f"  Newmark wall s per simulated s over {where} of {seconds} s: min {min(newmark):.4f}, "
           f"median {statistics.median(newmark):.4f}")
-    print(f"  LSODA   wall s per simulated s over {repeats} runs of {ivp_seconds} s: min {min(ivp):.2f}, "
+    print(f"  LSODA   wall s per simulated s over {where} of {ivp_seconds} s: min {min(ivp):.2f}, "
           f"median {statistics.median(ivp):.2f}")
     print(f"  {rig}: wall_s_per_simulated_s={min(newmark):.4f} speedup_vs_solve_ivp={min(ivp) / min(newmark):.0f}")
     return min(newmark), min(ivp)
@@ -83,11 +95,42 @@ def main() -> None:
     ap.add_argument("--rigs", default="paper,cwru_6205")
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per Newmark run")
     ap.add_argument("--ivp-seconds", type=float, default=0.2, help="simulated seconds per LSODA run")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each integrator per process")
+    ap.add_argument("--processes", type=int, default=3,
+                    help="fresh interpreters, one after another, each running --repeats of both")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.repeats < 1 or args.seconds <= 0 or args.ivp_seconds <= 0:
-        raise SystemExit("--repeats must be >= 1 and the durations > 0")
-    results = [bench(r, args.seconds, args.ivp_seconds, args.repeats) for r in args.rigs.split(",")]
+    if args.repeats < 1 or args.processes < 1 or args.seconds <= 0 or args.ivp_seconds <= 0:
+        raise SystemExit("--repeats and --processes must be >= 1 and the durations > 0")
+    rigs = args.rigs.split(",")
+    if args.child:  # one process's runs, as a JSON line after its description
+        print(json.dumps({r: bench(r, args.seconds, args.ivp_seconds, args.repeats) for r in rigs}))
+        return
+    # On a shared (virtual) machine one process can run the same kernel 1.5-2x slower than the
+    # next for its whole life while a scalar loop keeps its pace (measured in session 17: 0.085-0.169
+    # s per simulated s in five processes of one hour): repeats within one process do not sample
+    # that, so the runs are spread over fresh processes and the minimum taken over all of them
+    runs = {r: ([], []) for r in rigs}
+    for k in range(args.processes):
+        cmd = [sys.executable, os.path.abspath(__file__), "--child", "--rigs", args.rigs, "--seconds",
+               str(args.seconds), "--ivp-seconds", str(args.ivp_seconds), "--repeats", str(args.repeats)]
+        out = subprocess.run(cmd, check=False, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"benchmark process {k} failed:\n{out.stdout}{out.stderr}")
+        *lines, last = out.stdout.strip().splitlines()
+        if k == 0:  # each rig's description (coordinates, rate) and the two solvers' agreement
+            described, current = {}, None
+            for line in lines:
+                if line.startswith("rig="):
+                    current = line[4:].split(",")[0]
+                described.setdefault(current, []).append(line)
+        for r, (nm, ivp) in json.loads(last).items():
+            runs[r][0].extend(nm)
+            runs[r][1].extend(ivp)
+    results = []
+    for r in rigs:
+        print("\n".join(described.get(r, [])))
+        results.append(report(r, *runs[r], args.seconds, args.ivp_seconds, args.processes))
     newmark = max(r[0] for r in results)  # the slower rig
     speedup = min(r[1] / r[0] for r in results)
     print(f"wall_s_per_simulated_s={newmark:.4f}")
