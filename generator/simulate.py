@@ -216,29 +216,40 @@ def simulate(spec: SimulationSpec, seed: int = 0, channels: tuple[str, ...] | No
     m = sv.oversample
     n_skip, n_out = model.n_skip, model.n_out
     nodes = list(rig.rotor.bearing_nodes)
+    # channel -> (acc or disp, column of model.acc_dofs / disp_dofs, or the bearing for its ball load)
+    layout = {}
+    for b in range(len(nodes)):
+        layout[f"b{b + 1}_housing_x"] = ("acc", 2 * b)
+        layout[f"b{b + 1}_housing_y"] = ("acc", 2 * b + 1)
+    for b in range(len(nodes)):
+        layout[f"b{b + 1}_shaft_x"] = ("disp", 2 * b)
+        layout[f"b{b + 1}_shaft_y"] = ("disp", 2 * b + 1)
+        layout[f"b{b + 1}_ball_load_max"] = ("load", b)
+    if channels is not None:
+        unknown = [c for c in channels if c not in layout]
+        if unknown:
+            raise ValueError(f"no channel {unknown[0]!r} on this rig (has {', '.join(layout)})")
+        layout = {c: layout[c] for c in channels}
+    # the kernel records only the DOFs a kept channel reads: each recorded column is a stream at the
+    # internal rate (1.2 MB per simulated s), and a corpus keeps one or two of the eight; the state,
+    # and so every record, is the same whichever are recorded
+    acc_cols = sorted({col for kind, col in layout.values() if kind == "acc"})
+    disp_cols = sorted({col for kind, col in layout.values() if kind == "disp"})
     try:
         traj = integrate(model.system, model.loads, model.bearings, op.speed, model.dt, model.n_steps,
-                         model.acc_dofs, model.disp_dofs, newton_tol=sv.newton_tol)
+                         model.acc_dofs[acc_cols], model.disp_dofs[disp_cols], newton_tol=sv.newton_tol)
     except SimulationDiverged as exc:
         raise SimulationDiverged(f"{exc}; configuration: {describe(spec)}, seed {seed}") from None
     t2 = time.perf_counter()
 
-    sources = {}  # channel -> (internal-rate array, column)
-    for b in range(len(nodes)):
-        sources[f"b{b + 1}_housing_x"] = (traj.acceleration, 2 * b)
-        sources[f"b{b + 1}_housing_y"] = (traj.acceleration, 2 * b + 1)
-    for b in range(len(nodes)):
-        sources[f"b{b + 1}_shaft_x"] = (traj.displacement, 2 * b)
-        sources[f"b{b + 1}_shaft_y"] = (traj.displacement, 2 * b + 1)
-        sources[f"b{b + 1}_ball_load_max"] = (traj.ball_load_max, b)
-    if channels is not None:
-        unknown = [c for c in channels if c not in sources]
-        if unknown:
-            raise ValueError(f"no channel {unknown[0]!r} on this rig (has {', '.join(sources)})")
-        sources = {c: sources[c] for c in channels}
+    recorded = {"acc": (traj.acceleration, acc_cols), "disp": (traj.displacement, disp_cols)}
     channels = {}
-    for name, (x, col) in sources.items():  # only the kept samples, straight from the record
-        channels[name] = decimate(x[:, col], m, n_skip, n_out) if m > 1 else x[n_skip:n_skip + n_out, col].copy()
+    for name, (kind, col) in layout.items():  # only the kept samples, straight from the record
+        if kind == "load":
+            x, j = traj.ball_load_max, col
+        else:
+            x, j = recorded[kind][0], recorded[kind][1].index(col)
+        channels[name] = decimate(x[:, j], m, n_skip, n_out) if m > 1 else x[n_skip:n_skip + n_out, j].copy()
     geom = rig.bearings[spec.monitored_bearing]
     meta = {"fs_hz": float(sv.fs), "rpm": op.rpm, **characteristic_columns(geom, op.rpm),
             "label": spec.faults.label, "seed": int(seed),

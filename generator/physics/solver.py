@@ -41,13 +41,19 @@ class SimulationDiverged(RuntimeError):
 class Trajectory:
     """Recorded states at t = 0, dt, ..., n dt (s): acc/disp at chosen DOFs, max ball load."""
 
-    t: np.ndarray
+    dt: float  # s between recorded states (the internal step)
     acceleration: np.ndarray  # (n_steps, len(acc_dofs)) m/s^2
     displacement: np.ndarray  # (n_steps, len(disp_dofs)) m
     ball_load_max: np.ndarray  # (n_steps, n_bearings) N
     newton_iterations_max: int
     final_state: tuple[np.ndarray, np.ndarray, np.ndarray]  # q, qdot, qddot at the last step
     kernel_s: float = 0.0  # wall s inside the Newmark kernel (the rest of ``integrate`` is setup)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Times of the recorded states (s), made on demand: a corpus run never reads them, and at
+        the internal rate they are 1.7 MB per simulated second to allocate, fill and free."""
+        return self.dt * np.arange(self.acceleration.shape[0])
 
 
 def static_equilibrium(system: LinearSystem, loads: Loads, bearings: BearingArrays,
@@ -191,7 +197,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
         why = {1: "Newton did not converge", 2: "non-finite state", 3: "runaway displacement"}
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
     a_final, _ = eom_acceleration(n_steps * dt)  # q, v now hold the last step (updated in place)
-    return Trajectory(dt * np.arange(n_steps + 1), acc, disp, qm, int(status[2]), (q, v, a_final), kernel_s)
+    return Trajectory(dt, acc, disp, qm, int(status[2]), (q, v, a_final), kernel_s)
 
 
 def _journal_forces(q, P, bearings, omega, t):
