@@ -59,3 +59,19 @@ def test_small_pivoting_solver_matches_lapack():
         A[0, 0] = 1e-14  # forces a row swap: without pivoting this system is ill-conditioned
         b = rng.standard_normal(4)
         assert np.allclose(_solve_small(A.copy(), b.copy()), np.linalg.solve(A, b), rtol=1e-9, atol=1e-9)
+
+
+def test_recording_fewer_channels_leaves_every_record_unchanged():
+    """A corpus run records only the DOFs its kept channels read; the state, and so each channel,
+    must be bit for bit what a run recording all of them gives."""
+    from rotorfault.generator.config import parse_simulation, resolve_config
+    from rotorfault.generator.simulate import simulate
+    spec, seed = parse_simulation(resolve_config("configs/examples/outer.toml",
+                                                 ["rig='cwru_6205'", "measurement.duration_s=0.05", "measurement.transient_s=0.01"]))
+    full = simulate(spec, seed)
+    for keep in (("b1_housing_y",), ("b2_shaft_x", "b1_ball_load_max", "b2_housing_x")):
+        part = simulate(spec, seed, channels=keep)
+        assert list(part.channels) == list(keep)
+        for name in keep:
+            assert np.array_equal(part.channels[name], full.channels[name]), name
+        assert part.meta == full.meta
