@@ -165,8 +165,8 @@ def read_signal(rec: Recording) -> np.ndarray:
         raise ValueError(f"{rec.path}: {int(np.sum(~np.isfinite(x)))} NaN or infinite samples")
     if np.ptp(x) == 0:
         raise ValueError(f"{rec.path}: constant signal")
-    d = np.diff(x)
-    if x.size >= 16 and (np.all(d > 0) or np.all(d < 0)):  # vibration is never monotonic over 16 samples
+    d = np.diff(x[:4096])  # a time column rises everywhere; vibration is never monotonic over 16 samples
+    if x.size >= 16 and (np.all(d > 0) or np.all(d < 0)):
         raise ValueError(f"{rec.path}: the data only {'rises' if d[0] > 0 else 'falls'}, like a time or index "
                          "column, not a vibration signal; check column / variable")
     return x
