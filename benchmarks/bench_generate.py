@@ -62,11 +62,14 @@ def _solver_s_per_s() -> float:
     m = build_model(spec, seed)
     dt = 1.0 / (spec.solver.fs * spec.solver.oversample)
     q0 = static_equilibrium(m.system, m.loads, m.bearings, m.omega)
-    integrate(m.system, m.loads, m.bearings, m.omega, dt, 10, m.acc_dofs, m.disp_dofs, q0=q0)
+    # recording what a corpus run of the shipped config records (simulate asks the kernel for the DOFs of
+    # the kept channels only): b1_housing_y, acceleration column 1, and no displacement
+    acc, disp = m.acc_dofs[[1]], m.disp_dofs[:0]
+    integrate(m.system, m.loads, m.bearings, m.omega, dt, 10, acc, disp, q0=q0)
     best = float("inf")
     for _ in range(3):
         t0 = time.perf_counter()
-        integrate(m.system, m.loads, m.bearings, m.omega, dt, int(1.0 / dt), m.acc_dofs, m.disp_dofs, q0=q0)
+        integrate(m.system, m.loads, m.bearings, m.omega, dt, int(1.0 / dt), acc, disp, q0=q0)
         best = min(best, time.perf_counter() - t0)
     return best
 
