@@ -27,7 +27,7 @@ from .faults import (
     roughness_profile,
     wrap_angle,
 )
-from .jit import NO_REFCOUNT
+from .jit import INLINE, NO_REFCOUNT
 from .kinds import BALL_SPOT, KINDS, RACE_OUTER_EDGE
 
 TILT_TABLE_SIZE = 4096  # samples of c'(theta), cos(alpha(theta)) over one turn
@@ -183,7 +183,7 @@ def slip_angle(slip, slip_dt, b, t):
     return (1.0 - w) * slip[b, i0] + w * slip[b, i0 + 1]
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
 def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
                         rough, cos_t, sin_t, gap, cos_a, race):
     """``ball_states`` given cos/sin of each bearing's cage angle at t (the solver
@@ -262,7 +262,7 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
                                           defect[k, D_EDGE], defect[k, D_DEPTH], kind == RACE_OUTER_EDGE, rough, rs, rc)
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
 def _turn_fraction(angle):
     """angle (rad) as a fraction of a turn in [0, 1) (floor, cheaper than float %)."""
     x = angle * (0.5 / math.pi)
@@ -270,7 +270,7 @@ def _turn_fraction(angle):
     return x if x < 1.0 else 0.0
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
 def _race_height(race, b, ring, turn, nr):
     """Roughness height (m) of ``ring`` (0 outer, 1 inner) of bearing b at ``turn``
     (fraction of a turn in [0, 1)); positive heights are valleys (they open the gap)."""
@@ -280,7 +280,7 @@ def _race_height(race, b, ring, turn, nr):
     return (1.0 - w) * race[b, ring, i0] + w * race[b, ring, i0 + 1 if i0 + 1 < nr else 0]
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
 def contact_forces(r, bearing, cos_t, sin_t, gap, cos_a, f, jac, qmax):
     """Contact force on each journal f (N), its exact Jacobian df/dr, and max ball load.
 

@@ -9,3 +9,10 @@ import numba.core.cpu
 # hottest instructions of the step. None of them allocates, so they are compiled without it
 # where numba offers the (internal) ``_nrt`` option; without the option they are only slower.
 NO_REFCOUNT = {"_nrt": False} if hasattr(numba.core.cpu.CPUTargetOptions, "_nrt") else {}
+
+# The helpers a kernel calls at every step (contacts, ball states, defect drops, the small
+# products and solves) are inlined into it by numba (IR inlining): a call between compiled
+# functions is not inlined by LLVM and passes every array as a struct of pointers, shape and
+# strides, about 25 ns a call, a third of the Newmark step's time (session 18). Inlined code takes
+# the caller's fastmath flags, so results move in the last bits only.
+INLINE = {"inline": "always"}

@@ -26,7 +26,7 @@ from .bearing import (
     ball_states_rotated,
     contact_forces,
 )
-from .jit import NO_REFCOUNT
+from .jit import INLINE, NO_REFCOUNT
 from .loads import N_HARMONICS, Loads
 
 STATIC_TOL = 1e-13  # m: the static equilibrium's residual on the bearing coordinates at convergence
@@ -211,7 +211,7 @@ def _journal_forces(q, P, bearings, omega, t):
     return f, qmax
 
 
-@njit(cache=True, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
+@njit(cache=True, **INLINE, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
 def _matvec_add(A, x, out):
     """out += A @ x, four rows at a time: four independent accumulator chains keep both
     FMA pipes busy, and reassociation lets the compiler vectorise along the rows."""
@@ -238,7 +238,7 @@ def _matvec_add(A, x, out):
         i += 1
 
 
-@njit(cache=True, **NO_REFCOUNT)
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
 def _solve_small(A, b):
     """Gaussian elimination with partial pivoting for the few bearing DOFs (in place);
     one division per pivot (divisions are the slow part at this size)."""
