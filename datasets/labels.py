@@ -38,10 +38,23 @@ def get_mapping(spec: str) -> Callable[[str], str]:
     (labels not listed map to themselves)."""
     if spec in MAPPINGS:
         return MAPPINGS[spec]
-    pairs = {}
+    pairs = mapping_pairs(spec)
+    return lambda label: pairs.get(label, label)
+
+
+def mapping_pairs(spec: str) -> dict[str, str]:
+    """The ``from -> to`` pairs of a mapping written as ``from=to,from=to`` ({} for a named one);
+    an empty side or a label sent to two classes is refused."""
+    if spec in MAPPINGS:
+        return {}
+    pairs: dict[str, str] = {}
     for item in spec.split(","):
         if "=" not in item:
             raise ValueError(f"label mapping {spec!r}: use one of {', '.join(MAPPINGS)} or from=to pairs")
         a, b = (s.strip() for s in item.split("=", 1))
+        if not a or not b:
+            raise ValueError(f"label mapping {spec!r}: {item.strip()!r} needs a label on both sides of '='")
+        if pairs.get(a, b) != b:
+            raise ValueError(f"label mapping {spec!r}: {a!r} is mapped to both {pairs[a]!r} and {b!r}")
         pairs[a] = b
-    return lambda label: pairs.get(label, label)
+    return pairs

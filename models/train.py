@@ -24,6 +24,7 @@ import numpy as np
 import torch
 from rotorfault.datasets.augment import SNAPSHOT_S, join_snapshots
 from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.labels import mapping_pairs
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, apply_to_chunk, make_transform
 from rotorfault.generator.output import replaced_folder
@@ -167,11 +168,14 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
     if epochs < 1:
         raise ValueError("epochs must be >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed (--seed) must be an integer >= 0, got {seed!r}")
     if not 0 <= speed_jitter < 0.5:
         raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
     if not 0 <= snapshot_fraction <= 1:
         raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
     _check_members(members, "members (--members)")
+    mapping_pairs(labels)  # a malformed mapping is refused before anything is read or written
     out = Path(out)
     # the caller's global torch RNG is left as it was
     with replaced_folder(out, _run_owned, "training run") as tmp, torch.random.fork_rng(devices=[]), \
@@ -231,6 +235,11 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     folded = sorted({(str(a), str(b)) for a, b in zip(ds.stored_labels, ds.mapped_labels) if a != b})
     if folded:
         say(f"labels {labels!r}: " + ", ".join(f"{a} -> {b}" for a, b in folded))
+    held = {str(a) for a in ds.stored_labels}
+    unused = sorted(set(mapping_pairs(labels)) - held)
+    if unused:  # a typo in a from=to pair would otherwise train on the classes unmapped, without a word
+        say(f"warning: label mapping {labels!r} maps {', '.join(unused)}, which {corpus} has no window of "
+            f"(its labels: {', '.join(sorted(held))})")
     if input_kind == "order_envelope":
         revs = window_revolutions(ds)
         if revs < MIN_REVOLUTIONS:

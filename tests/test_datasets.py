@@ -10,7 +10,7 @@ import scipy.signal
 import torch
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.importers import import_rig, resample
-from rotorfault.datasets.labels import binary, location
+from rotorfault.datasets.labels import binary, get_mapping, location
 from rotorfault.datasets.recipes import make_manifest
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import OrderEnvelope, Standardize, prewhiten
@@ -195,6 +195,12 @@ def test_label_mappings():
     assert location("inner+outer+misalignment") == "inner+outer"
     assert location("misalignment") == "normal"
     assert binary("ball") == "fault" and binary("normal") == "normal"
+    m = get_mapping("inner=fault, outer=fault")
+    assert [m(x) for x in ("inner", "outer", "normal", "ball")] == ["fault", "fault", "normal", "ball"]
+    for bad, why in (("inner=", "both sides"), ("=fault", "both sides"), ("inner", "from=to pairs"),
+                     ("inner=a,inner=b", "mapped to both 'a' and 'b'")):
+        with pytest.raises(ValueError, match=why):
+            get_mapping(bad)
 
 
 def test_dataset_on_synthetic_corpus_with_dataloader_workers(tmp_path):

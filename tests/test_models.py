@@ -181,6 +181,18 @@ def test_training_joins_only_the_windows_it_is_told_and_records_the_share(traine
     assert not (tmp_path / "run2").exists()
 
 
+def test_a_mapping_that_names_no_label_of_the_corpus_is_said_and_a_bad_seed_refused(trained, tmp_path):
+    said = []
+    train(trained / "train", tmp_path / "run", input_kind="time", labels="iner=fault", epochs=1, members=1,
+          log=said.append)
+    assert any("maps iner, which" in s and "its labels: inner, normal, outer" in s for s in said)
+    for bad, why in (({"seed": -1}, r"seed \(--seed\) must be an integer >= 0"),
+                     ({"labels": "inner=,outer=fault"}, "needs a label on both sides")):
+        with pytest.raises(ValueError, match=why):
+            train(trained / "train", tmp_path / "run2", input_kind="time", epochs=1, members=1, log=None, **bad)
+        assert not (tmp_path / "run2").exists()
+
+
 def test_a_validation_corpus_of_another_bearing_is_named_as_one(trained, tmp_path):
     # order-envelope models read lines at their bearing's fault orders: a validation corpus of
     # another bearing (UER204: BPFO 3.08, BPFI 4.92 orders against the 6205's 3.58, 5.42) cannot rank epochs
