@@ -20,7 +20,15 @@ from rotorfault.generator.output import OutputError, file_is_ours, json_has_key,
 from rotorfault.generator.storage import write_json_atomic
 
 from .metrics import confusion_matrix, summary
-from .train import load_model, predict, prepare_inputs, transform_windows, window_revolutions
+from .train import (
+    fault_orders,
+    load_model,
+    other_orders,
+    predict,
+    prepare_inputs,
+    transform_windows,
+    window_revolutions,
+)
 
 REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only such a file
 
@@ -45,6 +53,12 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
     ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
+    trained_at, here = cfg.get("fault_orders"), fault_orders(ds)
+    other = other_orders(trained_at, here) if cfg["input"] == "order_envelope" and trained_at and here else None
+    if other:  # the model reads lines at its training bearing's orders: another bearing's faults lie elsewhere
+        warnings.append(f"{data} is of another bearing than the model was trained on ({other}): the model reads "
+                        "fault lines at its own bearing's orders, so this data's faults are read at the wrong "
+                        "orders; train on a corpus of this bearing (generate --rig <its bearing>)")
     speeds, unsure = _speed_sources(ds)
     if unsure:
         warnings.append(

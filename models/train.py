@@ -263,6 +263,8 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
               "seed": seed, "members": members, "epochs": epochs, "corpus": str(Path(corpus).resolve()),
               "speed_jitter": speed_jitter, "snapshot_fraction": snapshot_fraction,
               "corpus_config_hash": ds.manifest.get("config_hash"),
+              # the orders an order-envelope model reads its faults at: evaluate names data of another bearing
+              "fault_orders": fault_orders(ds),
               "validation": str(Path(val_corpus).resolve()) if val_corpus else "held-out runs of the corpus",
               # an ensemble's members each hold out their own runs, so no split is held out from all
               # of them: the figure is the members' mean, each on its own held-out runs
@@ -349,16 +351,34 @@ def _fit(ds: CorpusDataset, corpus, input_kind, classes, ch, epochs, seed, batch
     return {"model": model, "best": best, "history": history, "input_shape": tuple(X.shape[1:])}
 
 
-def _other_bearing(ds: CorpusDataset, vds: CorpusDataset, tolerance: float = 0.02) -> str | None:
-    """Where the two corpora's fault orders (BPFO, BPFI: the median over windows of line
-    frequency over shaft speed) differ by more than ``tolerance``, both orders of each, else None."""
-    def orders(d):
-        return {k: float(np.median(np.asarray(d.meta[f"{k}_hz"], float) / np.asarray(d.meta["shaft_hz"], float)))
-                for k in ("bpfo", "bpfi")}
-    a, b = orders(ds), orders(vds)
-    if all(abs(b[k] / a[k] - 1) <= tolerance for k in a):
+def fault_orders(ds: CorpusDataset) -> dict[str, float] | None:
+    """The corpus's fault orders (BPFO, BPFI: the median over windows of line frequency over shaft
+    speed), or None where its bearing is unknown (no finite line frequencies)."""
+    shaft = np.asarray(ds.meta["shaft_hz"], float)
+    out = {}
+    for k in ("bpfo", "bpfi"):
+        if f"{k}_hz" not in ds.meta:
+            return None
+        r = np.asarray(ds.meta[f"{k}_hz"], float) / shaft
+        r = r[np.isfinite(r)]
+        if not len(r):
+            return None
+        out[k] = float(np.median(r))
+    return out
+
+
+def other_orders(model: dict, data: dict, tolerance: float = 0.02) -> str | None:
+    """Where the fault orders ``data`` differ from ``model``'s by more than ``tolerance``, both
+    orders of each (data's first), else None."""
+    if all(abs(data[k] / model[k] - 1) <= tolerance for k in model):
         return None
-    return ", ".join(f"{k.upper()} {b[k]:.2f} orders against {a[k]:.2f}" for k in a)
+    return ", ".join(f"{k.upper()} {data[k]:.2f} orders against {model[k]:.2f}" for k in model)
+
+
+def _other_bearing(ds: CorpusDataset, vds: CorpusDataset, tolerance: float = 0.02) -> str | None:
+    """``other_orders`` of the two corpora (the validation corpus ``vds`` against ``ds``)."""
+    a, b = fault_orders(ds), fault_orders(vds)
+    return None if a is None or b is None else other_orders(a, b, tolerance)
 
 
 def _training_inputs(ds: CorpusDataset, input_kind: str, tr_idx: np.ndarray, seed: int, speed_jitter: float,

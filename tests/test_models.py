@@ -208,6 +208,10 @@ def test_a_validation_corpus_of_another_bearing_is_named_as_one(trained, tmp_pat
     train(trained / "train", tmp_path / "run2", input_kind="order_envelope", labels="full", epochs=1,
           val_corpus=trained / "test", log=said.append)
     assert not [m for m in said if "of another bearing" in m]
+    # evaluating on that bearing's data is said too (the model reads lines at its own bearing's orders)
+    warned = [w for w in evaluate(tmp_path / "run", tmp_path / "val")["warnings"] if "of another bearing" in w]
+    assert len(warned) == 1 and "BPFO 3.08 orders against 3.58" in warned[0]
+    assert not [w for w in evaluate(tmp_path / "run", trained / "test")["warnings"] if "of another bearing" in w]
 
 
 def test_an_ensemble_is_its_members_trained_alone_with_their_probabilities_averaged(trained, tmp_path):
