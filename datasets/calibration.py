@@ -59,6 +59,9 @@ class Calibration:
 def estimate(corpus: str | Path, channel: str | None = None) -> Calibration:
     """Estimate a machine's background from the ``normal`` windows of an imported corpus."""
     probe = CorpusDataset(corpus, verify=False)
+    if probe.manifest.get("origin") != "real":  # a generated corpus would calibrate the simulator to itself
+        raise CalibrationError(f"{corpus}: a calibration reads the machine's own recordings (a corpus of "
+                               f"import-rig, origin = real); this one is {probe.manifest.get('origin')!r}")
     ds = CorpusDataset(corpus, channels=[channel or probe.channels[0]], labels="full")
     healthy = np.flatnonzero(ds.stored_labels == "normal")
     if len(healthy) == 0:

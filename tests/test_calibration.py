@@ -91,6 +91,13 @@ def test_no_healthy_windows_or_another_rate_is_refused(healthy, tmp_path):
     r = _cli("generate", "tests/data/tiny_corpus.toml", "--calibrate", str(tmp_path / "nothing"),
              "--out", str(tmp_path / "c"), "--no-progress")
     assert r.returncode == 2 and "neither a corpus folder nor a rig manifest" in r.stderr
+    # a generated corpus (healthy windows and all) is not a machine's recordings
+    r = _cli("generate", "tests/data/tiny_corpus.toml", "--out", str(tmp_path / "synthetic"), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    r = _cli("generate", "tests/data/tiny_corpus.toml", "--calibrate", str(tmp_path / "synthetic"),
+             "--out", str(tmp_path / "c"), "--no-progress")
+    assert r.returncode == 2 and "origin = real); this one is 'synthetic'" in r.stderr
+    assert not (tmp_path / "c").exists()
 
 
 def test_plot_reads_imported_real_corpora_and_titles_say_what_the_window_is(healthy, tmp_path):
