@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -431,11 +432,14 @@ def _bench_features(args) -> int:
 
 def _signatures(args) -> int:
     from rotorfault.api import signatures
+    from rotorfault.generator.output import file_is_ours
     from rotorfault.generator.storage import write_json_atomic
     from rotorfault.models.signatures import markdown, window_markdown
 
     if args.out and not Path(args.out).resolve().parent.is_dir():
         raise ValueError(f"--out folder does not exist: {Path(args.out).parent}")
+    if args.out and not file_is_ours(Path(args.out), _signatures_report):  # before minutes of reading
+        raise ValueError(f"{args.out} exists and is not a signatures report of ours; refusing to replace it")
     if args.window_revolutions is not None and not args.per_window:
         raise ValueError("--window-revolutions needs --per-window")
     report = signatures(args.data, labels=args.labels, threshold=args.threshold, channel=args.channel,
@@ -444,6 +448,12 @@ def _signatures(args) -> int:
     if args.out:
         write_json_atomic(report, args.out)
     return 0
+
+
+def _signatures_report(path: Path) -> bool:
+    """A ``file_is_ours`` check: a JSON report of ``signatures`` (per recording and per window alike)."""
+    obj = json.loads(path.read_text())
+    return isinstance(obj, dict) and {"threshold", "per_recording"} <= obj.keys()
 
 
 def _bars(args) -> bool:
@@ -470,16 +480,20 @@ def _import_rig(args) -> int:
 
 
 def _make_manifest(args) -> int:
-    from rotorfault.datasets.recipes import make_manifest
+    from rotorfault.datasets.recipes import MANIFEST_HEADER, make_manifest
+    from rotorfault.generator.output import file_is_ours
+    from rotorfault.generator.storage import replace_atomic
 
     recipe, kw = args.recipe, {}
     if recipe == "cwru48k":
         recipe, kw = "cwru", {"rate_khz": 48}
-    text = make_manifest(recipe, args.root, **kw)
     out = Path(args.out)
     if not out.parent.is_dir():
         raise ValueError(f"--out folder does not exist: {out.parent}")
-    out.write_text(text)
+    if not file_is_ours(out, lambda p: p.read_text().startswith(MANIFEST_HEADER)):
+        raise ValueError(f"{out} exists and is not a manifest written by make-manifest; refusing to replace it")
+    text = make_manifest(recipe, args.root, **kw)
+    replace_atomic(out, text.encode())  # never half-written
     print(f"{out}: {text.count('[[recording]]')} recordings")
     return 0
 

@@ -136,6 +136,23 @@ def test_train_and_evaluate_never_replace_a_users_files(corpus, tmp_path):
     assert json.loads((run / "config.json").read_text())["seed"] == 3
 
 
+def test_signatures_and_make_manifest_never_replace_a_users_files(rigdata, tmp_path):
+    (tmp_path / "notes.json").write_text('{"a": 1}')
+    (tmp_path / "notes.toml").write_text("my = 'manifest'\n")
+    r = _cli("make-manifest", "mfpt", str(rigdata / "MFPT"), "--out", str(tmp_path / "notes.toml"))
+    assert r.returncode == 2 and "not a manifest written by make-manifest" in r.stderr
+    assert (tmp_path / "notes.toml").read_text() == "my = 'manifest'\n"
+    man = tmp_path / "mfpt.toml"
+    assert _cli("make-manifest", "mfpt", str(rigdata / "MFPT"), "--out", str(man)).returncode == 0
+    assert _cli("make-manifest", "mfpt", str(rigdata / "MFPT"), "--out", str(man)).returncode == 0  # its own: replaced
+    assert _cli("import-rig", str(man), "--out", str(tmp_path / "real"), "--window", "16384").returncode == 0
+    r = _cli("signatures", str(tmp_path / "real"), "--out", str(tmp_path / "notes.json"))
+    assert r.returncode == 2 and "not a signatures report of ours" in r.stderr
+    assert (tmp_path / "notes.json").read_text() == '{"a": 1}'
+    for extra in ([], ["--per-window"]):  # a report of ours, of either kind, is replaced
+        assert _cli("signatures", str(tmp_path / "real"), "--out", str(tmp_path / "sig.json"), *extra).returncode == 0
+
+
 def test_bit_flip_is_detected_by_every_reader_and_repaired_by_resume(corpus, tmp_path):
     out = _copy(corpus, tmp_path / "c")
     shard = out / "part-00001.parquet"
