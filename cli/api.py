@@ -74,19 +74,42 @@ def calibrate(healthy: str | Path):
 
 def plan(config: str | Path | dict, *, calibrate: Any = None, **overrides):
     """The validated plan of a corpus (every run drawn, nothing simulated): ``config`` (path,
-    bundled name or dict) with ``overrides`` (rig, rpm, load_n, fs, classes, windows,
-    window_length, window_revolutions, seed) and an optional calibration (a ``Calibration``
+    bundled name or dict) with ``overrides`` (rig, rpm and load_n as 'MIN:MAX', a number or
+    (min, max), fs, classes as a list or 'a,b', windows, window_length, window_revolutions, seed) and an optional calibration (a ``Calibration``
     or the healthy recordings to estimate it from)."""
     from rotorfault.generator.sampling import apply_cli_overrides, plan_corpus
 
     cfg, base = load_config(config)
-    cfg = apply_cli_overrides(cfg, **overrides)
+    cfg = apply_cli_overrides(cfg, **_python_overrides(overrides))
     if calibrate is not None:  # the data layer (and torch with it) only where a calibration is asked for
         from rotorfault.datasets.calibration import Calibration, apply
 
         cal = calibrate if isinstance(calibrate, Calibration) else globals()["calibrate"](calibrate)
         cfg = apply(cfg, cal)
     return plan_corpus(cfg, base)
+
+
+OVERRIDES = ("rig", "rpm", "load_n", "fs", "classes", "windows", "window_length", "window_revolutions", "seed")
+
+
+def _python_overrides(overrides: dict) -> dict:
+    """``plan``'s overrides in the command line's forms: ranges may also be given as (min, max) and
+    classes as a list; a name that is not an override is refused, naming those that are."""
+    unknown = sorted(set(overrides) - set(OVERRIDES))
+    if unknown:
+        raise TypeError(f"unknown override {', '.join(map(repr, unknown))} (accepted: {', '.join(OVERRIDES)})")
+    out = dict(overrides)
+    for key in ("rpm", "load_n"):
+        v = out.get(key)
+        if isinstance(v, (list, tuple)):
+            if len(v) != 2:
+                raise ValueError(f"{key} takes 'MIN:MAX', one number or (min, max), got {v!r}")
+            out[key] = f"{v[0]}:{v[1]}"
+    if isinstance(out.get("classes"), (list, tuple)):
+        out["classes"] = ",".join(map(str, out["classes"]))
+    elif out.get("classes") is not None and not isinstance(out["classes"], str):
+        raise ValueError(f"classes takes a list of labels or 'a,b,c', got {out['classes']!r}")
+    return out
 
 
 def generate(config: str | Path | dict, out: str | Path, *, workers: int | None = None, resume: bool = False,

@@ -73,6 +73,19 @@ def test_errors_speak_python_and_configs_come_by_name(tmp_path, monkeypatch):
     assert (tmp_path / "mine.parquet").read_bytes() == b"PAR1 not a record"
 
 
+def test_overrides_take_python_forms_and_unknown_names_are_refused():
+    p = rf.plan("rig_25k6", windows=40, rpm=(1700, 1800), load_n=500, classes=["normal", "inner"])
+    assert {r.label for r in p.runs} == {"normal", "inner"}
+    assert all(1700 <= r.spec.operating.rpm <= 1800 for r in p.runs)
+    assert p.runs == rf.plan("rig_25k6", windows=40, rpm="1700:1800", load_n=500, classes="normal,inner").runs
+    with pytest.raises(TypeError, match=r"unknown override 'rpm_range' \(accepted: rig, rpm, "):
+        rf.plan("rig_25k6", rpm_range=(1700, 1800))
+    with pytest.raises(ValueError, match=r"rpm takes 'MIN:MAX', one number or \(min, max\), got \(1, 2, 3\)"):
+        rf.plan("rig_25k6", rpm=(1, 2, 3))
+    with pytest.raises(ValueError, match="classes takes a list of labels"):
+        rf.plan("rig_25k6", classes=5)
+
+
 def test_generate_dry_run_prints_the_plan_and_writes_nothing(tmp_path):
     from helpers import cli
 
