@@ -146,7 +146,7 @@ def _parser() -> argparse.ArgumentParser:
     im.add_argument("manifest", help="rig manifest (TOML)")
     im.add_argument("--out", required=True, help="output corpus directory")
     im.add_argument("--fs", type=float, metavar="HZ", help="resample to this rate (polyphase, anti-aliased)")
-    im.add_argument("--window", type=_positive_int, default=4096, help="samples per window (default 4096)")
+    im.add_argument("--window", type=_positive_int, help="samples per window (default 4096)")
     im.add_argument("--hop", type=_positive_int, help="hop between windows (default: the window, no overlap)")
     im.add_argument("--window-revolutions", type=_positive_float, metavar="R",
                     help="instead of --window: windows of R shaft revolutions at each recording's (estimated) "

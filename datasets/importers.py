@@ -48,6 +48,7 @@ from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
 from .transforms import WINDOW_RATIO
 
 FORMATS = ("mat", "csv", "npy", "parquet")
+DEFAULT_WINDOW = 4096  # samples per imported window unless told (window) or cut in revolutions
 RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "bearing",
                   "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
 SPEED_MODES = ("estimate", "exact")
@@ -183,7 +184,7 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
     return y, fs_in * ratio.numerator / ratio.denominator
 
 
-def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int = 4096,
+def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int | None = None,
                hop: int | None = None, units: str = "m/s2", overwrite: bool = False, speed: str = "estimate",
                speed_tolerance: float = DEFAULT_TOLERANCE, window_revolutions: float | None = None,
                hop_revolutions: float | None = None, progress: bool = False) -> dict:
@@ -194,14 +195,20 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     ``rpm``/``shaft_hz`` (and the fault frequencies from it), the manifest's value as
     ``rpm_nominal``; an unsure estimate keeps the nominal value and is listed in the returned
     manifest's ``speed`` entry. ``"exact"``, or ``speed_exact = true`` on a recording, keeps the
-    manifest's rpm as it is. ``window_revolutions`` (instead of ``window``/``hop``): windows of that
+    manifest's rpm as it is. ``window`` defaults to DEFAULT_WINDOW samples. ``window_revolutions``
+    (instead of ``window``/``hop``, which it excludes): windows of that
     many shaft revolutions at each recording's speed (hop ``hop_revolutions``, default the same),
     so that a slow recording gets longer windows in time rather than coarser orders."""
     if speed not in SPEED_MODES:
         raise ValueError(f"speed must be one of {', '.join(SPEED_MODES)}, got {speed!r}")
+    if units not in ("g", "m/s2"):
+        raise ValueError(f"units (--units) must be g or m/s2, got {units!r}")
     if not 0 < speed_tolerance < 0.5:
         raise ValueError(f"speed_tolerance must be in (0, 0.5), got {speed_tolerance}")
+    if window_revolutions is not None and (window is not None or hop is not None):
+        raise ValueError("window/hop (--window, --hop) and window_revolutions (--window-revolutions) exclude each other")
     recs, raw = read_rig_manifest(manifest)
+    window = DEFAULT_WINDOW if window is None else window
     hop = hop or window
     if window < 16 or hop < 1:
         raise ValueError(f"window (--window) must be >= 16 samples and hop (--hop) >= 1, got {window}, {hop}")

@@ -85,7 +85,7 @@ def _verdict(scores: dict[str, float], threshold: float) -> str:
 def _open(data: str | Path, threshold: float, channel: str | None) -> tuple[CorpusDataset, str]:
     """``data`` in memory on ``channel`` (default: its first), after checking the threshold and
     the speed and bearing columns a reading needs."""
-    if threshold <= 1:
+    if not threshold > 1:  # NaN too
         raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
     probe = CorpusDataset(data, verify=False)
     ch = channel or probe.channels[0]

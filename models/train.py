@@ -166,8 +166,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     """
     if input_kind not in INPUTS:
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
-    if epochs < 1:
-        raise ValueError("epochs must be >= 1")
+    if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 1:
+        raise ValueError(f"epochs (--epochs) must be an integer >= 1, got {epochs!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed (--seed) must be an integer >= 0, got {seed!r}")
     if not 0 <= speed_jitter < 0.5:

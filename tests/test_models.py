@@ -181,15 +181,17 @@ def test_training_joins_only_the_windows_it_is_told_and_records_the_share(traine
     assert not (tmp_path / "run2").exists()
 
 
-def test_a_mapping_that_names_no_label_of_the_corpus_is_said_and_a_bad_seed_refused(trained, tmp_path):
+def test_a_mapping_that_names_no_label_of_the_corpus_is_said_and_bad_arguments_refused(trained, tmp_path):
     said = []
     train(trained / "train", tmp_path / "run", input_kind="time", labels="iner=fault", epochs=1, members=1,
           log=said.append)
     assert any("maps iner, which" in s and "its labels: inner, normal, outer" in s for s in said)
     for bad, why in (({"seed": -1}, r"seed \(--seed\) must be an integer >= 0"),
+                     ({"epochs": 1.5}, r"epochs \(--epochs\) must be an integer >= 1, got 1.5"),
                      ({"labels": "inner=,outer=fault"}, "needs a label on both sides")):
         with pytest.raises(ValueError, match=why):
-            train(trained / "train", tmp_path / "run2", input_kind="time", epochs=1, members=1, log=None, **bad)
+            train(trained / "train", tmp_path / "run2", **{"input_kind": "time", "epochs": 1, "members": 1, "log": None,
+                                                           **bad})
         assert not (tmp_path / "run2").exists()
 
 

@@ -10,6 +10,7 @@ import pytest
 from helpers import cli as _cli
 from helpers import files as _files
 from rotorfault.datasets.corpus import CorpusDataset
+from rotorfault.datasets.importers import import_rig
 from rotorfault.datasets.transforms import OrderEnvelope
 from rotorfault.generator.config import ConfigError, load_toml
 from rotorfault.generator.corpus import generate
@@ -154,6 +155,12 @@ def test_import_rig_in_revolutions_follows_each_recordings_speed(tmp_path):
     assert ds.manifest["window_revolutions"] == 10 and "10 shaft revolutions" in _cli("info", str(tmp_path / "real")).stdout
     r = _cli("import-rig", str(raw / "m.toml"), "--out", str(tmp_path / "x"), "--hop-revolutions", "5")
     assert r.returncode == 2 and "hop_revolutions (--hop-revolutions) needs window_revolutions (--window-revolutions)" in r.stderr
+    for extra in (["--window", "2048"], ["--hop", "1024"]):  # one way of cutting windows at a time
+        r = _cli("import-rig", str(raw / "m.toml"), "--out", str(tmp_path / "x"), "--window-revolutions", "10", *extra)
+        assert r.returncode == 2 and "exclude each other" in r.stderr and not (tmp_path / "x").exists()
+    with pytest.raises(ValueError, match=r"units \(--units\) must be g or m/s2, got 'furlongs'"):
+        import_rig(raw / "m.toml", tmp_path / "x", units="furlongs")
+    assert not (tmp_path / "x").exists()
     # a slow machine's short record: 8.5 revolutions of 10 at 600 rpm is one window of all of it
     # (as evaluate cuts); 5 of 10 (under 1 / 1.5 of a window) still stops the import, naming the file
     np.save(raw / "short.npy", np.load(raw / "slow.npy")[:int(0.85 * fs)])

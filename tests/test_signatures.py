@@ -81,8 +81,9 @@ def test_binary_mapping_and_cli_report(rig, tmp_path, capsys):
     report = json.loads(out.read_text())
     assert {p["verdict"] for p in report["per_recording"]} == {"fault", "normal"}
     assert "weak_outer.npy | fault | normal (differs)" in capsys.readouterr().out
-    assert cli(["signatures", str(rig / "corpus"), "--threshold", "0.5"]) == 2
-    assert "threshold must be > 1" in capsys.readouterr().err
+    for bad in ("0.5", "nan"):
+        assert cli(["signatures", str(rig / "corpus"), "--threshold", bad]) == 2
+        assert "threshold must be > 1" in capsys.readouterr().err
     assert cli(["signatures", str(rig / "corpus"), "--out", str(tmp_path / "no" / "r.json")]) == 2
     assert not (tmp_path / "no").exists()
 
