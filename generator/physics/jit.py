@@ -10,9 +10,11 @@ import numba.core.cpu
 # where numba offers the (internal) ``_nrt`` option; without the option they are only slower.
 NO_REFCOUNT = {"_nrt": False} if hasattr(numba.core.cpu.CPUTargetOptions, "_nrt") else {}
 
-# The helpers a kernel calls at every step (contacts, ball states, defect drops, the small
-# products and solves) are inlined into it by numba (IR inlining): a call between compiled
+# The helpers a kernel calls at every step (contacts, ball states, race heights, the small
+# products and solve) are inlined into it by numba (IR inlining): a call between compiled
 # functions is not inlined by LLVM and passes every array as a struct of pointers, shape and
-# strides, about 25 ns a call, a third of the Newmark step's time (session 18). Inlined code takes
-# the caller's fastmath flags, so results move in the last bits only.
+# strides, about 25 ns a call: a sixth of the Newmark step's time on the benchmark rig, a quarter
+# on a corpus run with race roughness (one call per ball per step; session 18). Inlined code takes
+# the caller's fastmath flags, so results move in the last bits only. (The defect drops, reached
+# by one ball a step at most, stay calls: inlining them too cost compile time for no speed.)
 INLINE = {"inline": "always"}
