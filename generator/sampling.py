@@ -289,7 +289,13 @@ def available_memory_bytes() -> float:
 def worker_memory_bytes(run: RunPlan) -> float:
     """Estimated peak memory of one worker simulating ``run`` (its duration and transient at the
     internal rate)."""
-    sv = run.spec.solver
+    return simulation_memory_bytes(run.spec)
+
+
+def simulation_memory_bytes(spec) -> float:
+    """Estimated peak memory of a process simulating ``spec`` (a ``SimulationSpec``: its duration
+    and transient at the internal rate, every channel recorded)."""
+    sv = spec.solver
     steps = (sv.duration + sv.transient) * sv.fs * sv.oversample
     return WORKER_BASE_BYTES + BYTES_PER_INTERNAL_STEP * steps
 

@@ -226,7 +226,7 @@ def test_simulate_set_and_import_rig_refuse_non_finite(tmp_path):
         assert r.returncode == 2 and field.split()[0] in r.stderr and not (tmp_path / "o").exists(), r.stderr
 
 
-def test_absurd_plans_are_refused_with_the_estimate_and_nyquist_is_warned():
+def test_absurd_plans_are_refused_with_the_estimate_and_nyquist_is_warned(tmp_path):
     c = load_toml(TINY)
     with pytest.raises(ConfigError, match="at most"):
         plan_corpus(apply_cli_overrides(c, windows=100_000_000))
@@ -237,6 +237,10 @@ def test_absurd_plans_are_refused_with_the_estimate_and_nyquist_is_warned():
     plan = plan_corpus(apply_cli_overrides(c, rpm="30000", fs=1000))
     assert plan.warnings and "BPFI" in plan.warnings[0]
     assert not plan_corpus(c).warnings
+    # one record too long for this machine: the estimate, not a MemoryError traceback
+    r = _cli("simulate", "configs/examples/outer.toml", "--out", str(tmp_path / "r.parquet"), "--duration", "1e6")
+    assert r.returncode == 2 and "GiB available: a shorter measurement.duration_s" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "r.parquet").exists()
 
 
 def test_train_stops_on_non_finite_inputs(corpus, tmp_path):
