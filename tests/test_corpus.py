@@ -57,11 +57,17 @@ def test_default_workers_are_the_cores_this_process_may_use(tmp_path):
             "from rotorfault.generator.config import load_toml; "
             "from rotorfault.generator.corpus import generate; "
             "from rotorfault.generator.sampling import plan_corpus; "
-            "s = generate(plan_corpus(load_toml(sys.argv[1])), sys.argv[2], progress=False); print(s.workers)")
-    r = subprocess.run([sys.executable, "-c", code, str(TINY), str(tmp_path / "c")], check=False, capture_output=True,
-                       text=True)
+            "s = generate(plan_corpus(load_toml(sys.argv[1])), sys.argv[2], progress=False); print(s.workers); "
+            "generate(plan_corpus(load_toml(sys.argv[1])), sys.argv[3], workers=2, progress=False)")
+    r = subprocess.run([sys.executable, "-c", code, str(TINY), str(tmp_path / "c"), str(tmp_path / "d")], check=False,
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split()[-1] == "1"
+    out = r.stdout.splitlines()
+    assert "1" in out  # the default pool: one worker, and no warning
+    first = out.index("1")
+    assert not any("usable cores" in line for line in out[:first])
+    # more workers than that, asked for, are said to share the core (they are no faster)
+    assert any(line.startswith("warning: 2 workers on 1 usable cores") for line in out[first:])
 
 
 def test_schema_and_manifest(reference):
