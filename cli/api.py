@@ -20,6 +20,7 @@ nothing here switches a matplotlib backend or seeds a global random generator.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import importlib.resources as ir
 import tempfile
 from pathlib import Path
@@ -66,7 +67,8 @@ def calibrate(healthy: str | Path):
     if path.is_file() and path.suffix == ".toml":
         with tempfile.TemporaryDirectory(prefix="rotorfault-calibrate-") as tmp:
             import_rig(path, Path(tmp) / "healthy", window=1024)
-            return estimate(Path(tmp) / "healthy")
+            # the manifest is the source a corpus records, not the temporary folder (gone after this)
+            return dataclasses.replace(estimate(Path(tmp) / "healthy"), source=str(path.resolve()))
     if path.is_dir():
         return estimate(path)
     raise ValueError(f"calibrate: {healthy} is neither a corpus folder nor a rig manifest (.toml)")

@@ -41,6 +41,7 @@ from rotorfault.generator.storage import (
     corpus_manifest,
     corpus_owned,
     finish_corpus,
+    refuse_inside_corpus,
     write_shard,
 )
 
@@ -224,6 +225,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     groups = _groups(recs)
     # the output is checked (and locked) first; the old corpus (ours) is replaced only when this
     # one is complete
+    refuse_inside_corpus(out_dir)
     with replaced_folder(out_dir, corpus_owned, "corpus", overwrite) as tmp:
         store = Store(tmp)
         # pass 1: every recording read and checked, its speed found and its windows counted

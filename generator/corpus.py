@@ -51,6 +51,7 @@ from .storage import (
     finish_corpus,
     json_bytes,
     read_manifest,
+    refuse_inside_corpus,
     shard_name,
     write_shard,
 )
@@ -177,6 +178,7 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
     if store.local is None:  # object stores: no lock; overwrite removes only the files our manifest names
         return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
     try:
+        refuse_inside_corpus(store.local)  # before the lock, whose file would lie in that corpus
         with output_lock(store.local):
             return _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
     except OutputError as exc:

@@ -24,6 +24,7 @@ from .storage import (
     json_bytes,
     read_manifest,
     record_columns,
+    refuse_inside_corpus,
     verify_shards,
 )
 
@@ -39,6 +40,7 @@ def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -
     man = read_manifest(src)
     verify_shards(src, man)  # a corrupt shard is refused, not published
     dest = Path(dest)
+    refuse_inside_corpus(dest)  # the source itself included
     with output_lock(dest):
         if dest.exists() and (not dest.is_dir() or any(dest.iterdir())):
             raise OutputError(f"{dest} exists and is not an empty folder; export_hub writes a new one")

@@ -290,6 +290,29 @@ def corpus_files(names: list[str], read) -> set[str] | None:
     return ours | {n for n in names if n.startswith(".") and ".tmp-" in n and n[1:].split(".tmp-")[0] in ours}
 
 
+def enclosing_corpus(path: str | Path) -> Path | None:
+    """The corpus folder of ours that the local ``path`` would lie inside (a folder above it holding
+    our manifest or plan), else None. A corpus opens as one Parquet data set (``pd.read_parquet``,
+    ``pyarrow.dataset``) and those read every Parquet file below it, so shards written inside
+    another corpus would be read twice as its rows."""
+    p = Path(path).resolve()
+    for parent in p.parents:
+        names = [n for n in (MANIFEST, LEGACY_MANIFEST, PLAN_FILE) if (parent / n).is_file()]
+        if names and corpus_files(names, lambda n, d=parent: (d / n).read_bytes()) is not None:
+            return parent
+    return None
+
+
+def refuse_inside_corpus(path: str | Path) -> None:
+    """Refuse (``OutputError``) a corpus output at ``path`` inside another corpus folder."""
+    parent = enclosing_corpus(path)
+    if parent is not None:
+        from .output import OutputError
+
+        raise OutputError(f"{path} lies inside the corpus {parent}: read as one Parquet data set, that corpus "
+                          "would count these shards as its own rows; choose a folder outside it")
+
+
 class CorpusIntegrityError(ValueError):
     """A shard is missing, unreadable or differs from the checksum its manifest records."""
 

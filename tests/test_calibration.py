@@ -78,6 +78,13 @@ def test_calibrated_corpus_is_drawn_around_the_estimates(healthy, tmp_path):
     assert abs(f[np.argmax(p * (f > 500))] / RES_HZ - 1) < 0.25
 
 
+def test_a_calibration_from_a_manifest_names_the_manifest(healthy):
+    from rotorfault.api import calibrate
+
+    cal = calibrate(healthy / "m.toml")  # imported to a temporary folder first, gone afterwards
+    assert cal.source == str((healthy / "m.toml").resolve()) and cal.recordings == 2
+
+
 def test_no_healthy_windows_or_another_rate_is_refused(healthy, tmp_path):
     (tmp_path / "m.toml").write_text(f'[defaults]\nroot = "{healthy}"\nformat = "npy"\nfs_hz = {FS}\n'
                                      'bearing = "cwru_6205"\nrpm = 1770\n[[recording]]\npath = "f.npy"\n'

@@ -153,6 +153,25 @@ def test_signatures_and_make_manifest_never_replace_a_users_files(rigdata, tmp_p
         assert _cli("signatures", str(tmp_path / "real"), "--out", str(tmp_path / "sig.json"), *extra).returncode == 0
 
 
+def test_no_corpus_is_written_inside_another(corpus, tmp_path):
+    """A corpus opens as one Parquet data set, which reads every Parquet file below its folder: a
+    corpus (or an export) written inside another would be read as its rows."""
+    outer = _copy(corpus, tmp_path / "outer")
+    before = _files(outer)
+    r = _cli("generate", str(TINY), "--out", str(outer / "inner"), "--no-progress")
+    assert r.returncode != 0 and f"lies inside the corpus {outer}" in r.stderr
+    r = _cli("export-hub", str(outer), str(outer / "hub"))
+    assert r.returncode != 0 and "lies inside the corpus" in r.stderr
+    np.save(tmp_path / "x.npy", np.random.default_rng(0).standard_normal(8192))
+    (tmp_path / "m.toml").write_text('[defaults]\nfs_hz = 12000\nbearing = "cwru_6205"\nrpm = 1750\n'
+                                     '[[recording]]\npath = "x.npy"\nlabel = "normal"\n')
+    r = _cli("import-rig", str(tmp_path / "m.toml"), "--out", str(outer / "real"), "--window", "2048")
+    assert r.returncode != 0 and "lies inside the corpus" in r.stderr
+    assert _files(outer) == before  # not a file added, not even a lock
+    assert _cli("import-rig", str(tmp_path / "m.toml"), "--out", str(tmp_path / "real"), "--window", "2048",
+                "--speed", "exact").returncode == 0  # beside it is fine
+
+
 def test_bit_flip_is_detected_by_every_reader_and_repaired_by_resume(corpus, tmp_path):
     out = _copy(corpus, tmp_path / "c")
     shard = out / "part-00001.parquet"
