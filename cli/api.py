@@ -167,14 +167,9 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     else:
         resolved = resolve_config(config_path(config), overrides)
     spec, seed_ = parse_simulation(resolved)
-    from rotorfault.generator.config import ConfigError
-    from rotorfault.generator.sampling import available_memory_bytes, simulation_memory_bytes
+    from rotorfault.generator.sampling import check_simulation_memory
 
-    need, have = simulation_memory_bytes(spec), available_memory_bytes()
-    if need > have:  # refused with the estimate, not a MemoryError traceback minutes in
-        raise ConfigError(f"simulating {spec.solver.duration + spec.solver.transient:g} s at the internal rate "
-                          f"({spec.solver.fs * spec.solver.oversample:.0f} Hz) needs about {need / 2**30:.1f} GiB; "
-                          f"this machine has {have / 2**30:.1f} GiB available: a shorter measurement.duration_s")
+    check_simulation_memory(spec)  # refused with the estimate, not a MemoryError traceback minutes in
     if out is not None:
         out = Path(out)
         if out.suffix != ".parquet":

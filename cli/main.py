@@ -11,6 +11,7 @@ import traceback
 from pathlib import Path
 
 from rotorfault import __version__
+from rotorfault.generator.schema import UNITS
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -153,7 +154,7 @@ def _parser() -> argparse.ArgumentParser:
                          "speed, so that slow recordings get longer windows rather than coarser orders")
     im.add_argument("--hop-revolutions", type=_positive_float, metavar="R",
                     help="hop between windows in revolutions (default: --window-revolutions, no overlap)")
-    im.add_argument("--units", choices=("m/s2", "g"), default="m/s2", help="output units (default m/s2)")
+    im.add_argument("--units", choices=UNITS, default="m/s2", help="output units (default m/s2)")
     im.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
     im.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     im.add_argument("--speed", choices=("estimate", "exact"), default="estimate",

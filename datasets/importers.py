@@ -32,7 +32,7 @@ from rotorfault.generator.config import (
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
-from rotorfault.generator.schema import canonical_label
+from rotorfault.generator.schema import UNITS, canonical_label
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
 from rotorfault.generator.storage import (
@@ -130,7 +130,7 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         if isinstance(load, bool) or not isinstance(load, (int, float)):
             raise ConfigError(f"{where}: load_n must be a number, got {load!r}")
         units = e.get("units", "g")
-        if units not in ("g", "m/s2"):
+        if units not in UNITS:
             raise ConfigError(f"{where}: units must be g or m/s2, got {units!r}")
         bkey = repr(e.get("bearing"))
         if bkey not in bearings:
@@ -202,7 +202,7 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     so that a slow recording gets longer windows in time rather than coarser orders."""
     if speed not in SPEED_MODES:
         raise ValueError(f"speed must be one of {', '.join(SPEED_MODES)}, got {speed!r}")
-    if units not in ("g", "m/s2"):
+    if units not in UNITS:
         raise ValueError(f"units (--units) must be g or m/s2, got {units!r}")
     if not 0 < speed_tolerance < 0.5:
         raise ValueError(f"speed_tolerance must be in (0, 0.5), got {speed_tolerance}")

@@ -215,11 +215,11 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
         if resume and len(done) < len(shards) and store.exists(m):
             store.remove(m)  # a corrupt shard is being redone: the corpus is not complete meanwhile
     todo = [r for j, runs in enumerate(shards) if j not in done for r in runs]
-    asked = workers
-    workers = max(1, min(workers or usable_cores(), len(todo) or 1))
-    if backend == "local" and asked and workers > usable_cores():  # each worker is one busy core
-        say(f"warning: {workers} workers on {usable_cores()} usable cores: they share cores, so the corpus is no "
-            f"faster than with {usable_cores()}, and each worker holds its own memory")
+    cores = usable_cores()
+    workers = max(1, min(workers or cores, len(todo) or 1))
+    if backend == "local" and workers > cores:  # only when asked for: each worker is one busy core
+        say(f"warning: {workers} workers on {cores} usable cores: they share cores, so the corpus is no "
+            f"faster than with {cores}, and each worker holds its own memory")
     retried, pending = [], {}
     timings = Counter()
     keys = _column_order(plan)

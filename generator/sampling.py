@@ -35,8 +35,8 @@ from .limits import config_spec
 from .physics.faults import DEFECT_KINDS
 from .physics.kinds import KINDS
 from .rig import characteristic_columns
-from .schema import canonical_label
-from .sensors import UNITS, Measurement
+from .schema import UNITS, canonical_label
+from .sensors import Measurement
 from .simulate import SimulationSpec, SolverSettings
 
 MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
@@ -313,14 +313,28 @@ def _check_memory(first: RunPlan, n_runs: int) -> None:
 
 def _check_worker_memory(run: RunPlan) -> float:
     """Refuse a run too long for one worker; returns the memory available (bytes)."""
+    simulated = run.spec.solver.duration + run.spec.solver.transient
+    return _check_memory_for(run.spec, f"run {run.index} simulates {simulated:.1f} s (window length or revolutions, "
+                             f"hop and per_run at {run.spec.operating.rpm:.0f} rpm), which", " in a worker",
+                             "use shorter windows or fewer windows per run")
+
+
+def check_simulation_memory(spec) -> float:
+    """Refuse one record (``simulate``) too long for this machine's memory; returns the memory
+    available (bytes)."""
+    sv = spec.solver
+    return _check_memory_for(spec, f"simulating {sv.duration + sv.transient:g} s at the internal rate "
+                             f"({sv.fs * sv.oversample:.0f} Hz)", "", "a shorter measurement.duration_s")
+
+
+def _check_memory_for(spec, what: str, where: str, advice: str) -> float:
+    """Refuse, with the estimate, a simulation of ``spec`` that needs more memory than this machine
+    has available (``what`` it is, ``where`` it runs, ``advice``); returns the memory available."""
     have = available_memory_bytes()
-    need = worker_memory_bytes(run)
+    need = simulation_memory_bytes(spec)
     if need > have:
-        simulated = run.spec.solver.duration + run.spec.solver.transient
-        raise ConfigError(f"run {run.index} simulates {simulated:.1f} s (window length or revolutions, hop and "
-                          f"per_run at {run.spec.operating.rpm:.0f} rpm), which needs about {need / 2**30:.1f} GiB "
-                          f"in a worker; this machine has {have / 2**30:.1f} GiB available: use shorter windows "
-                          "or fewer windows per run")
+        raise ConfigError(f"{what} needs about {need / 2**30:.1f} GiB{where}; this machine has "
+                          f"{have / 2**30:.1f} GiB available: {advice}")
     return have
 
 

@@ -13,6 +13,7 @@ LABEL_PARTS = ("inner", "outer", "ball", "misalignment")  # canonical order of t
 FAULT_PARTS = ("inner", "outer", "ball")  # the bearing-fault locations among them
 NORMAL = "normal"
 UNKNOWN_FAULT = "fault"  # real recordings whose fault kind is not known
+UNITS = ("m/s2", "g")  # of every stored signal: the sensor chain writes them, import-rig converts to them
 
 
 def canonical_label(label: str | Iterable[str], allow_unknown: bool = False) -> str:

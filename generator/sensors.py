@@ -15,8 +15,9 @@ import numpy as np
 import scipy.fft
 from numba import njit
 
+from .schema import UNITS
+
 G0 = 9.80665  # m/s^2 per g
-UNITS = ("m/s2", "g")
 
 
 @dataclass(frozen=True)

@@ -53,8 +53,9 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
     ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
-    trained_at, here = cfg.get("fault_orders"), fault_orders(ds)
-    other = other_orders(trained_at, here) if cfg["input"] == "order_envelope" and trained_at and here else None
+    trained_at = cfg.get("fault_orders") if cfg["input"] == "order_envelope" else None
+    here = fault_orders(ds) if trained_at else None
+    other = other_orders(trained_at, here) if here else None
     if other:  # the model reads lines at its training bearing's orders: another bearing's faults lie elsewhere
         warnings.append(f"{data} is of another bearing than the model was trained on ({other}): the model reads "
                         "fault lines at its own bearing's orders, so this data's faults are read at the wrong "
