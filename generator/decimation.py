@@ -49,25 +49,19 @@ def decimate(x: np.ndarray, m: int, start: int, n: int) -> np.ndarray:
 @njit(cache=True, fastmath={"reassoc", "contract"})
 def _fir_down(x, hr, m, start, out):
     """out[j] = sum_k hr[k] x[(start + j) m - half + k] (hr: the taps reversed, 2 half + 1 of
-    them), x = 0 outside. Where every tap meets the record, four outputs share each tap load."""
+    them), x = 0 outside. One output at a time over a contiguous slice: LLVM vectorises that dot
+    product (the sum reassociated), three times faster than four outputs sharing each tap load,
+    whose strided accumulators it did not vectorise (1.17 -> 0.39 ms for 32 768 outputs, x6)."""
     nx, nh, n = x.shape[0], hr.shape[0], out.shape[0]
     half = (nh - 1) // 2
-    j = 0
-    while j < n:
+    for j in range(n):
         first = (start + j) * m - half  # x index that meets hr[0]
-        if first >= 0 and first + 3 * m + nh <= nx and j + 4 <= n:
-            s0 = s1 = s2 = s3 = 0.0
-            for k in range(nh):
-                h = hr[k]
-                s0 += h * x[first + k]
-                s1 += h * x[first + m + k]
-                s2 += h * x[first + 2 * m + k]
-                s3 += h * x[first + 3 * m + k]
-            out[j], out[j + 1], out[j + 2], out[j + 3] = s0, s1, s2, s3
-            j += 4
-            continue
         s = 0.0
-        for k in range(max(0, -first), min(nh, nx - first)):  # at the record's ends
-            s += hr[k] * x[first + k]
+        if first >= 0 and first + nh <= nx:
+            xs = x[first:first + nh]
+            for k in range(nh):
+                s += hr[k] * xs[k]
+        else:  # at the record's ends
+            for k in range(max(0, -first), min(nh, nx - first)):
+                s += hr[k] * x[first + k]
         out[j] = s
-        j += 1

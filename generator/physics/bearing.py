@@ -120,8 +120,11 @@ def build_bearing_arrays(geoms, tilts, defects, omega, rng) -> BearingArrays:
         place = 2 * math.pi * np.arange(g.n_balls) / g.n_balls
         bearing[b, B_OFFSETS:B_OFFSETS + g.n_balls] = np.cos(place)
         bearing[b, B_OFFSETS + max_balls:B_OFFSETS + max_balls + g.n_balls] = np.sin(place)
-        alpha, clr = tilt_contact_geometry(g, t, grid)
-        tc[b], tcos[b] = clr, np.cos(alpha)
+        if t.any:
+            alpha, clr = tilt_contact_geometry(g, t, grid)
+            tc[b], tcos[b] = clr, np.cos(alpha)
+        else:  # what the tables hold at zero tilt (alpha = 0, c' = c0 exactly), without the grid's trigonometry
+            tc[b] = g.radial_clearance
     rows, rough = [], [np.zeros(0)]
     start = 0
     for d in defects:
