@@ -12,7 +12,7 @@ import json
 import math
 import os
 from contextlib import contextmanager
-from pathlib import Path
+from pathlib import Path, PurePosixPath, PureWindowsPath
 
 import numpy as np
 import pyarrow as pa
@@ -383,10 +383,24 @@ def read_manifest(corpus_dir: str | Path) -> dict:
         raise ValueError(f"{p}: not valid JSON: {exc}") from None
     if not isinstance(man, dict) or not isinstance(man.get("shards"), list) or not man["shards"]:
         raise ValueError(f"{p}: not a rotorfault corpus manifest (no shard list)")
+    for entry in man["shards"]:
+        f = entry.get("file") if isinstance(entry, dict) else None
+        if not _inside_name(f):
+            raise ValueError(f"{p}: a shard entry names {f!r}, not a file inside the corpus folder (a relative "
+                             "path without '..'); the manifest is damaged or was edited")
     rates = man.get("fs_hz") if isinstance(man.get("fs_hz"), list) else [man.get("fs_hz")]
     if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in rates):
         raise ValueError(f"{p}: fs_hz = {man.get('fs_hz')!r} is not a finite positive number")
     return man
+
+
+def _inside_name(name) -> bool:
+    """``name`` is a relative path that stays inside its folder (``part-00000.parquet``, or
+    ``data/part-00000.parquet`` in a hub layout): a manifest is read, and what it names opened."""
+    if not isinstance(name, str) or not name.strip():
+        return False
+    posix, win = PurePosixPath(name), PureWindowsPath(name)
+    return not (posix.is_absolute() or win.is_absolute() or win.drive or ".." in win.parts)
 
 
 class Store:

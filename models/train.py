@@ -404,12 +404,18 @@ def load_model(run: str | Path) -> tuple[nn.Module, dict]:
     for f in ("model.pt", "config.json"):
         if not (run / f).is_file():
             raise ValueError(f"{run}: no {f} (not a training run directory)")
-    config = json.loads((run / "config.json").read_text())
+    try:
+        config = json.loads((run / "config.json").read_text())
+    except (ValueError, UnicodeDecodeError) as e:
+        raise ValueError(f"{run}/config.json is not valid JSON ({e}): not a run train wrote, or edited") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{run}/config.json holds no JSON object: not a run train wrote")  # noqa: TRY004 - bad input, as the CLI reports it
     if config.get("architecture") != ARCHITECTURE:
         raise ValueError(f"{run}: trained by another rotorfault version (network architecture "
                          f"{config.get('architecture', 1)}, this one reads {ARCHITECTURE}); retrain it")
     n = config.get("members", 1)
     _check_members(n, f"{run}/config.json: members")
+    _check_run_config(config, f"{run}/config.json")
     nets = [WDCNN(config["in_channels"], len(config["classes"]), config["input"]) for _ in range(n)]
     model = nets[0] if n == 1 else Ensemble(nets)
     try:
@@ -440,6 +446,26 @@ def save_member(run: str | Path, i: int, out: str | Path) -> dict:
         torch.save(net.state_dict(), tmp / "model.pt")
         (tmp / "config.json").write_text(json.dumps(single, indent=2) + "\n")
     return single
+
+
+RUN_CONFIG_KEYS = ("input", "classes", "labels", "channel", "transform", "window_length", "fs_hz", "in_channels")
+
+
+def _check_run_config(config: dict, where: str) -> None:
+    """The keys of a run's config.json that loading and evaluating read, present and of their kind,
+    so that an edited or truncated file is named rather than failing later with a KeyError."""
+    missing = [k for k in RUN_CONFIG_KEYS if k not in config]
+    if missing:
+        raise ValueError(f"{where}: no {', '.join(missing)} (train writes them all; edited, or from another tool?)")
+    if config["input"] not in INPUTS:
+        raise ValueError(f"{where}: input must be one of {', '.join(INPUTS)}, got {config['input']!r}")
+    classes = config["classes"]
+    if (not isinstance(classes, list) or len(classes) < 2 or len(set(map(str, classes))) != len(classes)
+            or not all(isinstance(c, str) and c for c in classes)):
+        raise ValueError(f"{where}: classes must be a list of two or more distinct names, got {classes!r}")
+    ch = config["in_channels"]
+    if isinstance(ch, bool) or not isinstance(ch, int) or ch < 1:
+        raise ValueError(f"{where}: in_channels must be an integer >= 1, got {ch!r}")
 
 
 def _check_members(n, what: str) -> None:

@@ -205,6 +205,17 @@ def test_undecodable_parquet_is_one_clear_error(corpus, tmp_path):
         assert r.returncode == 2 and "part-00000.parquet" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+@pytest.mark.parametrize("name", ["../victim.parquet", "/etc/passwd", "data/../../victim.parquet", "", None])
+def test_a_manifest_naming_files_outside_its_corpus_is_refused(corpus, tmp_path, name):
+    out = _copy(corpus, tmp_path / "c")
+    (tmp_path / "victim.parquet").write_bytes((out / "part-00000.parquet").read_bytes())
+    man = json.loads((out / "_manifest.json").read_text())
+    man["shards"][0]["file"] = name
+    (out / "_manifest.json").write_text(json.dumps(man))
+    r = _cli("info", str(out))
+    assert r.returncode == 2 and "not a file inside the corpus folder" in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize("section, key, value", [
     ("measurement", "sensor_gain", float("nan")), ("measurement", "sensor_gain", float("inf")),
     ("measurement", "noise_rms_ms2", float("nan")), ("measurement", "line_amplitude_ms2", [float("nan")] * 2),

@@ -117,6 +117,27 @@ def test_a_run_of_another_architecture_is_refused_by_name(tmp_path):
         load_model(tmp_path)
 
 
+@pytest.mark.parametrize("text, said", [
+    ("{bad", "config.json is not valid JSON"), ("[1]", "holds no JSON object"),
+    (None, "no input"), ({"input": "spectrum"}, "input must be one of time, order_envelope"),
+    ({"classes": ["a"]}, "classes must be a list of two or more distinct names"),
+    ({"classes": ["a", "a"]}, "two or more distinct"), ({"in_channels": 0}, "in_channels must be an integer >= 1"),
+])
+def test_an_edited_run_config_is_refused_naming_the_file_and_key(tmp_path, text, said):
+    from rotorfault.models.train import ARCHITECTURE, load_model
+
+    good = {"architecture": ARCHITECTURE, "input": "order_envelope", "classes": ["a", "b"], "labels": "full",
+            "channel": "b1_housing_y", "transform": {}, "window_length": None, "fs_hz": 25600.0, "in_channels": 1}
+    (tmp_path / "model.pt").write_bytes(b"")
+    if text is None:
+        good.pop("input")
+    body = text if isinstance(text, str) else json.dumps({**good, **(text or {})})
+    (tmp_path / "config.json").write_text(body)
+    with pytest.raises(ValueError, match=said) as err:
+        load_model(tmp_path)
+    assert "config.json" in str(err.value)
+
+
 def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(trained, tmp_path):
     # 2048 samples at 12 kHz and ~29 Hz: about 5 revolutions, 0.2-order bins
     said = []
