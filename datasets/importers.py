@@ -32,6 +32,7 @@ from rotorfault.generator.config import (
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
+from rotorfault.generator.sampling import available_memory_bytes
 from rotorfault.generator.schema import UNITS, canonical_label
 from rotorfault.generator.sensors import G0
 from rotorfault.generator.signal import frames
@@ -126,9 +127,12 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
             v = e.get(key)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:  # inf: refused above
                 raise ConfigError(f"{where}: {key} must be a number > 0, got {v!r}")
+        if e["fs_hz"] / 2 <= e["rpm"] / 60:  # no line of the machine fits, not even its 1x
+            raise ConfigError(f"{where}: fs_hz = {e['fs_hz']:g} Hz cannot hold the shaft's own {e['rpm'] / 60:g} Hz "
+                              f"at {e['rpm']:g} rpm (Nyquist {e['fs_hz'] / 2:g} Hz): is the rate or the speed wrong?")
         load = e.get("load_n", float("nan"))
-        if isinstance(load, bool) or not isinstance(load, (int, float)):
-            raise ConfigError(f"{where}: load_n must be a number, got {load!r}")
+        if isinstance(load, bool) or not isinstance(load, (int, float)) or load < 0:  # NaN: not known
+            raise ConfigError(f"{where}: load_n must be a number >= 0 (or left out where not known), got {load!r}")
         units = e.get("units", "g")
         if units not in UNITS:
             raise ConfigError(f"{where}: units must be g or m/s2, got {units!r}")
@@ -181,6 +185,14 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
     ratio = Fraction(str(fs_out)) / Fraction(str(fs_in))
     if ratio.denominator > 20000 or ratio.numerator > 20000:
         ratio = ratio.limit_denominator(2000)
+    # the output and its float64 working copy: refused before they are made (--fs 1e9 on a 48 kHz
+    # recording had asked for 24 GiB and been killed by the kernel's OOM killer)
+    need = 2 * 8 * len(x) * ratio.numerator / ratio.denominator
+    have = available_memory_bytes()
+    if need > have:
+        raise ValueError(f"resampling {len(x)} samples from {fs_in:g} Hz to {fs_out:g} Hz needs about "
+                         f"{need / 2**30:.1f} GiB; this machine has {have / 2**30:.1f} GiB available: "
+                         "is the rate right? (import at the recordings' own rate by leaving --fs out)")
     y = scipy.signal.resample_poly(x, ratio.numerator, ratio.denominator, window=("kaiser", 8.0))
     return y, fs_in * ratio.numerator / ratio.denominator
 
@@ -328,7 +340,10 @@ def _load_group(members, fs):
     x = np.concatenate(parts)
     rate = members[0].fs_hz
     if fs is not None:
-        x, rate = resample(x, members[0].fs_hz, float(fs))
+        try:
+            x, rate = resample(x, members[0].fs_hz, float(fs))
+        except ValueError as exc:
+            raise ValueError(f"{members[0].path}: {exc}") from None
     same = len(parts) > 1 and len({len(p) for p in parts}) == 1
     return x, rate, (round(len(parts[0]) * rate / members[0].fs_hz) if same else None)
 

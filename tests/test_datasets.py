@@ -132,6 +132,8 @@ def _write(tmp_path, name, text):
     ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Y(3).Data"', r"rec.Y\(3\): rec.Y has 2 element"),
     ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Z"', "rec has no field 'Z'"),
     ('path = "ok.csv"\nlabel = "normal"\nstitch = "false"', "stitch must be true or false"),  # was read as true
+    ('path = "ok.csv"\nlabel = "normal"\nload_n = -3', "load_n must be a number >= 0"),  # had been stored
+    ('path = "ok.csv"\nlabel = "normal"\nrpm = 60000', "cannot hold the shaft's own 1000 Hz"),  # fs 1000: Nyquist 500
 ])
 def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     import scipy.io
@@ -151,6 +153,15 @@ def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
                f'[[recording]]\n{body}\n')
     with pytest.raises((ValueError, ConfigError), match=message):
         import_rig(m, tmp_path / "out", window=64)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_rate_too_high_for_memory_is_refused_before_resampling(tmp_path):
+    _write(tmp_path, "ok.csv", "\n".join(str(v) for v in np.random.default_rng(0).standard_normal(5000)))
+    m = _write(tmp_path, "m.toml", '[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
+               '[[recording]]\npath = "ok.csv"\nlabel = "normal"\n')
+    with pytest.raises(ValueError, match=r"ok.csv: resampling 5000 samples from 1000 Hz to 1e\+12 Hz needs about"):
+        import_rig(m, tmp_path / "out", fs=1e12, window=64)
     assert not (tmp_path / "out").exists()
 
 
