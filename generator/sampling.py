@@ -37,7 +37,7 @@ from .physics.kinds import KINDS
 from .rig import characteristic_columns
 from .schema import UNITS, canonical_label
 from .sensors import Measurement
-from .simulate import SimulationSpec, SolverSettings
+from .simulate import Operating, SimulationSpec, SolverSettings
 
 MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
 CHANNELS = ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y")
@@ -148,6 +148,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
                                                 ("load_bearing", 1), ("transient_s", 0.1),
                                                 ("duration_s", None), ("cage_slip", 0.0))}
     op.done()
+    _check_operating_bounds(ranges_op)
     ms = top.table("measurement", {})
     fs = ms.num("fs_hz", **config_spec(SolverSettings, "fs"))
     channels = tuple(ms.value("channels", ["b1_housing_y"]))
@@ -390,6 +391,34 @@ def _draw(rng, value, key):
     raise ConfigError(f"{key} must be a number, [min, max] or {{min, max, log}}, got {value!r}")
 
 
+def _range_bounds(value) -> tuple[float, float] | None:
+    """(least, greatest) value a range spec can draw; None where it is malformed (``_draw`` says how)."""
+    num = (int, float)
+    if isinstance(value, num) and not isinstance(value, bool):
+        return float(value), float(value)
+    if isinstance(value, list) and len(value) == 2 and all(isinstance(v, num) and not isinstance(v, bool) for v in value):
+        return float(min(value)), float(max(value))
+    if isinstance(value, dict):
+        ends = value.get("choices") if "choices" in value else [value.get("min"), value.get("max")]
+        if isinstance(ends, list) and ends and all(isinstance(v, num) and not isinstance(v, bool) for v in ends):
+            return float(min(ends)), float(max(ends))
+    return None
+
+
+def _check_operating_bounds(ranges: dict) -> None:
+    """Each operating range within what a run accepts, at both ends, before any draw: a negative
+    load range had surfaced as a negative unbalance drawn from it (rotating_load_ratio x load)."""
+    for key, field_name in (("load_n", "radial_load"), ("torque_nm", "torque"), ("cage_slip", "cage_slip")):
+        bounds = _range_bounds(ranges[key])
+        spec = config_spec(Operating, field_name)
+        if bounds is not None and not all(spec["check"](v) for v in bounds):
+            raise ConfigError(f"operating.{key} = {ranges[key]!r} reaches outside what a run accepts "
+                              f"({spec['accepted']})")
+    bounds = _range_bounds(ranges["rpm"])
+    if bounds is not None and not 1 <= bounds[0] <= bounds[1] <= 100000:
+        raise ConfigError(f"operating.rpm = {ranges['rpm']!r} reaches outside what a run accepts (1-100000 rpm)")
+
+
 def _parse_range(text: str, flag: str) -> list[float]:
     try:
         parts = [float(p) for p in str(text).split(":")]
@@ -413,6 +442,9 @@ def _fixed_number(v, key):
 def _parse_classes(value: Any) -> dict[str, float]:
     """Class list or {class: weight} -> ordered {label: weight}; labels checked."""
     if isinstance(value, list):
+        twice = sorted({c for c in value if isinstance(c, str) and value.count(c) > 1})
+        if twice:  # a repeat is a typo (or a weight written as a repeat): say so, not merge it
+            raise ConfigError(f"classes: {twice[0]!r} is listed twice (give weights as a table {{label = weight}})")
         value = {c: 1.0 for c in value}
     if not isinstance(value, dict) or not value:
         raise ConfigError("classes must be a non-empty list of labels or a table {label = weight}")
@@ -424,6 +456,8 @@ def _parse_classes(value: Any) -> dict[str, float]:
             canonical = canonical_label(name)
         except ValueError as exc:
             raise ConfigError(f"classes: {exc}") from None
+        if canonical in out:
+            raise ConfigError(f"classes: {name!r} is {canonical!r} again")
         if isinstance(w, bool) or not isinstance(w, (int, float)) or w <= 0:
             raise ConfigError(f"classes.{name}: weight must be a number > 0, got {w!r}")
         out[canonical] = float(w)

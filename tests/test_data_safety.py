@@ -273,6 +273,18 @@ def test_absurd_plans_are_refused_with_the_estimate_and_nyquist_is_warned(tmp_pa
     assert "Traceback" not in r.stderr and not (tmp_path / "r.parquet").exists()
 
 
+@pytest.mark.parametrize("overrides, said", [
+    ({"load_n": "-5:10"}, r"operating.load_n = \[-5.0, 10.0\] reaches outside what a run accepts \(0-15000 N\)"),
+    ({"rpm": "0:600"}, r"operating.rpm = \[0.0, 600.0\] reaches outside .*1-100000 rpm"),
+    ({"classes": "normal,inner,normal"}, "'normal' is listed twice"),
+    ({"classes": "inner+outer,outer+inner"}, r"'outer\+inner' is 'inner\+outer' again"),
+])
+def test_ranges_a_run_cannot_take_and_repeated_classes_are_refused_before_any_draw(overrides, said):
+    # a negative load range had surfaced as a negative unbalance drawn from it; a repeated class was merged
+    with pytest.raises(ConfigError, match=said):
+        plan_corpus(apply_cli_overrides(load_toml(TINY), **overrides))
+
+
 def test_train_stops_on_non_finite_inputs(corpus, tmp_path):
     out = _copy(corpus, tmp_path / "c")
     man = json.loads((out / "_manifest.json").read_text())
