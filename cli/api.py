@@ -142,7 +142,7 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     from rotorfault.generator.output import OutputError, file_is_ours
     from rotorfault.generator.simulate import parameter_columns
     from rotorfault.generator.simulate import simulate as _simulate
-    from rotorfault.generator.storage import record_table, write_atomic
+    from rotorfault.generator.storage import record_table, refuse_inside_corpus, write_atomic
 
     overrides = list(set)
     if duration_s is not None:
@@ -176,6 +176,7 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
             raise OutputError(f"out must be a .parquet file, got {out}")
         if not out.parent.is_dir():
             raise OutputError(f"output folder does not exist: {out.parent}")
+        refuse_inside_corpus(out, "the record")
         if not file_is_ours(out, is_record):
             raise OutputError(f"{out} exists and is not a rotorfault record; refusing to replace it")
     record = _simulate(spec, seed_)
@@ -190,7 +191,8 @@ def is_record(path: Path) -> bool:
     import pyarrow.parquet as pq
 
     meta = pq.read_schema(path).metadata or {}
-    return b"rotorfault.schema_version" in meta
+    # a corpus shard carries the schema marker too, but not the config a record is written with
+    return b"rotorfault.schema_version" in meta and b"rotorfault.config" in meta
 
 
 def load_corpus(path: str | Path, **kwargs):

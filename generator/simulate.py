@@ -102,8 +102,8 @@ class SolverSettings:
 
     def __post_init__(self) -> None:
         check_ranges(self, "solver")
-        if self.min_internal_rate < self.fs:
-            raise ValueError("solver internal rate must be at least the output rate")
+        # an output rate above min_internal_rate is integrated at that rate itself (oversample 1): the
+        # step is then finer than the converged one; refusing it had refused every fs above 153.6 kHz
 
     @property
     def reduction_cutoff(self) -> float:

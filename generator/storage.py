@@ -303,14 +303,15 @@ def enclosing_corpus(path: str | Path) -> Path | None:
     return None
 
 
-def refuse_inside_corpus(path: str | Path) -> None:
-    """Refuse (``OutputError``) a corpus output at ``path`` inside another corpus folder."""
+def refuse_inside_corpus(path: str | Path, what: str = "these shards") -> None:
+    """Refuse (``OutputError``) an output at ``path`` (a corpus, or ``what`` else it writes as
+    Parquet) inside a corpus folder."""
     parent = enclosing_corpus(path)
     if parent is not None:
         from .output import OutputError
 
         raise OutputError(f"{path} lies inside the corpus {parent}: read as one Parquet data set, that corpus "
-                          "would count these shards as its own rows; choose a folder outside it")
+                          f"would count {what} as its own rows; choose a folder outside it")
 
 
 class CorpusIntegrityError(ValueError):

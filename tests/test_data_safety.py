@@ -167,7 +167,15 @@ def test_no_corpus_is_written_inside_another(corpus, tmp_path):
                                      '[[recording]]\npath = "x.npy"\nlabel = "normal"\n')
     r = _cli("import-rig", str(tmp_path / "m.toml"), "--out", str(outer / "real"), "--window", "2048")
     assert r.returncode != 0 and "lies inside the corpus" in r.stderr
+    for target in (outer / "part-00000.parquet", outer / "record.parquet"):  # a shard had been replaced
+        r = _cli("simulate", "configs/examples/outer.toml", "--out", str(target), "--duration", "0.05")
+        assert r.returncode == 2 and "would count the record as its own rows" in r.stderr, r.stderr
     assert _files(outer) == before  # not a file added, not even a lock
+    shard = tmp_path / "shard.parquet"  # a corpus shard outside its corpus is not a record either
+    shard.write_bytes((outer / "part-00000.parquet").read_bytes())
+    r = _cli("simulate", "configs/examples/outer.toml", "--out", str(shard), "--duration", "0.05")
+    assert r.returncode == 2 and "not a rotorfault record" in r.stderr
+    assert shard.read_bytes() == (outer / "part-00000.parquet").read_bytes()
     assert _cli("import-rig", str(tmp_path / "m.toml"), "--out", str(tmp_path / "real"), "--window", "2048",
                 "--speed", "exact").returncode == 0  # beside it is fine
 

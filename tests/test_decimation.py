@@ -31,3 +31,18 @@ def test_decimate_refuses_what_it_cannot_do():
         decimate(np.zeros(100), 1, 0, 10)
     with pytest.raises(ValueError, match="1-D"):
         decimate(np.zeros((100, 2)), 4, 0, 10)
+
+
+def test_an_output_rate_above_the_internal_rate_is_integrated_at_that_rate():
+    """fs above the converged internal rate (153.6 kHz) runs the solver at fs itself (a finer step,
+    nothing to decimate); it had been refused for every fs above 153.6 kHz although fs_hz accepts
+    1 MHz. The record, low-passed to 25.6 kHz, is the 25.6 kHz record of the same run."""
+    import rotorfault as rf
+
+    fast = rf.simulate("examples/outer", duration_s=0.05, set=["measurement.fs_hz=204800"])
+    slow = rf.simulate("examples/outer", duration_s=0.05)
+    assert fast.meta["internal_rate_hz"] == 204800.0 and fast.fs == 204800.0
+    a = scipy.signal.resample_poly(fast.channels["b1_housing_y"], 1, 8, window=("kaiser", 8.0))
+    b = slow.channels["b1_housing_y"]
+    assert a.std() == pytest.approx(b.std(), rel=0.01)
+    assert np.std(a - b) < 0.05 * b.std()  # the two steps' error, not another model
