@@ -210,12 +210,15 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
     if revolutions is not None and not revolutions > 0:
         raise ValueError(f"revolutions must be > 0, got {revolutions}")
     ds, ch = _open(data, threshold, channel)
-    cut = None
+    cut, kept = None, []
     if revolutions is not None:
         # as evaluate cuts them: a recording down to 1 / WINDOW_RATIO of a window is one window,
-        # one shorter still keeps its stored windows
-        cut = ds.recut(lambda m: round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"])),
-                       shortest=1 / WINDOW_RATIO, keep_short=True)
+        # one shorter still keeps its stored windows (and is named, so the headline does not claim the cut)
+        def length_of(m):
+            return round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"]))
+
+        cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True)
+        kept = ds.short_pieces(length_of, 1 / WINDOW_RATIO)
     if cut is None:
         windows = [(ds.window(k), ds.row_meta(k)) for k in ds.indices]
         stored, runs = ds.stored_labels[ds.indices], np.asarray(ds.meta["run_id"])[ds.indices]
@@ -232,6 +235,7 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
            for r, c in counts.items()]
     return {"data": str(Path(data).resolve()), "channel": ch, "labels": labels, "threshold": threshold,
             "revolutions": revolutions if cut is not None else None, "windows": len(windows),
+            "kept_stored_windows": [str(r) for r in kept],
             "window_balanced_accuracy": window_balanced(per), "per_recording": per}
 
 
@@ -270,6 +274,11 @@ def markdown(report: dict) -> str:
 def window_markdown(report: dict) -> str:
     """The per-window report as a headline and one Markdown row per recording."""
     cut = f"windows of {report['revolutions']:g} revolutions" if report["revolutions"] else "the corpus's windows"
+    kept = report.get("kept_stored_windows") or []
+    if kept:
+        cut += (f" ({len(kept)} of {len(report['per_recording'])} recordings shorter than one: their stored "
+                "windows)" if len(kept) < len(report["per_recording"]) else
+                " (every recording is shorter than one: their stored windows)")
     lines = [(f"{report['data']} ({report['windows']} windows, {cut}, channel {report['channel']}, threshold "
               f"{report['threshold']:g}): per-window verdict balanced accuracy {report['window_balanced_accuracy']:.3f}"),
              "", "| recording | label | windows | verdicts | right |", "|---|---|---|---|---|"]

@@ -137,3 +137,9 @@ def test_the_reading_per_window_sees_strong_faults_in_every_window_and_not_a_bur
     assert f"| outer.npy | outer | {n} | outer {n} | 100% |" in capsys.readouterr().out
     assert cli(["signatures", str(rig / "corpus"), "--window-revolutions", "16"]) == 2
     assert "--window-revolutions needs --per-window" in capsys.readouterr().err
+    # windows longer than every recording: the stored ones are read, and the headline says so
+    assert r["kept_stored_windows"] == []
+    long = window_audit(rig / "corpus", revolutions=1e6)
+    assert long["windows"] == len(CorpusDataset(rig / "corpus")) and len(long["kept_stored_windows"]) == len(per)
+    assert cli(["signatures", str(rig / "corpus"), "--per-window", "--window-revolutions", "1e6"]) == 0
+    assert "every recording is shorter than one: their stored windows" in capsys.readouterr().out
