@@ -13,6 +13,7 @@ corpus and tested on the evaluation corpus.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -155,6 +156,9 @@ def fit_logistic(X: np.ndarray, y: np.ndarray, n_classes: int, l2: float = 1e-2,
 def bench_features(corpus: str | Path, data: str | Path, labels: str = "location", run: str | None = None) -> str:
     """Train on ``corpus``, test on ``data``; one Markdown table, the CNN beside when given."""
     train_ds = CorpusDataset(corpus, channels=[CorpusDataset(corpus, verify=False).channels[0]], labels=labels, in_memory=True)
+    if train_ds.manifest.get("origin") != "synthetic":  # as train: the classifiers learn from synthetic data only
+        raise ValueError(f"{corpus}: bench-features trains on a synthetic corpus (origin = synthetic); real data "
+                         "is for evaluation (the second argument)")
     test_ds = CorpusDataset(data, channels=[CorpusDataset(data, verify=False).channels[0]], labels=labels,
                             classes=train_ds.classes, in_memory=True)
     known = test_ds.targets >= 0
@@ -177,5 +181,8 @@ def bench_features(corpus: str | Path, data: str | Path, labels: str = "location
         t0 = time.perf_counter()
         r = evaluate(run, data)
         per = (time.perf_counter() - t0) / max(r["windows"], 1)
-        lines.append(f"| CNN ({r['input']}) | {r['balanced_accuracy']:.3f} | {r['macro_f1']:.3f} | {1e3 * per:.2f} |")
+        trained_on = json.loads((Path(run) / "config.json").read_text()).get("corpus_config_hash")
+        other = "" if trained_on == train_ds.manifest.get("config_hash") else ", trained on another corpus"
+        lines.append(f"| CNN ({r['input']}{other}) | {r['balanced_accuracy']:.3f} | {r['macro_f1']:.3f} | "
+                     f"{1e3 * per:.2f} |")
     return "\n".join(lines)

@@ -93,6 +93,20 @@ def test_bench_features_prints_one_table(trained):
     assert len(lines) == 2 + 4 + 1  # header, rule, 4 extractor sets, the CNN
     assert "fuzzy" not in lines[0]
     assert all(float(ln.split("|")[2]) >= 0 for ln in lines[2:])
+    assert "trained on another corpus" not in lines[-1]  # the run was trained on trained / "train"
+    other = bench_features(trained / "test", trained / "test", labels="full", run=trained / "run")
+    assert "| CNN (time, trained on another corpus) |" in other
+
+
+def test_bench_features_refuses_to_train_on_real_data(trained, tmp_path):
+    real = tmp_path / "real"
+    real.mkdir()
+    for p in (trained / "train").iterdir():
+        (real / p.name).write_bytes(p.read_bytes())
+    man = json.loads((real / "_manifest.json").read_text())
+    (real / "_manifest.json").write_text(json.dumps({**man, "origin": "real"}))
+    with pytest.raises(ValueError, match="trains on a synthetic corpus"):
+        bench_features(real, trained / "test", labels="full")
 
 
 def test_bench_features_out_writes_the_table_and_never_a_users_file(trained, tmp_path):
