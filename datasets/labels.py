@@ -45,6 +45,9 @@ def get_mapping(spec: str) -> Callable[[str], str]:
 def mapping_pairs(spec: str) -> dict[str, str]:
     """The ``from -> to`` pairs of a mapping written as ``from=to,from=to`` ({} for a named one);
     an empty side or a label sent to two classes is refused."""
+    if not isinstance(spec, str):  # bad input, as the CLI reports it (ValueError)
+        raise ValueError(  # noqa: TRY004
+            f"label mapping must be one of {', '.join(MAPPINGS)} or from=to pairs (a string), got {spec!r}")
     if spec in MAPPINGS:
         return {}
     pairs: dict[str, str] = {}

@@ -46,12 +46,13 @@ def export_hub(corpus: str | Path, dest: str | Path, copy_files: bool = False) -
             raise OutputError(f"{dest} exists and is not an empty folder; export_hub writes a new one")
         out = copy.deepcopy(man)
         record_columns(Store(src), out)  # shard paths are still the corpus's here
+        # by their own names under data/: a hub layout exported again lists them as data/part-*.parquet already
         for entry in out["shards"]:
-            entry["file"] = f"{DATA}/{entry['file']}"
+            entry["file"] = f"{DATA}/{Path(entry['file']).name}"
         with staged_folder(dest) as tmp:
             (tmp / DATA).mkdir()
             for entry in man["shards"]:
-                _place(src / entry["file"], tmp / DATA / entry["file"], copy_files)
+                _place(src / entry["file"], tmp / DATA / Path(entry["file"]).name, copy_files)
             (tmp / "README.md").write_text(dataset_card(out, f"{DATA}/part-*.parquet"))
             (tmp / MANIFEST).write_bytes(json_bytes(out))
     return dest

@@ -85,8 +85,8 @@ def _verdict(scores: dict[str, float], threshold: float) -> str:
 def _open(data: str | Path, threshold: float, channel: str | None) -> tuple[CorpusDataset, str]:
     """``data`` in memory on ``channel`` (default: its first), after checking the threshold and
     the speed and bearing columns a reading needs."""
-    if not threshold > 1:  # NaN too
-        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold}")
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not threshold > 1:  # NaN too
+        raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold!r}")
     probe = CorpusDataset(data, verify=False)
     ch = channel or probe.channels[0]
     ds = CorpusDataset(data, channels=[ch], in_memory=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import json
 import logging
+import math
 import multiprocessing as mp
 import time
 from collections import deque
@@ -175,6 +176,13 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     if not 0 <= snapshot_fraction <= 1:
         raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
     _check_members(members, "members (--members)")
+    if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+        raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+    if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not 0 < lr < math.inf:
+        raise ValueError(f"lr (the learning rate) must be a number > 0, got {lr!r}")
+    if val_corpus is None and (isinstance(val_fraction, bool) or not isinstance(val_fraction, (int, float))
+                               or not 0 < val_fraction < 1):  # with a validation corpus it is not used
+        raise ValueError(f"val_fraction (the held-out share of the runs) must be in (0, 1), got {val_fraction!r}")
     mapping_pairs(labels)  # a malformed mapping is refused before anything is read or written
     out = Path(out)
     # the caller's global torch RNG is left as it was

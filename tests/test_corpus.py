@@ -286,6 +286,12 @@ def test_export_hub_lays_out_a_card_beside_the_data_and_stays_a_corpus(reference
     assert len(pd.read_parquet(dest / "data")) == 24
     assert len(CorpusDataset(dest, verify=True)) == 24
     assert all((dest / "data" / n).read_bytes() == (reference / n).read_bytes() for n in shards)
+    again = tmp_path / "again"  # a hub layout exported again (its manifest lists data/part-*): the same layout
+    r = _cli("export-hub", str(dest), str(again))
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in (again / "data").iterdir()) == shards
+    assert json.loads((again / "_manifest.json").read_text())["shards"] == json.loads(
+        (dest / "_manifest.json").read_text())["shards"]
 
     busy = tmp_path / "busy"
     busy.mkdir()

@@ -223,7 +223,11 @@ def test_a_mapping_that_names_no_label_of_the_corpus_is_said_and_bad_arguments_r
     assert any("maps iner, which" in s and "its labels: inner, normal, outer" in s for s in said)
     for bad, why in (({"seed": -1}, r"seed \(--seed\) must be an integer >= 0"),
                      ({"epochs": 1.5}, r"epochs \(--epochs\) must be an integer >= 1, got 1.5"),
-                     ({"labels": "inner=,outer=fault"}, "needs a label on both sides")):
+                     ({"labels": "inner=,outer=fault"}, "needs a label on both sides"),
+                     ({"labels": 5}, "label mapping must be one of"),  # had been an AttributeError
+                     ({"lr": -1}, r"lr \(the learning rate\) must be a number > 0"),  # torch's message, after reading
+                     ({"batch_size": 0}, "batch_size must be an integer >= 1"),  # had been a ZeroDivisionError
+                     ({"val_fraction": 1.5}, r"val_fraction .* must be in \(0, 1\), got 1.5")):
         with pytest.raises(ValueError, match=why):
             train(trained / "train", tmp_path / "run2", **{"input_kind": "time", "epochs": 1, "members": 1, "log": None,
                                                            **bad})

@@ -84,6 +84,8 @@ def test_binary_mapping_and_cli_report(rig, tmp_path, capsys):
     for bad in ("0.5", "nan"):
         assert cli(["signatures", str(rig / "corpus"), "--threshold", bad]) == 2
         assert "threshold must be > 1" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="threshold must be > 1 .*got '3'"):  # the Python API: not a TypeError
+        audit(rig / "corpus", threshold="3")
     assert cli(["signatures", str(rig / "corpus"), "--out", str(tmp_path / "no" / "r.json")]) == 2
     assert not (tmp_path / "no").exists()
 
