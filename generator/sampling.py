@@ -356,8 +356,26 @@ def _nyquist_warnings(runs, fs: float) -> tuple[str, ...]:
 
 
 
+def _copy_tables(x):
+    """A copy of a config's tables and lists, sharing the values in them (numbers and strings are
+    never changed in place): what ``copy.deepcopy`` gives here, at a third of its cost per run."""
+    if isinstance(x, dict):
+        return {k: _copy_tables(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_copy_tables(v) for v in x]
+    return x
+
+
 def _draw(rng, value, key):
     """Draw one value from a range spec (see module doc)."""
+    kind = type(value)
+    if kind is float or kind is int:  # the common cases first, as below (a plan draws ~40 per run)
+        return float(value)
+    if kind is list and len(value) == 2 and type(value[0]) in (int, float) and type(value[1]) in (int, float):
+        lo, hi = float(value[0]), float(value[1])
+        if lo > hi:
+            raise ConfigError(f"{key}: range min {lo} > max {hi}")
+        return float(rng.uniform(lo, hi)) if hi > lo else lo
     if isinstance(value, bool):
         raise ConfigError(f"{key} must be a number or a range, got {value!r}")
     if isinstance(value, (int, float)):
@@ -549,7 +567,7 @@ def _draw_count(rng, value, key: str) -> int:
 def _draw_simulation(rng, label, rig, rig_ranges, op, severity, fs, window: WindowSpec, transient, spall_rng):
     """One run's simulation config (user units) and its drawn parameters, from ``rng``;
     ``spall_rng()``: the generator of extra spalls' draws (``severity.<kind>.spalls``)."""
-    rig = copy.deepcopy(rig)
+    rig = _copy_tables(rig)
     drawn, params = {}, {}  # drawn rig values reach the rows in SI via parameter_columns
     b, h = rig.setdefault("bearing", {}), rig.setdefault("housing", {})
     for key, spec in rig_ranges.items():
