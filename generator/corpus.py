@@ -201,6 +201,7 @@ def _generate_local(store, plan, workers, resume, overwrite, progress, backend, 
 def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, progress, backend, scheduler,
                    say) -> Summary:
     t0 = time.perf_counter()
+    fresh = not store.names()  # nothing there before: a failure before the first shard leaves nothing either
     hashes = _prepare_output(store, plan, resume, overwrite)
     k = plan.runs_per_shard
     shards = [plan.runs[j * k:(j + 1) * k] for j in range(plan.n_shards)]
@@ -261,6 +262,10 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
             raise GenerationInterrupted(f"interrupted{f' at {current.run_id}' if current else ''}: the "
                                         f"{len(hashes)} complete shards are kept; run the same command "
                                         "with --resume to continue") from None
+        except Exception:  # a failing run, an unreachable scheduler: before any shard, the plan goes too
+            if fresh and not hashes and store.exists(PLAN_FILE):
+                store.remove(PLAN_FILE)  # a rerun then needs neither --resume nor --overwrite
+            raise
         finally:
             for v, old in saved.items():
                 if old is None:

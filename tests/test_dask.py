@@ -95,3 +95,16 @@ def test_local_backend_does_not_import_dask(tmp_path):
     script.write_text(code)
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, check=True)
     assert r.stdout.strip().splitlines()[-1] == "False False"
+
+
+def test_an_unreachable_scheduler_leaves_nothing_a_rerun_must_resume(tmp_path):
+    """A failure before the first shard (here, no scheduler) had left the plan file behind, so the
+    folder read as an unfinished corpus and a plain rerun was refused."""
+    import dask
+
+    out = tmp_path / "c"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), pytest.raises(OSError, match="connect"):
+        generate(_plan(), out, backend="dask", scheduler="tcp://127.0.0.1:1", progress=False)
+    assert not out.exists() or not any(out.iterdir())
+    generate(_plan(), out, workers=2, progress=False)  # neither resume nor overwrite needed
+    assert (out / "_manifest.json").is_file()
