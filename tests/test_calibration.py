@@ -92,6 +92,10 @@ def test_no_healthy_windows_or_another_rate_is_refused(healthy, tmp_path):
     import_rig(tmp_path / "m.toml", tmp_path / "faulty", window=4096)
     with pytest.raises(CalibrationError, match="no window is labelled normal"):
         estimate(tmp_path / "faulty")
+    from rotorfault.api import calibrate
+
+    with pytest.raises(ValueError, match=r"m.toml: no recording is labelled normal"):  # before importing it
+        calibrate(tmp_path / "m.toml")
     r = _cli("generate", "tests/data/tiny_corpus.toml", "--calibrate", str(healthy / "corpus"), "--fs", "25600",
              "--out", str(tmp_path / "c"), "--no-progress")
     assert r.returncode == 2 and "12000 Hz and the corpus at 25600 Hz" in r.stderr and not (tmp_path / "c").exists()
