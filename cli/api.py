@@ -61,15 +61,13 @@ def calibrate(healthy: str | Path):
     """Estimates of a machine's background from its healthy recordings: an imported corpus
     folder, or a rig manifest ``.toml`` (imported to a temporary folder first)."""
     from rotorfault.datasets.calibration import estimate
-    from rotorfault.datasets.importers import import_rig, read_rig_manifest
+    from rotorfault.datasets.importers import import_rig
 
     path = Path(healthy)
     if path.is_file() and path.suffix == ".toml":
-        recordings, _ = read_rig_manifest(path)
-        if not any(r.label == "normal" for r in recordings):  # said before minutes of import, naming the manifest
-            raise ValueError(f"{path}: no recording is labelled normal; calibration needs healthy recordings")
         with tempfile.TemporaryDirectory(prefix="rotorfault-calibrate-") as tmp:
-            import_rig(path, Path(tmp) / "healthy", window=1024)
+            # the healthy recordings only: the faults of a mixed manifest are neither read nor imported
+            import_rig(path, Path(tmp) / "healthy", window=1024, only_labels=("normal",))
             # the manifest is the source a corpus records, not the temporary folder (gone after this)
             return dataclasses.replace(estimate(Path(tmp) / "healthy"), source=str(path.resolve()))
     if path.is_dir():

@@ -200,7 +200,8 @@ def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, fl
 def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = None, window: int | None = None,
                hop: int | None = None, units: str = "m/s2", overwrite: bool = False, speed: str = "estimate",
                speed_tolerance: float = DEFAULT_TOLERANCE, window_revolutions: float | None = None,
-               hop_revolutions: float | None = None, progress: bool = False) -> dict:
+               hop_revolutions: float | None = None, progress: bool = False,
+               only_labels: tuple[str, ...] | None = None) -> dict:
     """Write the recordings of ``manifest`` as a corpus in ``out_dir``; returns its manifest.
 
     ``speed = "estimate"`` (default) finds each recording's shaft speed from its vibration,
@@ -211,7 +212,8 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     manifest's rpm as it is. ``window`` defaults to DEFAULT_WINDOW samples. ``window_revolutions``
     (instead of ``window``/``hop``, which it excludes): windows of that
     many shaft revolutions at each recording's speed (hop ``hop_revolutions``, default the same),
-    so that a slow recording gets longer windows in time rather than coarser orders."""
+    so that a slow recording gets longer windows in time rather than coarser orders. ``only_labels``:
+    import only the recordings of these labels (a calibration reads the healthy ones)."""
     if speed not in SPEED_MODES:
         raise ValueError(f"speed must be one of {', '.join(SPEED_MODES)}, got {speed!r}")
     if units not in UNITS:
@@ -221,6 +223,10 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
     if window_revolutions is not None and (window is not None or hop is not None):
         raise ValueError("window/hop (--window, --hop) and window_revolutions (--window-revolutions) exclude each other")
     recs, raw = read_rig_manifest(manifest)
+    if only_labels is not None:
+        recs = [r for r in recs if r.label in only_labels]
+        if not recs:
+            raise ValueError(f"{manifest}: no recording is labelled {' or '.join(only_labels)}")
     window = DEFAULT_WINDOW if window is None else window
     hop = hop or window
     if window < 16 or hop < 1:

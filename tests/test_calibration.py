@@ -94,7 +94,7 @@ def test_no_healthy_windows_or_another_rate_is_refused(healthy, tmp_path):
         estimate(tmp_path / "faulty")
     from rotorfault.api import calibrate
 
-    with pytest.raises(ValueError, match=r"m.toml: no recording is labelled normal"):  # before importing it
+    with pytest.raises(ValueError, match=r"m.toml: no recording is labelled normal"):  # nothing imported
         calibrate(tmp_path / "m.toml")
     r = _cli("generate", "tests/data/tiny_corpus.toml", "--calibrate", str(healthy / "corpus"), "--fs", "25600",
              "--out", str(tmp_path / "c"), "--no-progress")
