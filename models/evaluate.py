@@ -24,7 +24,7 @@ from .train import (
     fault_orders,
     load_model,
     other_orders,
-    predict,
+    predict_proba,
     prepare_inputs,
     transform_windows,
     window_revolutions,
@@ -67,7 +67,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             f"the vibration being unsure ({', '.join(map(str, unsure[:3]))}{', ...' if len(unsure) > 3 else ''}): "
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
             "(speed_exact = true, or import-rig --speed exact)")
-    pred = predict(model, X)  # no label has been looked at so far
+    proba = predict_proba(model, X)  # no label has been looked at so far
+    pred = proba.argmax(axis=1) if len(proba) else np.zeros(0, dtype=np.int64)
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
     true = np.array([mapping(x) for x in stored])
@@ -86,7 +87,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         lab: {"windows": int(np.sum(true == lab)),
               "predicted_as": dict(Counter(classes[p] for p in pred[true == lab]))}
         for lab in sorted(set(true[~known]))}
-    report["per_recording"] = _majority_vote(runs, y, pred, known, classes)
+    report["per_recording"] = _majority_vote(runs, y, pred, known, classes, proba)
+    report["per_recording"]["unscored"] = _unscored(runs, true, pred, known, classes, proba)
     if out is not None:
         with output_lock(out):
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
@@ -176,12 +178,18 @@ def _window_s(ds: CorpusDataset) -> float:
     return float(np.median([ds.window(k).shape[1] / ds.meta["fs_hz"][k] for k in ds.indices]))
 
 
-def _majority_vote(groups, y, pred, known, classes) -> dict:
-    votes, truth = defaultdict(Counter), {}
-    for g, t, p, k in zip(groups, y, pred, known):
+def _mean_probability(proba, rows, classes) -> dict:
+    """The recording's windows' mean class probabilities (how sure the model is, beside the vote)."""
+    return {c: round(float(v), 4) for c, v in zip(classes, proba[rows].mean(axis=0))}
+
+
+def _majority_vote(groups, y, pred, known, classes, proba) -> dict:
+    votes, truth, rows = defaultdict(Counter), {}, defaultdict(list)
+    for i, (g, t, p, k) in enumerate(zip(groups, y, pred, known)):
         if k:
             votes[g][int(p)] += 1
             truth[g] = int(t)
+            rows[g].append(i)
     if not votes:
         return {"recordings": 0}
     yt = [truth[g] for g in votes]
@@ -190,8 +198,23 @@ def _majority_vote(groups, y, pred, known, classes) -> dict:
     return {"recordings": len(votes), "accuracy": s["accuracy"], "balanced_accuracy": s["balanced_accuracy"],
             "confusion_matrix": s["confusion_matrix"],
             "votes": [{"recording": str(g), "label": classes[truth[g]], "vote": classes[p],
-                       "predicted": {classes[c]: n for c, n in sorted(votes[g].items())}}
+                       "predicted": {classes[c]: n for c, n in sorted(votes[g].items())},
+                       "mean_probability": _mean_probability(proba, rows[g], classes)}
                       for g, p in zip(votes, yp)]}
+
+
+def _unscored(groups, true, pred, known, classes, proba) -> list[dict]:
+    """Per recording whose label the model cannot predict (not among its classes): what its
+    windows were called, the vote and the mean probabilities, as for the scored ones."""
+    votes, label, rows = defaultdict(Counter), {}, defaultdict(list)
+    for i, (g, t, p, k) in enumerate(zip(groups, true, pred, known)):
+        if not k:
+            votes[g][int(p)] += 1
+            label[g] = str(t)
+            rows[g].append(i)
+    return [{"recording": str(g), "label": label[g], "vote": classes[v.most_common(1)[0][0]],
+             "predicted": {classes[c]: n for c, n in sorted(v.items())},
+             "mean_probability": _mean_probability(proba, rows[g], classes)} for g, v in votes.items()]
 
 
 def _plot_confusion(cm, classes, path: Path, balanced_accuracy: float | None = None) -> None:

@@ -483,6 +483,16 @@ def _check_members(n, what: str) -> None:
 
 
 @torch.no_grad()
+@torch.no_grad()
+def predict_proba(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.ndarray:
+    """Class probabilities (n, classes) for inputs ``X`` (n, channels, length): the softmax of the
+    model's output (an ensemble's is the log of its members' mean probability, so this is that mean)."""
+    model.eval()
+    out = [torch.softmax(model(torch.from_numpy(np.ascontiguousarray(X[b:b + batch_size]))), dim=1).numpy()
+           for b in range(0, len(X), batch_size)]
+    return np.concatenate(out) if out else np.zeros((0, 0), dtype=np.float32)
+
+
 def predict(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.ndarray:
     """Class indices for inputs ``X`` (n, channels, length)."""
     model.eval()

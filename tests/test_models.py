@@ -38,8 +38,35 @@ def test_tiny_train_evaluate_beats_chance_clearly(trained):
     votes = r["per_recording"]["votes"]  # per recording: what its windows were called, and the vote
     assert sum(sum(v["predicted"].values()) for v in votes) == r["windows_scored"]
     assert all(v["predicted"][v["vote"]] == max(v["predicted"].values()) for v in votes)
+    # how sure the model is per recording: its windows' mean class probabilities, one per class, summing to 1
+    assert all(set(v["mean_probability"]) == set(r["classes"]) for v in votes)
+    assert all(abs(sum(v["mean_probability"].values()) - 1) < 1e-3 for v in votes)
+    assert r["per_recording"]["unscored"] == []  # every label of the data is one of the model's classes
     assert (trained / "report.json").is_file() and (trained / "report.png").is_file()
     assert (trained / "run" / "curves.png").is_file() and (trained / "run" / "train.log").is_file()
+
+
+def test_recordings_of_a_label_the_model_lacks_get_their_vote_unscored(trained, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    data = tmp_path / "test"
+    data.mkdir()
+    for p in (trained / "test").iterdir():
+        (data / p.name).write_bytes(p.read_bytes())
+    shard = min(data.glob("part-*.parquet"))
+    t = pq.read_table(shard)
+    first = t.column("run_id")[0].as_py()
+    labels = ["ball" if r == first else lab for r, lab in zip(t.column("run_id").to_pylist(),
+                                                               t.column("label").to_pylist())]
+    t = t.set_column(t.schema.get_field_index("label"), "label", pa.array(labels)).replace_schema_metadata(
+        t.schema.metadata)
+    pq.write_table(t, shard)
+    r = evaluate(trained / "run", data, verify=False)
+    (un,) = r["per_recording"]["unscored"]
+    assert un["recording"] == first and un["label"] == "ball" and un["vote"] in r["classes"]
+    assert sum(un["predicted"].values()) == r["unpredictable_labels"]["ball"]["windows"]
+    assert first not in {v["recording"] for v in r["per_recording"]["votes"]}
 
 
 def test_checkpoint_loads_in_a_fresh_process_and_evaluation_is_deterministic(trained):
