@@ -29,6 +29,9 @@ MM, UM, DEG = 1e-3, 1e-6, math.pi / 180
 _REQUIRED = object()
 
 
+RPM_RANGE = (1, 100000)  # shaft speeds a run accepts (rpm)
+
+
 class ConfigError(ValueError):
     """A config value is missing, unknown, mistyped or out of range."""
 
@@ -173,7 +176,8 @@ def parse_simulation(data: dict) -> tuple[SimulationSpec, int]:
     rig = parse_rig(top.table("rig"), "rig")
     nb = len(rig.bearings)
     op_s = top.table("operating")
-    rpm = op_s.num("rpm", check=lambda v: 1 <= v <= 100000, accepted="1-100000 rpm")
+    rpm = op_s.num("rpm", check=lambda v: RPM_RANGE[0] <= v <= RPM_RANGE[1],
+                   accepted=f"{RPM_RANGE[0]}-{RPM_RANGE[1]} rpm")
     operating = _build(
         Operating, "operating",
         speed=rpm * 2 * math.pi / 60,

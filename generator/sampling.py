@@ -25,6 +25,7 @@ import numpy as np
 
 from .config import (
     _REQUIRED,
+    RPM_RANGE,
     ConfigError,
     _Section,
     parse_simulation,
@@ -372,10 +373,7 @@ def _draw(rng, value, key):
     if kind is float or kind is int:  # the common cases first, as below (a plan draws ~40 per run)
         return float(value)
     if kind is list and len(value) == 2 and type(value[0]) in (int, float) and type(value[1]) in (int, float):
-        lo, hi = float(value[0]), float(value[1])
-        if lo > hi:
-            raise ConfigError(f"{key}: range min {lo} > max {hi}")
-        return float(rng.uniform(lo, hi)) if hi > lo else lo
+        return _uniform(rng, value, key)
     if isinstance(value, bool):
         raise ConfigError(f"{key} must be a number or a range, got {value!r}")
     if isinstance(value, (int, float)):
@@ -383,10 +381,7 @@ def _draw(rng, value, key):
     if isinstance(value, list):
         if len(value) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
             raise ConfigError(f"{key} must be a number or [min, max], got {value!r}")
-        lo, hi = float(value[0]), float(value[1])
-        if lo > hi:
-            raise ConfigError(f"{key}: range min {lo} > max {hi}")
-        return float(rng.uniform(lo, hi)) if hi > lo else lo
+        return _uniform(rng, value, key)
     if isinstance(value, dict) and "choices" in value:
         s = _Section(value, key)
         choices = s.num_list("choices")
@@ -407,6 +402,14 @@ def _draw(rng, value, key):
             return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
         return float(rng.uniform(lo, hi))
     raise ConfigError(f"{key} must be a number, [min, max] or {{min, max, log}}, got {value!r}")
+
+
+def _uniform(rng, value, key) -> float:
+    """A uniform draw from ``[min, max]`` (two numbers); the value itself where they are equal."""
+    lo, hi = float(value[0]), float(value[1])
+    if lo > hi:
+        raise ConfigError(f"{key}: range min {lo} > max {hi}")
+    return float(rng.uniform(lo, hi)) if hi > lo else lo
 
 
 def _range_bounds(value) -> tuple[float, float] | None:
@@ -433,8 +436,9 @@ def _check_operating_bounds(ranges: dict) -> None:
             raise ConfigError(f"operating.{key} = {ranges[key]!r} reaches outside what a run accepts "
                               f"({spec['accepted']})")
     bounds = _range_bounds(ranges["rpm"])
-    if bounds is not None and not 1 <= bounds[0] <= bounds[1] <= 100000:
-        raise ConfigError(f"operating.rpm = {ranges['rpm']!r} reaches outside what a run accepts (1-100000 rpm)")
+    if bounds is not None and not RPM_RANGE[0] <= bounds[0] <= bounds[1] <= RPM_RANGE[1]:
+        raise ConfigError(f"operating.rpm = {ranges['rpm']!r} reaches outside what a run accepts "
+                          f"({RPM_RANGE[0]}-{RPM_RANGE[1]} rpm)")
 
 
 def _parse_range(text: str, flag: str) -> list[float]:
