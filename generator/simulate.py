@@ -284,6 +284,7 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
     h = rig.rotor.housings[spec.monitored_bearing]
     cols = {
         "load_n": op.radial_load, "load_bearing": op.radial_load_bearing + 1,
+        "load_angle_rad": op.radial_load_angle,  # the static load's direction: the load zone's centre
         "torque_nm": op.torque, "cage_slip": op.cage_slip, "n_balls": g.n_balls, "ball_diameter_m": g.ball_diameter,
         "pitch_diameter_m": g.pitch_diameter, "contact_angle_rad": g.contact_angle,
         "radial_clearance_m": g.radial_clearance, "race_roughness_m": g.race_roughness,
@@ -302,6 +303,9 @@ def parameter_columns(spec: SimulationSpec) -> dict[str, float]:
         cols[f"{kind}_defect_depth_m"] = d.depth if d else 0.0
         cols[f"{kind}_defect_edge_radius_m"] = d.edge_radius if d else 0.0
         cols[f"{kind}_defect_roughness_m"] = d.roughness_rms if d else 0.0
+        # the centre's angle: in space for the outer race (against load_angle_rad: in, beside or opposite
+        # the load zone), at t = 0 on the rotating inner ring, the spot's initial phase on the ball
+        cols[f"{kind}_defect_angle_rad"] = d.angle if d else 0.0
         if KINDS[kind].intermittent:
             cols[f"{kind}_defect_track_fraction"] = d.track_fraction if d else 0.0
     tilt = max(f.tilts, key=lambda t: max(abs(t.inner_x), abs(t.inner_y), abs(t.outer_x), abs(t.outer_y)),

@@ -386,3 +386,22 @@ def test_a_corpus_worker_and_plan_import_neither_torch_nor_scipy_signal():
             "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'pandas') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
+def test_each_run_records_its_defect_angle_and_load_direction():
+    """Where an outer-race defect sits against the static load (in, beside or opposite the load zone)
+    decides how hard the balls strike it: both angles are columns, in SI, as drawn."""
+    import math
+
+    from rotorfault.generator.config import load_toml
+    from rotorfault.generator.sampling import plan_corpus
+    from rotorfault.generator.simulate import parameter_columns
+
+    plan = plan_corpus(load_toml(Path(__file__).parent / "data" / "tiny_corpus.toml"))
+    for r in plan.runs:
+        cols = parameter_columns(r.spec)
+        assert cols["load_angle_rad"] == r.spec.operating.radial_load_angle
+        outer = [d for d in r.spec.faults.defects if d.kind == "outer"]
+        assert cols["outer_defect_angle_rad"] == (outer[0].angle if outer else 0.0)
+        assert -math.pi <= cols["outer_defect_angle_rad"] <= math.pi
+    assert any(r.label == "outer" for r in plan.runs)
