@@ -141,6 +141,7 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     of ours). ``set``: ``key=value`` overrides as on the command line."""
     from rotorfault.generator.config import parse_simulation, resolve_config
     from rotorfault.generator.output import OutputError, file_is_ours
+    from rotorfault.generator.sampling import check_simulation_memory
     from rotorfault.generator.simulate import parameter_columns
     from rotorfault.generator.simulate import simulate as _simulate
     from rotorfault.generator.storage import record_table, refuse_inside_corpus, write_atomic
@@ -168,8 +169,6 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     else:
         resolved = resolve_config(config_path(config), overrides)
     spec, seed_ = parse_simulation(resolved)
-    from rotorfault.generator.sampling import check_simulation_memory
-
     check_simulation_memory(spec)  # refused with the estimate, not a MemoryError traceback minutes in
     if out is not None:
         out = Path(out)

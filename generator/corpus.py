@@ -201,8 +201,7 @@ def _generate_local(store, plan, workers, resume, overwrite, progress, backend, 
 def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, progress, backend, scheduler,
                    say) -> Summary:
     t0 = time.perf_counter()
-    fresh = not store.names()  # nothing there before: a failure before the first shard leaves nothing either
-    hashes = _prepare_output(store, plan, resume, overwrite)
+    hashes, fresh = _prepare_output(store, plan, resume, overwrite)
     k = plan.runs_per_shard
     shards = [plan.runs[j * k:(j + 1) * k] for j in range(plan.n_shards)]
     done = {j for j, runs in enumerate(shards) if _shard_complete(store, shard_name(j), runs, hashes)}
@@ -378,8 +377,9 @@ def _progress(total, enabled):
     return tqdm(total=total, unit="run", desc="generate", dynamic_ncols=True)
 
 
-def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: bool) -> dict:
-    """Check the output and write the plan; returns the shard checksums recorded so far."""
+def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: bool) -> tuple[dict, bool]:
+    """Check the output and write the plan; returns the shard checksums recorded so far, and whether
+    the output was empty (a failure before the first shard then leaves nothing either)."""
     entries = store.names()
     recorded: dict = {}
     if entries:
@@ -409,7 +409,7 @@ def _prepare_output(store: Store, plan: CorpusPlan, resume: bool, overwrite: boo
     store.makedirs()
     if not store.exists(PLAN_FILE) or not resume:
         _write_plan(store, plan, recorded)
-    return recorded
+    return recorded, not entries
 
 
 def _write_plan(store: Store, plan: CorpusPlan, hashes: dict) -> None:

@@ -23,6 +23,7 @@ from .metrics import confusion_matrix, summary
 from .train import (
     fault_orders,
     load_model,
+    most_probable,
     other_orders,
     predict_proba,
     prepare_inputs,
@@ -68,12 +69,12 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
             "(speed_exact = true, or import-rig --speed exact)")
     proba = predict_proba(model, X)  # no label has been looked at so far
-    pred = proba.argmax(axis=1) if len(proba) else np.zeros(0, dtype=np.int64)
+    pred = most_probable(proba)
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
     true = np.array([mapping(x) for x in stored])
     lookup = {c: i for i, c in enumerate(classes)}
-    known = np.array([t in lookup for t in true])
+    known = np.array([t in lookup for t in true], dtype=bool)
     y = np.array([lookup.get(t, -1) for t in true])
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
@@ -87,7 +88,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         lab: {"windows": int(np.sum(true == lab)),
               "predicted_as": dict(Counter(classes[p] for p in pred[true == lab]))}
         for lab in sorted(set(true[~known]))}
-    report["per_recording"] = _majority_vote(runs, y, pred, known, classes, proba)
+    report["per_recording"] = _majority_vote(runs, true, pred, known, classes, proba)
     report["per_recording"]["unscored"] = _unscored(runs, true, pred, known, classes, proba)
     if out is not None:
         with output_lock(out):
@@ -183,38 +184,40 @@ def _mean_probability(proba, rows, classes) -> dict:
     return {c: round(float(v), 4) for c, v in zip(classes, proba[rows].mean(axis=0))}
 
 
-def _majority_vote(groups, y, pred, known, classes, proba) -> dict:
-    votes, truth, rows = defaultdict(Counter), {}, defaultdict(list)
-    for i, (g, t, p, k) in enumerate(zip(groups, y, pred, known)):
+def _recording_votes(groups, labels, pred, select, classes, proba) -> dict:
+    """Per recording (in order of first window) among the windows ``select``ed: its label, what its
+    windows were called, the vote and their mean class probabilities."""
+    votes, label, rows = defaultdict(Counter), {}, defaultdict(list)
+    for i, (g, t, p, k) in enumerate(zip(groups, labels, pred, select)):
         if k:
             votes[g][int(p)] += 1
-            truth[g] = int(t)
+            label[g] = str(t)
             rows[g].append(i)
+    return {g: {"recording": str(g), "label": label[g], "vote": classes[v.most_common(1)[0][0]],
+                "predicted": {classes[c]: n for c, n in sorted(v.items())},
+                "mean_probability": _mean_probability(proba, rows[g], classes)} for g, v in votes.items()}
+
+
+def _mean_probability(proba, rows, classes) -> dict:
+    """The recording's windows' mean class probabilities (how sure the model is, beside the vote)."""
+    return {c: round(float(v), 4) for c, v in zip(classes, proba[rows].mean(axis=0))}
+
+
+def _majority_vote(groups, true, pred, known, classes, proba) -> dict:
+    """The per-recording vote on the windows whose label the model can predict, scored."""
+    votes = list(_recording_votes(groups, true, pred, known, classes, proba).values())
     if not votes:
         return {"recordings": 0}
-    yt = [truth[g] for g in votes]
-    yp = [votes[g].most_common(1)[0][0] for g in votes]
-    s = summary(confusion_matrix(yt, yp, len(classes)), classes)
+    s = summary(confusion_matrix([classes.index(v["label"]) for v in votes],
+                                 [classes.index(v["vote"]) for v in votes], len(classes)), classes)
     return {"recordings": len(votes), "accuracy": s["accuracy"], "balanced_accuracy": s["balanced_accuracy"],
-            "confusion_matrix": s["confusion_matrix"],
-            "votes": [{"recording": str(g), "label": classes[truth[g]], "vote": classes[p],
-                       "predicted": {classes[c]: n for c, n in sorted(votes[g].items())},
-                       "mean_probability": _mean_probability(proba, rows[g], classes)}
-                      for g, p in zip(votes, yp)]}
+            "confusion_matrix": s["confusion_matrix"], "votes": votes}
 
 
 def _unscored(groups, true, pred, known, classes, proba) -> list[dict]:
     """Per recording whose label the model cannot predict (not among its classes): what its
     windows were called, the vote and the mean probabilities, as for the scored ones."""
-    votes, label, rows = defaultdict(Counter), {}, defaultdict(list)
-    for i, (g, t, p, k) in enumerate(zip(groups, true, pred, known)):
-        if not k:
-            votes[g][int(p)] += 1
-            label[g] = str(t)
-            rows[g].append(i)
-    return [{"recording": str(g), "label": label[g], "vote": classes[v.most_common(1)[0][0]],
-             "predicted": {classes[c]: n for c, n in sorted(v.items())},
-             "mean_probability": _mean_probability(proba, rows[g], classes)} for g, v in votes.items()]
+    return list(_recording_votes(groups, true, pred, ~known, classes, proba).values())
 
 
 def _plot_confusion(cm, classes, path: Path, balanced_accuracy: float | None = None) -> None:

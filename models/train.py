@@ -483,7 +483,6 @@ def _check_members(n, what: str) -> None:
 
 
 @torch.no_grad()
-@torch.no_grad()
 def predict_proba(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.ndarray:
     """Class probabilities (n, classes) for inputs ``X`` (n, channels, length): the softmax of the
     model's output (an ensemble's is the log of its members' mean probability, so this is that mean)."""
@@ -494,12 +493,13 @@ def predict_proba(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.
 
 
 def predict(model: nn.Module, X: np.ndarray, batch_size: int = 256) -> np.ndarray:
-    """Class indices for inputs ``X`` (n, channels, length)."""
-    model.eval()
-    out = []
-    for b in range(0, len(X), batch_size):
-        out.append(model(torch.from_numpy(np.ascontiguousarray(X[b:b + batch_size]))).argmax(1).numpy())
-    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+    """Class indices for inputs ``X`` (n, channels, length): the most probable class of each."""
+    return most_probable(predict_proba(model, X, batch_size))
+
+
+def most_probable(proba: np.ndarray) -> np.ndarray:
+    """The class index of each row of ``proba`` (``predict_proba``'s); none for no rows."""
+    return proba.argmax(axis=1) if len(proba) else np.zeros(0, dtype=np.int64)
 
 
 def _shaft_line_profiles(input_kind: str, length: int):
