@@ -145,6 +145,14 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
             label=label, rpm=float(e["rpm"]), load_n=float(load), group=str(e.get("group", e["path"])),
             channel=str(e.get("channel", "acc")), stitch=_flag(e.get("stitch", False), f"{where}: stitch"),
             speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact")))
+    seen: dict = {}
+    for i, r in enumerate(out):  # one signal imported twice would be counted twice, and could sit on
+        key = (r.path.resolve(), r.variable, r.column)  # both sides of calibrate's or a split's halves
+        if key in seen:
+            raise ConfigError(f"{path}: recording[{i}] reads the same signal as recording[{seen[key]}] "
+                              f"({r.rel}{f', variable {r.variable}' if r.variable else ''}"
+                              f"{f', column {r.column}' if r.column is not None else ''}): list each once")
+        seen[key] = i
     if len({r.channel for r in out}) > 1:
         raise ConfigError(f"{path}: all recordings must use one channel name, got "
                           f"{sorted({r.channel for r in out})}")

@@ -9,7 +9,7 @@ import pytest
 import scipy.signal
 import torch
 from rotorfault.datasets.corpus import CorpusDataset
-from rotorfault.datasets.importers import import_rig, resample
+from rotorfault.datasets.importers import import_rig, read_rig_manifest, resample
 from rotorfault.datasets.labels import binary, get_mapping, location
 from rotorfault.datasets.recipes import make_manifest
 from rotorfault.datasets.splits import group_split
@@ -134,6 +134,10 @@ def _write(tmp_path, name, text):
     ('path = "ok.csv"\nlabel = "normal"\nstitch = "false"', "stitch must be true or false"),  # was read as true
     ('path = "ok.csv"\nlabel = "normal"\nload_n = -3', "load_n must be a number >= 0"),  # had been stored
     ('path = "ok.csv"\nlabel = "normal"\nrpm = 60000', "cannot hold the shaft's own 1000 Hz"),  # fs 1000: Nyquist 500
+    # one signal listed twice (here under another spelling and group) had been imported twice: counted
+    # twice in every score, and able to land on both sides of calibrate's halves
+    ('path = "ok.csv"\nlabel = "normal"\n[[recording]]\npath = "./ok.csv"\nlabel = "normal"\ngroup = "b"',
+     r"recording\[1\] reads the same signal as recording\[0\] \(./ok.csv\)"),
 ])
 def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     import scipy.io
@@ -154,6 +158,18 @@ def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     with pytest.raises((ValueError, ConfigError), match=message):
         import_rig(m, tmp_path / "out", window=64)
     assert not (tmp_path / "out").exists()
+
+
+def test_two_columns_of_one_file_are_two_recordings(tmp_path):
+    """The duplicate check is on the signal (file, variable, column), not the file: a file holding two
+    accelerometers may be listed once per column."""
+    x = np.random.default_rng(3).standard_normal((640, 2))
+    np.save(tmp_path / "two.npy", x)
+    m = _write(tmp_path, "m.toml", '[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
+               '[[recording]]\npath = "two.npy"\nlabel = "normal"\ncolumn = 0\n'
+               '[[recording]]\npath = "two.npy"\nlabel = "normal"\ncolumn = 1\ngroup = "b"\n')
+    recs, _ = read_rig_manifest(m)
+    assert [r.column for r in recs] == [0, 1]
 
 
 def test_a_rate_too_high_for_memory_is_refused_before_resampling(tmp_path):
