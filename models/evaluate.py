@@ -61,6 +61,12 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         warnings.append(f"{data} is of another bearing than the model was trained on ({other}): the model reads "
                         "fault lines at its own bearing's orders, so this data's faults are read at the wrong "
                         "orders; train on a corpus of this bearing (generate --rig <its bearing>)")
+    trained_on = cfg.get("corpus_config_hash")
+    if trained_on and ds.manifest.get("origin") == "synthetic" and ds.manifest.get("config_hash") == trained_on:
+        warnings.append(f"{data} is the corpus the model was trained on (the same config and seed): its score "
+                        "counts the windows the model learnt and was selected on, so it says nothing about "
+                        "unseen data; evaluate on a corpus of another seed (generate --seed N) or on real "
+                        "recordings")
     speeds, unsure = _speed_sources(ds)
     if unsure:
         warnings.append(

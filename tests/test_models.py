@@ -192,6 +192,9 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     assert len(r["warnings"]) == 1 and "0.25 x the training windows" in r["warnings"][0]
     assert "--window 2048" in r["warnings"][0] and r["reframed_to_samples"] is None
     assert evaluate(tmp_path / "run", trained / "test")["warnings"] == []
+    # its own training corpus: scored, with a warning that the score is not of unseen data
+    own = evaluate(tmp_path / "run", trained / "train")["warnings"]
+    assert len(own) == 1 and "is the corpus the model was trained on" in own[0] and "--seed" in own[0]
     # contiguous short windows (a recording imported with --window 512) are joined back and
     # re-cut to the training duration instead: 12 s at 12 kHz -> 70 windows of 2048
     np.save(tmp_path / "rec.npy", np.random.default_rng(0).standard_normal(144000))
