@@ -146,14 +146,19 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     from rotorfault.generator.simulate import simulate as _simulate
     from rotorfault.generator.storage import record_table, refuse_inside_corpus, write_atomic
 
-    overrides = list(set)
+    from rotorfault.generator.config import ConfigError
+
+    overrides = [set] if isinstance(set, str) else list(set)  # one override given as a bare string
+    if duration_s is not None and (isinstance(duration_s, bool) or not isinstance(duration_s, (int, float))):
+        raise ConfigError(f"duration_s must be a number of seconds, got {duration_s!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+        raise ConfigError(f"seed must be a whole number, got {seed!r}")
     if duration_s is not None:
         overrides.append(f"measurement.duration_s={duration_s}")
     if seed is not None:
         overrides.append(f"seed={seed}")
     if isinstance(config, dict):  # the steps of resolve_config, on a dict (rig paths from the working folder)
         from rotorfault.generator.config import (
-            ConfigError,
             apply_overrides,
             reject_non_finite,
             resolve_rig,

@@ -174,6 +174,8 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
         raise CorpusError("a scheduler address needs backend='dask'")
     if plan.n_windows == 0:
         raise CorpusError("the plan has no windows")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers must be a whole number >= 1 (or None: one per usable core), got {workers!r}")
     store = Store(out_dir)
     if store.local is None:  # object stores: no lock; overwrite removes only the files our manifest names
         return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)

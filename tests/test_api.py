@@ -71,6 +71,18 @@ def test_errors_speak_python_and_configs_come_by_name(tmp_path, monkeypatch):
     with pytest.raises(ValueError):
         rf.simulate("examples/outer", duration_s=0.1, out=tmp_path / "mine.parquet")
     assert (tmp_path / "mine.parquet").read_bytes() == b"PAR1 not a record"
+    # one override as a bare string is one override (it had been read character by character)
+    one = rf.simulate("examples/outer", duration_s=0.1, set="operating.rpm=900")
+    assert one.meta["rpm"] == 900
+    for kwargs, said in [({"duration_s": "1"}, "duration_s must be a number of seconds, got '1'"),
+                         ({"duration_s": 0.1, "seed": "3"}, "seed must be a whole number, got '3'")]:
+        with pytest.raises(ConfigError, match=said):
+            rf.simulate("examples/outer", **kwargs)
+    # workers: a whole number >= 1 or None (-1 had run one worker, 1.5 a TypeError from the pool)
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match=f"workers must be a whole number >= 1.*got {bad!r}"):
+            rf.generate(plan, tmp_path / f"w{bad}", workers=bad)
+        assert not (tmp_path / f"w{bad}").exists()
 
 
 def test_overrides_take_python_forms_and_unknown_names_are_refused():
