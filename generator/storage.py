@@ -376,8 +376,16 @@ def read_manifest(corpus_dir: str | Path) -> dict:
     """The manifest of a complete corpus, or a clear error naming what is wrong."""
     p = manifest_path(corpus_dir)
     if not p.is_file():
-        raise ValueError(f"{corpus_dir}: no {MANIFEST}: not a complete rotorfault corpus "
-                         "(an interrupted generate finishes with --resume)")
+        d = Path(corpus_dir)
+        if not d.exists():
+            raise ValueError(f"{corpus_dir}: no such folder")
+        if d.is_file():
+            inside = f" (the corpus is the folder that holds it: {d.parent})" if manifest_path(d.parent).is_file() else ""
+            raise ValueError(f"{corpus_dir}: a file, not a corpus folder{inside}")
+        if (d / PLAN_FILE).is_file():
+            raise ValueError(f"{corpus_dir}: no {MANIFEST}: an unfinished corpus (generate it again with "
+                             "--resume to finish it)")
+        raise ValueError(f"{corpus_dir}: no {MANIFEST}: not a rotorfault corpus (generate or import-rig writes one)")
     try:
         man = json.loads(p.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:

@@ -357,3 +357,24 @@ def test_spectral_cnn_sees_where_a_line_is_time_cnn_does_not_care():
     xt[0, 0, 1024] = 1.0
     # a circular shift by a multiple of the total stride moves features without changing their mean
     assert torch.allclose(timem(xt), timem(torch.roll(xt, 512, dims=-1)), atol=1e-5)
+
+
+def test_a_path_that_is_no_corpus_is_told_apart(tmp_path):
+    """What a path is, named, instead of 'not a complete corpus (finish it with --resume)' for all:
+    a missing folder, a file (a shard of a corpus, or a manifest TOML), a foreign folder, and the
+    unfinished corpus that --resume does finish."""
+    from rotorfault.generator.storage import PLAN_FILE, read_manifest
+
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "_manifest.json").write_text("{}")
+    (tmp_path / "c" / "part-00000.parquet").write_bytes(b"")
+    (tmp_path / "rig.toml").write_text("")
+    (tmp_path / "raw").mkdir()
+    (tmp_path / "unfinished").mkdir()
+    (tmp_path / "unfinished" / PLAN_FILE).write_text("{}")
+    for path, said in [("nope", "no such folder"),
+                       ("c/part-00000.parquet", r"a file, not a corpus folder \(the corpus is the folder that holds it"),
+                       ("rig.toml", "a file, not a corpus folder$"),
+                       ("raw", "not a rotorfault corpus"), ("unfinished", "an unfinished corpus.*--resume")]:
+        with pytest.raises(ValueError, match=said):
+            read_manifest(tmp_path / path)
