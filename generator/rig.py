@@ -50,6 +50,14 @@ class BearingGeometry:
                 f"ball_diameter={self.ball_diameter} m, pitch_diameter={self.pitch_diameter} m"
             )
         check_ranges(self, "bearing")
+        # neighbouring balls' centres lie D sin(pi / n) apart on the pitch circle: less than a diameter
+        # and they would overlap (a full-complement bearing has them just touching)
+        if self.pitch_diameter * math.sin(math.pi / self.n_balls) < self.ball_diameter:
+            most = max(k for k in range(3, self.n_balls + 1)
+                       if self.pitch_diameter * math.sin(math.pi / k) >= self.ball_diameter)
+            raise ValueError(
+                f"bearing.n_balls = {self.n_balls} balls of {self.ball_diameter} m do not fit on a "
+                f"{self.pitch_diameter} m pitch circle (they would overlap): at most {most}")
         if abs(self.radial_clearance) > 0.05 * self.ball_diameter:
             raise ValueError(
                 f"bearing.radial_clearance {self.radial_clearance} m is implausible "

@@ -115,3 +115,16 @@ def test_max_ball_load_rises_steeply_with_inner_ring_tilt():
     assert loads[-1] / loads[2] > 2.5  # steep, nonlinear growth
     alpha, _ = tilt_contact_geometry(PAPER, RingTilt(outer_x=math.radians(0.2)), np.linspace(0, 2 * np.pi, 721))
     assert math.degrees(np.abs(alpha).max()) == pytest.approx(10.0, abs=3.0)  # "about +-10 deg"
+
+
+def test_balls_that_would_overlap_on_the_pitch_circle_are_refused():
+    """The 6205's 7.94 mm balls on a 39.04 mm pitch circle: neighbours sit D sin(pi / n) apart, so at
+    most floor(pi / asin(d / D)) = 15 fit (a full-complement bearing); 16 would overlap."""
+    from rotorfault.generator.rig import BearingGeometry
+
+    d, pd = 7.94e-3, 39.04e-3
+    most = math.floor(math.pi / math.asin(d / pd))
+    assert most == 15
+    BearingGeometry(n_balls=most, ball_diameter=d, pitch_diameter=pd)
+    with pytest.raises(ValueError, match="16 balls of 0.00794 m do not fit.*at most 15"):
+        BearingGeometry(n_balls=most + 1, ball_diameter=d, pitch_diameter=pd)
