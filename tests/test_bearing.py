@@ -120,8 +120,6 @@ def test_max_ball_load_rises_steeply_with_inner_ring_tilt():
 def test_balls_that_would_overlap_on_the_pitch_circle_are_refused():
     """The 6205's 7.94 mm balls on a 39.04 mm pitch circle: neighbours sit D sin(pi / n) apart, so at
     most floor(pi / asin(d / D)) = 15 fit (a full-complement bearing); 16 would overlap."""
-    from rotorfault.generator.rig import BearingGeometry
-
     d, pd = 7.94e-3, 39.04e-3
     most = math.floor(math.pi / math.asin(d / pd))
     assert most == 15
