@@ -131,6 +131,13 @@ class SimulationSpec:
             raise ValueError(f"give one tilt per bearing ({nb}), got {len(self.faults.tilts)}")
         if self.faults.misalignment and not 0 <= self.faults.misalignment.bearing < nb:
             raise ValueError("misalignment bearing outside the rig")
+        for i, d in enumerate(self.faults.defects):
+            if not 0 <= d.bearing < nb:
+                raise ValueError(f"defects[{i}]: {d.kind} defect on bearing {d.bearing + 1}, but the rig has {nb}")
+            try:  # the kind's own geometric checks, here rather than in a worker minutes into a corpus
+                KINDS[d.kind].pack(d, self.rig.bearings[d.bearing], 0.0)
+            except ValueError as exc:
+                raise ValueError(f"defects[{i}]: {exc}") from None
 
     @property
     def monitored_bearing(self) -> int:

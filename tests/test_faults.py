@@ -158,6 +158,25 @@ def test_track_fraction_is_a_ball_defect_property():
         LocalDefect("ball", 0, length=1e-3, depth=1e-4, track_fraction=0.0)
 
 
+@pytest.mark.parametrize("kind, say", [("outer", "outer raceway"), ("inner", "inner raceway"), ("ball", "ball diameter")])
+def test_a_defect_longer_than_its_surface_allows_is_refused_when_the_spec_is_built(kind, say):
+    """A race defect's length is its chord (eq. 26: half angle asin(L / 2R)), so it must be shorter than
+    the raceway's diameter (it had been clamped to a half-ring without a word); a ball spot shorter than
+    the ball. Refused where the spec is built, not in a worker minutes into a corpus."""
+    from rotorfault.api import config_path
+    from rotorfault.generator.config import ConfigError, parse_simulation, resolve_config
+
+    cfg = resolve_config(config_path("examples/outer"), [])
+    d = cfg["defects"][0]
+    g = parse_simulation(cfg)[0].rig.bearings[d["bearing"] - 1]
+    ring = {"outer": g.outer_raceway_radius, "inner": g.inner_raceway_radius, "ball": g.ball_radius}[kind]
+    d.update(kind=kind, length_mm=0.99 * 2 * ring * 1e3)
+    parse_simulation(cfg)
+    d["length_mm"] = 1.01 * 2 * ring * 1e3
+    with pytest.raises(ConfigError, match=f"defects\\[0\\]: {kind} defect length .*{say}"):
+        parse_simulation(cfg)
+
+
 def test_a_fault_kind_is_one_registry_entry_and_the_kernel_does_not_change(monkeypatch):
     """Issue 12: a new kind of defect is a module of physics/kinds (a FaultKind: label, contact
     geometry, packing); neither the kernel nor the packing loop names a kind. A kind that packs

@@ -7,7 +7,10 @@ from . import RACE_INNER_EDGE, FaultKind, Packed
 
 def pack(defect, bearing, omega: float) -> Packed:
     ring = bearing.inner_raceway_radius
-    return Packed(ring, omega, math.asin(min(defect.length / (2 * ring), 1.0)))  # eqs. 31, 36
+    if defect.length >= 2 * ring:  # the length is the defect's chord: it cannot span the ring
+        raise ValueError(f"inner defect length {defect.length:g} m is not shorter than the inner raceway's "
+                         f"{2 * ring:g} m diameter")
+    return Packed(ring, omega, math.asin(defect.length / (2 * ring)))  # eqs. 31, 36
 
 
 KIND = FaultKind("inner", "inner", RACE_INNER_EDGE, pack,

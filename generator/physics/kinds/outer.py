@@ -7,7 +7,10 @@ from . import RACE_OUTER_EDGE, FaultKind, Packed
 
 def pack(defect, bearing, omega: float) -> Packed:
     ring = bearing.outer_raceway_radius
-    return Packed(ring, 0.0, math.asin(min(defect.length / (2 * ring), 1.0)))  # fixed in space; eq. 26
+    if defect.length >= 2 * ring:  # the length is the defect's chord: it cannot span the ring
+        raise ValueError(f"outer defect length {defect.length:g} m is not shorter than the outer raceway's "
+                         f"{2 * ring:g} m diameter")
+    return Packed(ring, 0.0, math.asin(defect.length / (2 * ring)))  # fixed in space; eq. 26
 
 
 KIND = FaultKind("outer", "outer", RACE_OUTER_EDGE, pack,
