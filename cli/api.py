@@ -139,14 +139,12 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     """Simulate one record (a simulation config: path, bundled name such as ``examples/outer``,
     or dict) and return it; with ``out`` (``.parquet``), also write it (replacing only a record
     of ours). ``set``: ``key=value`` overrides as on the command line."""
-    from rotorfault.generator.config import parse_simulation, resolve_config
+    from rotorfault.generator.config import ConfigError, parse_simulation, resolve_config
     from rotorfault.generator.output import OutputError, file_is_ours
     from rotorfault.generator.sampling import check_simulation_memory
     from rotorfault.generator.simulate import parameter_columns
     from rotorfault.generator.simulate import simulate as _simulate
     from rotorfault.generator.storage import record_table, refuse_inside_corpus, write_atomic
-
-    from rotorfault.generator.config import ConfigError
 
     overrides = [set] if isinstance(set, str) else list(set)  # one override given as a bare string
     if duration_s is not None and (isinstance(duration_s, bool) or not isinstance(duration_s, (int, float))):
