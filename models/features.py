@@ -161,6 +161,10 @@ def bench_features(corpus: str | Path, data: str | Path, labels: str = "location
                          "is for evaluation (the second argument)")
     test_ds = CorpusDataset(data, channels=[CorpusDataset(data, verify=False).channels[0]], labels=labels,
                             classes=train_ds.classes, in_memory=True)
+    if test_ds.manifest.get("origin") == "synthetic" and test_ds.manifest.get("config_hash") == \
+            train_ds.manifest.get("config_hash"):  # every classifier would be scored on its own training windows
+        raise ValueError(f"{data} is the training corpus {corpus} (the same config and seed): test on a corpus "
+                         "of another seed (generate --seed N) or on real recordings")
     known = test_ds.targets >= 0
     if not known.any():
         raise ValueError(f"{data}: none of its labels ({sorted(set(test_ds.mapped_labels))}) is among the "

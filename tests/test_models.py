@@ -121,8 +121,11 @@ def test_bench_features_prints_one_table(trained):
     assert "fuzzy" not in lines[0]
     assert all(float(ln.split("|")[2]) >= 0 for ln in lines[2:])
     assert "trained on another corpus" not in lines[-1]  # the run was trained on trained / "train"
-    other = bench_features(trained / "test", trained / "test", labels="full", run=trained / "run")
+    other = bench_features(trained / "test", trained / "train", labels="full", run=trained / "run")
     assert "| CNN (time, trained on another corpus) |" in other
+    # tested on its own training corpus every classifier would score its training windows: refused
+    with pytest.raises(ValueError, match="is the training corpus.*another seed"):
+        bench_features(trained / "test", trained / "test", labels="full")
 
 
 def test_bench_features_refuses_to_train_on_real_data(trained, tmp_path):
