@@ -382,7 +382,32 @@ def _report_text(r: dict) -> str:
     lines += [f"  warning: {w}" for w in r.get("warnings", [])]
     for lab, u in r["unpredictable_labels"].items():
         lines.append(f"  not predictable by this model: {lab} ({u['windows']} windows), predicted as {u['predicted_as']}")
+    if r.get("origin") == "real":
+        lines += _recording_lines(r["per_recording"])
     return "\n".join(lines)
+
+
+def _recording_lines(per: dict, most: int = 60) -> list[str]:
+    """Real recordings one per line (each recording's vote, the share of its windows behind it and its
+    mean probability): every one up to ``most`` recordings, beyond that the missed ones only."""
+    votes = per.get("votes", []) + per.get("unscored", [])
+    shown = votes if len(votes) <= most else [v for v in votes if v["vote"] != v["label"]][:most]
+    if not shown:
+        return [f"  all {len(votes)} recordings voted their label"]
+    width = min(max(len(str(v["recording"])) for v in shown), 70)
+    head = ("  per recording (the vote of its windows, their share, the vote's mean probability):"
+            if len(shown) == len(votes) else
+            f"  the {len(shown)} of {len(votes)} recordings whose vote is not their label:")
+    out = [head]
+    for v in shown:
+        n = sum(v["predicted"].values())
+        mark = "  " if v["vote"] == v["label"] else "x "
+        name = str(v["recording"])
+        name = name if len(name) <= width else "..." + name[-(width - 3):]
+        p = v.get("mean_probability", {}).get(v["vote"])
+        out.append(f"    {mark}{name:{width}s}  {v['label']:>12s} -> {v['vote']:12s} {v['predicted'].get(v['vote'], 0):>4d}/{n:<4d}"
+                   + (f" p {p:.2f}" if p is not None else ""))
+    return out
 
 
 def _quickstart(args) -> int:

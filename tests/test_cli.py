@@ -77,3 +77,23 @@ def test_a_snapshot_fraction_outside_0_1_is_refused_before_any_work(tmp_path, va
     assert r.returncode == 2
     assert "--snapshot-fraction" in r.stderr and "expected a number in [0, 1]" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_evaluate_lists_real_recordings_with_their_votes():
+    """A real corpus's report text names each recording's vote (a miss marked), the share of its windows
+    behind the vote and its mean probability; past ``most`` recordings only the misses."""
+    from rotorfault.main import _recording_lines
+
+    def vote(name, label, called, n, p):
+        return {"recording": name, "label": label, "vote": called, "predicted": {called: n, "normal": 10 - n},
+                "mean_probability": {called: p}}
+
+    per = {"votes": [vote("a.mat", "inner", "inner", 9, 0.91), vote("b.mat", "outer", "normal", 7, 0.55)],
+           "unscored": [vote("c.mat", "misalignment", "outer", 6, 0.5)]}
+    lines = _recording_lines(per)
+    assert len(lines) == 4 and "per recording" in lines[0]
+    assert lines[1].startswith("      a.mat") and "inner -> inner" in lines[1] and "9/10" in lines[1]
+    assert lines[2].startswith("    x b.mat") and "outer -> normal" in lines[2] and "p 0.55" in lines[2]
+    assert "misalignment -> outer" in lines[3]  # a label the model lacks is listed too
+    few = _recording_lines(per, most=2)
+    assert few[0] == "  the 2 of 3 recordings whose vote is not their label:" and len(few) == 3
