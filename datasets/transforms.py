@@ -76,15 +76,21 @@ class OrderEnvelope:
     Band-pass (``band_hz``, clipped to the Nyquist), Hilbert envelope, magnitude
     spectrum, then linear interpolation at ``orders`` = (1..n_orders) * max_order /
     n_orders. Normalised by the median so that the level is comparable across rigs.
+    ``tapers`` = 1: one Hann-windowed spectrum; K > 1: the RMS over K sine tapers (Riedel &
+    Sidorenko 1995), a multitaper estimate whose main lobe is about as wide as Hann's at K = 3
+    but whose bins scatter K times less, so that a noise bin seldom rises to a fault line's height.
     """
 
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
                  band_hz: tuple[float, float] = (500.0, 10000.0), whiten: bool = False,
-                 smooth_hz: float = 0.0):
+                 smooth_hz: float = 0.0, tapers: int = 1):
+        if isinstance(tapers, bool) or not isinstance(tapers, int) or not 1 <= tapers <= 8:
+            raise ValueError(f"tapers must be a whole number in 1-8, got {tapers!r}")
         self.orders = np.linspace(max_order / n_orders, max_order, n_orders)
         self.band_hz = band_hz
         self.whiten = whiten
         self.smooth_hz = smooth_hz
+        self.tapers = tapers
 
     def __call__(self, x, meta):
         fs, shaft = float(meta["fs_hz"]), float(meta["shaft_hz"])
@@ -99,11 +105,23 @@ class OrderEnvelope:
         env = np.abs(scipy.signal.hilbert(y, axis=-1))
         env -= env.mean(axis=-1, keepdims=True)
         n = env.shape[-1]
-        spec = np.abs(np.fft.rfft(env * np.hanning(n), axis=-1))
+        if self.tapers == 1:
+            spec = np.abs(np.fft.rfft(env * np.hanning(n), axis=-1))
+        else:  # (..., K, n) tapered copies; the RMS over the tapers of each bin's magnitude
+            tapered = env[..., None, :] * sine_tapers(n, self.tapers)
+            spec = np.sqrt(np.mean(np.abs(np.fft.rfft(tapered, axis=-1)) ** 2, axis=-2))
         order_axis = np.fft.rfftfreq(n, 1.0 / fs) / shaft
         out = np.stack([np.interp(self.orders, order_axis, s) for s in np.atleast_2d(spec)])
         out /= np.median(out, axis=-1, keepdims=True) + 1e-12
         return np.log1p(out).astype(np.float32)
+
+
+def sine_tapers(n: int, k: int) -> np.ndarray:
+    """The first ``k`` sine tapers of length ``n`` (Riedel & Sidorenko 1995), shape (k, n), each of
+    unit energy and orthogonal to the others: a closed-form multitaper set, close to the Slepian
+    tapers in leakage, at no eigen-solve per window length."""
+    t = np.arange(1, n + 1)
+    return np.sqrt(2.0 / (n + 1)) * np.sin(np.pi * np.arange(1, k + 1)[:, None] * t / (n + 1))
 
 
 # order-envelope lines are as wide as 1 / window duration: data windows up to this factor shorter
@@ -116,7 +134,7 @@ WINDOW_RATIO = 1.5
 # "transform"): a model is always fed exactly what it was trained on
 TRANSFORM_DEFAULTS = {
     "time": {"whiten": True},
-    "order_envelope": {"whiten": True, "smooth_hz": 500.0},
+    "order_envelope": {"whiten": True, "smooth_hz": 500.0, "tapers": 3},
     "spectrum": {},
 }
 _CLASSES = {"time": Standardize, "order_envelope": OrderEnvelope, "spectrum": MagnitudeSpectrum}

@@ -316,6 +316,30 @@ def test_order_envelope_puts_a_defect_line_at_its_order():
     assert not math.isnan(out.sum())
 
 
+def test_sine_multitaper_scatters_noise_bins_k_times_less_and_keeps_a_line_at_its_order():
+    """White noise: a Hann periodogram's bins scatter as chi-square with 2 degrees of freedom (power
+    CV 1), the mean of K orthogonal tapers as chi-square with 2K (CV 1 / sqrt K); a defect line stays
+    at its order."""
+    from rotorfault.datasets.transforms import sine_tapers
+
+    w = sine_tapers(4096, 3)
+    assert np.allclose(w @ w.T, np.eye(3), atol=1e-12)  # unit energy, orthogonal
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal((200, 4096))
+    hann = np.abs(np.fft.rfft(x * np.hanning(4096), axis=-1))[:, 20:-20] ** 2
+    multi = np.mean(np.abs(np.fft.rfft(x[:, None, :] * w, axis=-1)) ** 2, axis=1)[:, 20:-20]
+    cv = lambda p: float(np.mean(p.std(axis=1) / p.mean(axis=1)))  # noqa: E731
+    assert cv(hann) == pytest.approx(1.0, rel=0.05)
+    assert cv(multi) == pytest.approx(1 / math.sqrt(3), rel=0.05)
+    fs, shaft = 25600.0, 29.95
+    t = np.arange(8192) / fs
+    line = (1 + np.cos(2 * np.pi * 3.585 * shaft * t)) * np.sin(2 * np.pi * 3000 * t)
+    tr = OrderEnvelope(max_order=12, n_orders=1200, band_hz=(1000, 10000), tapers=3)
+    assert tr.orders[np.argmax(tr(line[None, :], {"fs_hz": fs, "shaft_hz": shaft})[0])] == pytest.approx(3.585, abs=0.1)
+    with pytest.raises(ValueError, match="tapers must be a whole number in 1-8"):
+        OrderEnvelope(tapers=0)
+
+
 def test_prewhitening_recovers_impacts_behind_a_resonance():
     # impacts every 1/107 s through a 3 kHz resonance, under a strong 50 Hz tone and noise:
     # after full pre-whitening the magnitude spectrum is flat, the RMS kept and the tone no
