@@ -233,6 +233,10 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
                             classes=classes, in_memory=True, verify=verify)
         if vds.manifest.get("origin") != "synthetic":
             raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
+        if vds.manifest.get("config_hash") == ds.manifest.get("config_hash"):  # selection on the training windows
+            raise ValueError(f"{val_corpus} is the training corpus (the same config and seed): its windows are the "
+                             "ones trained on; give a corpus of another seed (generate --seed N), or leave --val "
+                             "out to select on held-out runs")
         keep = vds.targets >= 0
         val = (prepare_inputs(vds, input_kind)[keep], vds.targets[keep])
         other = _other_bearing(ds, vds) if input_kind == "order_envelope" else None

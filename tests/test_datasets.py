@@ -328,7 +328,9 @@ def test_sine_multitaper_scatters_noise_bins_k_times_less_and_keeps_a_line_at_it
     x = rng.standard_normal((200, 4096))
     hann = np.abs(np.fft.rfft(x * np.hanning(4096), axis=-1))[:, 20:-20] ** 2
     multi = np.mean(np.abs(np.fft.rfft(x[:, None, :] * w, axis=-1)) ** 2, axis=1)[:, 20:-20]
-    cv = lambda p: float(np.mean(p.std(axis=1) / p.mean(axis=1)))  # noqa: E731
+    def cv(power):  # each window's bin-to-bin coefficient of variation, averaged
+        return float(np.mean(power.std(axis=1) / power.mean(axis=1)))
+
     assert cv(hann) == pytest.approx(1.0, rel=0.05)
     assert cv(multi) == pytest.approx(1 / math.sqrt(3), rel=0.05)
     fs, shaft = 25600.0, 29.95

@@ -282,6 +282,11 @@ def test_a_validation_corpus_of_another_bearing_is_named_as_one(trained, tmp_pat
     train(trained / "train", tmp_path / "run2", input_kind="order_envelope", labels="full", epochs=1,
           val_corpus=trained / "test", log=said.append)
     assert not [m for m in said if "of another bearing" in m]
+    # the training corpus as its own validation corpus would select epochs on the windows trained on
+    with pytest.raises(ValueError, match="is the training corpus.*another seed"):
+        train(trained / "train", tmp_path / "run3", input_kind="order_envelope", labels="full", epochs=1,
+              val_corpus=trained / "train")
+    assert not (tmp_path / "run3").exists()
     # evaluating on that bearing's data is said too (the model reads lines at its own bearing's orders)
     warned = [w for w in evaluate(tmp_path / "run", tmp_path / "val")["warnings"] if "of another bearing" in w]
     assert len(warned) == 1 and "BPFO 3.08 orders against 3.58" in warned[0]
