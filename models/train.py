@@ -431,7 +431,13 @@ def load_model(run: str | Path) -> tuple[nn.Module, dict]:
     nets = [WDCNN(config["in_channels"], len(config["classes"]), config["input"]) for _ in range(n)]
     model = nets[0] if n == 1 else Ensemble(nets)
     try:
-        model.load_state_dict(torch.load(run / "model.pt", weights_only=True))
+        state = torch.load(run / "model.pt", weights_only=True)
+    except Exception as e:  # truncated, overwritten, not a state dict (zip, pickle or EOF errors alike)  # noqa: BLE001
+        first = str(e).split(". ")[0].splitlines()[0][:100] if str(e) else type(e).__name__
+        raise ValueError(f"{run}/model.pt cannot be read ({first}): damaged, or not written by train; "
+                         "train again into a new folder") from None
+    try:
+        model.load_state_dict(state)
     except RuntimeError as e:  # keys or shapes that config.json does not describe
         raise ValueError(f"{run}/model.pt does not match its config.json ({n} member(s) of "
                          f"{config['in_channels']} channel(s), {len(config['classes'])} classes): {e}") from None

@@ -182,6 +182,21 @@ def test_an_edited_run_config_is_refused_naming_the_file_and_key(tmp_path, text,
     assert "config.json" in str(err.value)
 
 
+@pytest.mark.parametrize("damage", ["truncated", "text", "empty"])
+def test_a_damaged_model_file_is_named_as_damaged(trained, tmp_path, damage):
+    """A model.pt cut short, overwritten with text or emptied: one message naming the file (an empty or
+    text file had raised torch's unpickling traceback; a truncated one read as a config mismatch)."""
+    from rotorfault.models.train import load_model
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_bytes((trained / "run" / "config.json").read_bytes())
+    whole = (trained / "run" / "model.pt").read_bytes()
+    (run / "model.pt").write_bytes({"truncated": whole[:1000], "text": b"garbage", "empty": b""}[damage])
+    with pytest.raises(ValueError, match=r"run/model.pt cannot be read \(.*\): damaged, or not written by train"):
+        load_model(run)
+
+
 def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(trained, tmp_path):
     # 2048 samples at 12 kHz and ~29 Hz: about 5 revolutions, 0.2-order bins
     said = []
