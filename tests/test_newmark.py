@@ -18,7 +18,7 @@ def _two_dof_system():
     # one "bearing" whose contact never closes (huge clearance): a purely linear run
     coupling = np.array([[1.0, 0.0], [0.0, 1.0]])
     sys_ = LinearSystem(M, K, z, z, coupling, np.zeros(2), np.array([[0, 1, -1, -1]]), np.array([[0, 1]]))
-    geom = BearingGeometry(8, 40e-3, 100e-3, radial_clearance=1.5e-3)
+    geom = BearingGeometry(7, 40e-3, 100e-3, radial_clearance=1.5e-3)  # 7 such balls fit on the pitch circle
     arrays = build_bearing_arrays([geom], [RingTilt()], [], 1.0, np.random.default_rng(0))
     loads = Loads(np.zeros(2), np.zeros((N_HARMONICS, 2)), np.zeros((N_HARMONICS, 2)))
     return sys_, arrays, loads
