@@ -78,7 +78,7 @@ class OrderEnvelope:
     n_orders. Normalised by the median so that the level is comparable across rigs.
     ``tapers`` = 1: one Hann-windowed spectrum; K > 1: the RMS over K sine tapers (Riedel &
     Sidorenko 1995), a multitaper estimate whose main lobe is about as wide as Hann's at K = 3
-    but whose bins scatter K times less, so that a noise bin seldom rises to a fault line's height.
+    but whose bins' power has K times less variance, so that a noise bin seldom rises to a fault line's height.
     """
 
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
