@@ -72,7 +72,7 @@ def main(argv=None) -> None:
         d = work / name
         gen_s = _corpus(d / "train", window, "300:1800", args.windows, 0, args.keep)
         t0 = time.perf_counter()
-        cfg = train(d / "train", d / "run", labels="location", epochs=args.epochs, seed=0, log=None)
+        cfg = train(d / "train", d / "run", labels="location", epochs=args.epochs, seed=0, log=None, overwrite=True)
         train_s = time.perf_counter() - t0
         row = {"variant": name, "window": window, "generate_s": gen_s, "train_s": train_s,
                "heldout_synthetic": cfg["heldout_balanced_accuracy"], "per_speed": {}}

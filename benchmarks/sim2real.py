@@ -274,7 +274,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
         cfg = json.loads(done.read_text())
     else:
         cfg = rf.train(corpus, d / f"run_{tag}", input_kind=inp, labels=labels, epochs=epochs, seed=seed, log=None,
-                       **(train_kw or {}))
+                       overwrite=True, **(train_kw or {}))  # without --keep a run is trained anew
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
     phases = _phase_alarms(d / f"run_{tag}", real)

@@ -188,6 +188,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
                         "order, as run-to-failure recordings are imported (order_envelope input; default 0.5, "
                         "which also helped on continuous recordings at 10 000 windows; 0: off)")
+    t.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier training run in OUT (only once the new one is complete)")
     t.add_argument("--members", type=_positive_int, default=None,
                    help="train N models (seeds SEED..SEED+N-1) saved as one ensemble that averages their class "
                         "probabilities: steadier calls on healthy recordings, N times the training time (default 3; "
@@ -353,7 +355,7 @@ def _train(args) -> int:
     from rotorfault.api import train
 
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
-          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify,
+          epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify, overwrite=args.overwrite,
           **({} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}),
           **({} if args.members is None else {"members": args.members}))
     return 0
@@ -422,7 +424,7 @@ def _quickstart(args) -> int:
     print(api.generate(config, work / "heldout", workers=args.workers, overwrite=True,
                        seed=int(config.get("seed", 0)) + 1000, windows=300).text())
     print("3/4 train")
-    api.train(work / "corpus", work / "run", epochs=args.epochs)
+    api.train(work / "corpus", work / "run", epochs=args.epochs, overwrite=True)  # as its corpora: a rerun replaces them
     print("4/4 evaluate")
     print(_report_text(api.evaluate(work / "run", work / "heldout", work / "report_heldout.json")))
     if args.real:

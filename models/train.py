@@ -146,7 +146,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
           log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER,
-          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = MEMBERS) -> dict:
+          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = MEMBERS, overwrite: bool = False) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
@@ -154,8 +154,9 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     structure, other ranges) of the same bearing, which rewards models that generalise beyond one
     simulator setting; an order-envelope model cannot be ranked on another bearing's fault
     orders, and training warns where they differ.
-    ``out`` must be new, empty or an earlier run of ours (replaced only when the new one is
-    complete); training stops with an error on a non-finite loss, saving nothing.
+    ``out`` must be new or empty, or an earlier run of ours with ``overwrite`` (replaced only when
+    the new one is complete: a trained model is not lost to a repeated command); training stops
+    with an error on a non-finite loss, saving nothing.
     ``speed_jitter``: the shaft speed the order-envelope input is told is off by up to this
     fraction; ``snapshot_fraction``: this share of the training windows (not the held-out ones)
     is cut into short snapshots joined in a random order, as run-to-failure recordings are.
@@ -186,7 +187,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     mapping_pairs(labels)  # a malformed mapping is refused before anything is read or written
     out = Path(out)
     # the caller's global torch RNG is left as it was
-    with replaced_folder(out, _run_owned, "training run") as tmp, torch.random.fork_rng(devices=[]), \
+    with replaced_folder(out, _run_owned, "training run", overwrite=overwrite) as tmp, \
+            torch.random.fork_rng(devices=[]), \
             _file_logger(tmp / "train.log") as logger:
         return _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed, batch_size, lr,
                            val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members)

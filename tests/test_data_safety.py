@@ -131,8 +131,12 @@ def test_train_and_evaluate_never_replace_a_users_files(corpus, tmp_path):
     assert r.returncode == 2 and "not an evaluation report of ours" in r.stderr
     assert _cli("evaluate", str(run), str(corpus), "--out", str(tmp_path / "rep.json")).returncode == 0
     assert _cli("evaluate", str(run), str(corpus), "--out", str(tmp_path / "rep.json")).returncode == 0
-    # a second training run into the same folder replaces the first as a whole
-    assert _cli("train", str(corpus), "--out", str(run), "--epochs", "1", "--seed", "3").returncode == 0
+    # a second training run into the same folder is refused (a trained model is not lost to a repeated
+    # command, as generate keeps a corpus), and replaces the first as a whole with --overwrite
+    r = _cli("train", str(corpus), "--out", str(run), "--epochs", "1", "--seed", "3")
+    assert r.returncode == 2 and "holds a training run already" in r.stderr and "--overwrite" in r.stderr
+    assert (run / "model.pt").read_bytes() == model
+    assert _cli("train", str(corpus), "--out", str(run), "--epochs", "1", "--seed", "3", "--overwrite").returncode == 0
     assert json.loads((run / "config.json").read_text())["seed"] == 3
 
 
