@@ -204,11 +204,6 @@ def _recording_votes(groups, labels, pred, select, classes, proba) -> dict:
                 "mean_probability": _mean_probability(proba, rows[g], classes)} for g, v in votes.items()}
 
 
-def _mean_probability(proba, rows, classes) -> dict:
-    """The recording's windows' mean class probabilities (how sure the model is, beside the vote)."""
-    return {c: round(float(v), 4) for c, v in zip(classes, proba[rows].mean(axis=0))}
-
-
 def _majority_vote(groups, true, pred, known, classes, proba) -> dict:
     """The per-recording vote on the windows whose label the model can predict, scored."""
     votes = list(_recording_votes(groups, true, pred, known, classes, proba).values())
