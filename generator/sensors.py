@@ -88,11 +88,9 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     # the floor, raised where the machine's own vibration would exceed the SNR cap:
     # background noise of a real machine grows with its vibration level
     noise_rms = m.noise_rms if m.snr_db is None else max(m.noise_rms, sig_rms / 10 ** (m.snr_db / 20))
-    noise = _noise(len(y), m.fs, noise_rms, m.pink_fraction, rng)
+    noise = _noise(len(y), m.fs, noise_rms, m.pink_fraction, rng, m.floor_f_hz, m.floor_amplitude)
     t = np.arange(len(y)) / m.fs
-    if m.floor_f_hz and noise_rms > 0:
-        noise = _shaped(noise, m.fs, m.floor_f_hz, m.floor_amplitude)
-    elif m.background_resonances > 0 and noise_rms > 0:
+    if not m.floor_f_hz and m.background_resonances > 0 and noise_rms > 0:
         noise = _resonant_floor(noise, m.fs, m.background_resonances, rng)
     noise = _modulated(noise, m.noise_modulation, m.shaft_hz, m.fs, rng)  # cyclostationary at the shaft frequency
     noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, m.fs, rng)  # a sound bearing's ball-pass line
@@ -265,31 +263,39 @@ def _biquad(b, a, x):
     return y
 
 
-def _shaped(noise: np.ndarray, fs: float, f_hz, amplitude) -> np.ndarray:
-    """``noise`` given the amplitude spectral density ``amplitude`` at ``f_hz`` (interpolated
-    linearly, held flat beyond the ends), at the same RMS: a measured machine floor."""
-    rms = noise.std()
-    spec = np.fft.rfft(noise)
-    f = np.fft.rfftfreq(len(noise), 1.0 / fs)
-    spec *= np.interp(f, np.asarray(f_hz, float), np.asarray(amplitude, float))
-    spec[0] = 0
-    out = np.fft.irfft(spec, len(noise))
-    return rms * out / (out.std() + 1e-300)
+def _noise(n, fs, rms, pink_fraction, rng, floor_f_hz=(), floor_amplitude=()):
+    """The broadband floor: ``n`` samples of Gaussian noise at ``rms`` (m/s^2), a
+    ``pink_fraction`` of its power with a 1/f spectrum, the rest white; where the machine's floor
+    is known (``floor_f_hz``, ``floor_amplitude``: its amplitude spectral density, interpolated
+    linearly and held flat beyond the ends), seen through that shape, at the same RMS.
 
-
-def _noise(n, fs, rms, pink_fraction, rng):
+    A white floor is drawn in time. Any other is drawn once as a spectrum: independent complex
+    Gaussian bins, which is what the FFT of white noise is, scaled by the square root of the
+    power spectrum (the pink and white parts' powers add, as for independent noises), at the
+    next fast FFT length and cut to n (a record of revolutions can have any length, and one with
+    a large prime factor costs ten times as much). One draw and one inverse FFT: the floor had
+    been two time-domain draws and three FFTs, 0.7 ms of a 4096-sample corpus run's 7 ms
+    outside the integrator (issue 15).
+    """
     if rms == 0:
         return np.zeros(n)
-    white = rng.standard_normal(n)
+    if pink_fraction == 0 and not floor_f_hz:
+        white = rng.standard_normal(n)
+        return rms * white / white.std()
+    n_fft = scipy.fft.next_fast_len(n, real=True)
+    f = np.arange(n_fft // 2 + 1) * (fs / n_fft)  # Hz, the rfft bins
+    bins = rng.standard_normal(2 * len(f)).view(np.complex128)  # real and imaginary parts
+    bins[0] = 0.0  # no mean
+    power = np.full(len(f), 1.0 - pink_fraction)
     if pink_fraction > 0:
-        # drawn at the next fast FFT length and cut to n: a record of revolutions can have any
-        # length, and one with a large prime factor costs ten times as much
-        n_fft = scipy.fft.next_fast_len(n, real=True)
-        spec = np.fft.rfft(rng.standard_normal(n_fft))
-        f = np.fft.rfftfreq(n_fft, 1 / fs)
-        spec[1:] /= np.sqrt(f[1:] / f[1])
-        spec[0] = 0
-        pink = np.fft.irfft(spec, n_fft)[:n]
-        pink = (pink - pink.mean()) / pink.std()
-        white = math.sqrt(1 - pink_fraction) * white + math.sqrt(pink_fraction) * pink
-    return rms * white / white.std()
+        # 1/f, scaled so that the pink part holds exactly its fraction of this draw's power: its
+        # few lowest bins carry a quarter of it and scatter, and they should move the pink part
+        # alone, not the white level above them (as two separately normalised draws had it)
+        pink = f[1] / np.maximum(f, f[1])
+        drawn = bins.real ** 2 + bins.imag ** 2
+        power += pink_fraction * pink * (drawn.sum() / (drawn @ pink))
+    if floor_f_hz:
+        power *= np.interp(f, np.asarray(floor_f_hz, float), np.asarray(floor_amplitude, float)) ** 2
+    bins *= np.sqrt(power)
+    x = scipy.fft.irfft(bins, n_fft)[:n]
+    return rms * x / (x.std() + 1e-300)

@@ -130,3 +130,34 @@ def test_the_chain_sums_its_sinusoids_as_the_sines_themselves():
     want = sum(a * np.sin(2 * np.pi * f * t + p) for f, a, p in lines)
     np.testing.assert_allclose(_sines(n, fs, lines), want, rtol=0, atol=1e-11)  # the phases themselves round at 1e-12
     assert not _sines(7, fs, []).any()
+
+
+def test_the_noise_floor_has_its_rms_and_the_spectral_shape_asked_for():
+    """White floor flat, a pink one falling as 1/f (power slope -1 on log axes), a half-pink one
+    at 1 - p of the white level far above its knee, a measured shape as its amplitude density,
+    each at the RMS asked for: Welch's PSD against those analytic shapes."""
+    from rotorfault.generator.sensors import Measurement, measure
+    from scipy.signal import welch
+
+    fs, n = 25600.0, 25600 * 8 + 37  # a length with a large prime factor, as a record of revolutions
+    quiet = np.zeros(n)
+
+    def psd(**kw):
+        y, _ = measure(quiet, Measurement(fs=fs, noise_rms=0.2, **kw), np.random.default_rng(7))
+        assert np.std(y) == pytest.approx(0.2, rel=1e-9)
+        f, p = welch(y, fs, nperseg=4096)
+        return f, p
+
+    def band(f, p, lo, hi):
+        return p[(f >= lo) & (f < hi)].mean()
+
+    f, white = psd()
+    assert band(f, white, 200, 400) / band(f, white, 8000, 10000) == pytest.approx(1.0, rel=0.1)
+    f, pink = psd(pink_fraction=1.0)
+    keep = (f > 100) & (f < 10000)
+    slope = np.polyfit(np.log(f[keep]), np.log(pink[keep]), 1)[0]
+    assert slope == pytest.approx(-1.0, abs=0.05)
+    f, half = psd(pink_fraction=0.5)  # at 10 kHz the 1/f part is about 1/8 of the white part
+    assert band(f, half, 9000, 11000) / band(f, white, 9000, 11000) == pytest.approx(0.5, rel=0.15)
+    f, shaped = psd(floor_f_hz=(0.0, 4000.0, 4001.0, 12800.0), floor_amplitude=(1.0, 1.0, 3.0, 3.0))
+    assert band(f, shaped, 6000, 10000) / band(f, shaped, 500, 3500) == pytest.approx(9.0, rel=0.1)
