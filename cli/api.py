@@ -117,10 +117,12 @@ def _python_overrides(overrides: dict) -> dict:
 
 def generate(config: str | Path | dict, out: str | Path, *, workers: int | None = None, resume: bool = False,
              overwrite: bool = False, backend: str = "local", scheduler: str | None = None,
-             progress: bool = False, calibrate: Any = None, **overrides):
+             progress: bool = False, calibrate: Any = None, pool: Any = None, **overrides):
     """Generate a labelled corpus into ``out`` (a folder or an fsspec URL); returns its
     ``Summary``. See ``plan`` for ``config``, ``calibrate`` and ``overrides``; ``config`` may also
-    be a plan that ``plan`` returned (then it is generated as it is)."""
+    be a plan that ``plan`` returned (then it is generated as it is). ``pool``: a
+    ``WorkerPool(workers)`` (``rotorfault.generator.processes``) started before planning, whose
+    processes then start while the plan is built (the command line does this)."""
     from rotorfault.generator.corpus import generate as _generate
     from rotorfault.generator.sampling import CorpusPlan
 
@@ -131,7 +133,7 @@ def generate(config: str | Path | dict, out: str | Path, *, workers: int | None 
     else:
         the_plan = plan(config, calibrate=calibrate, **overrides)
     return _generate(the_plan, out, workers=workers, resume=resume, overwrite=overwrite, backend=backend,
-                     scheduler=scheduler, progress=progress)
+                     scheduler=scheduler, progress=progress, pool=pool)
 
 
 def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: float | None = None,

@@ -298,10 +298,22 @@ def _configs(args) -> int:
 
 
 def _generate(args) -> int:
-    from rotorfault import api
+    from contextlib import nullcontext
+
+    from rotorfault.generator.processes import WorkerPool, usable_cores
 
     if args.seed is not None and args.seed < 0:
         raise ValueError("--seed must be >= 0")
+    # the workers start first, so that their interpreter start and imports overlap the plan's;
+    # a bad config or output still ends the command at once (the pool is killed on the way out)
+    local = args.backend == "local" and not args.dry_run
+    with WorkerPool(args.workers or usable_cores()) if local else nullcontext() as pool:
+        return _generate_with(args, pool)
+
+
+def _generate_with(args, pool) -> int:
+    from rotorfault import api
+
     cal = None
     if args.calibrate:
         cal = api.calibrate(args.calibrate)
@@ -320,7 +332,7 @@ def _generate(args) -> int:
         return 0
     summary = api.generate(plan, args.out, workers=args.workers, resume=args.resume,
                            overwrite=args.overwrite, progress=not args.no_progress, backend=args.backend,
-                           scheduler=args.scheduler)
+                           scheduler=args.scheduler, pool=pool)
     print(summary.text())
     return 0
 

@@ -17,7 +17,6 @@ import fnmatch
 import hashlib
 import json
 import multiprocessing as mp
-import os
 import shutil
 import signal
 import time
@@ -25,6 +24,7 @@ from collections import Counter, deque
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -33,9 +33,16 @@ import pyarrow.parquet as pq
 
 from .output import OutputError, claimed_files, output_lock, staged_folder
 from .physics.solver import SimulationDiverged
-from .processes import main_hidden, usable_cores, workers_born_ignoring_sigint
+from .processes import (
+    boot_corpus_worker,
+    kill_pool,
+    main_hidden,
+    one_thread_each,
+    usable_cores,
+    workers_born_ignoring_sigint,
+)
 from .sampling import CorpusPlan, RunPlan
-from .sensors import measure
+from .sensors import Measurement, measure
 from .signal import frames
 from .simulate import describe, parameter_columns, simulate
 from .storage import (
@@ -55,8 +62,6 @@ from .storage import (
     shard_name,
     write_shard,
 )
-
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
 class CorpusError(RuntimeError):
@@ -157,7 +162,7 @@ def _simulate_finite(spec, plan: RunPlan):
 
 def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, resume: bool = False,
              overwrite: bool = False, progress: bool = True, backend: str = "local",
-             scheduler: str | None = None, say=print) -> Summary:
+             scheduler: str | None = None, say=print, pool=None) -> Summary:
     """Write ``plan`` as a corpus at ``out_dir`` (a folder or an fsspec URL).
 
     ``backend = "local"`` runs the runs in a pool of processes on this machine; ``"dask"``
@@ -166,7 +171,8 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
     refuses), and ``overwrite`` builds the new corpus beside the old one and swaps them
     only when it is complete. Worker processes are spawned without re-running the
     caller's ``__main__``, so a script without an ``if __name__ == "__main__":`` guard,
-    a notebook or stdin work as they are.
+    a notebook or stdin work as they are. ``pool``: a ``WorkerPool`` started earlier (the local
+    backend takes its processes over; ``workers`` is then its size).
     """
     if backend not in ("local", "dask"):
         raise CorpusError(f"backend must be 'local' or 'dask', got {backend!r}")
@@ -176,32 +182,42 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
         raise CorpusError("the plan has no windows")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers must be a whole number >= 1 (or None: one per usable core), got {workers!r}")
+    if pool is not None:
+        if backend != "local":
+            raise CorpusError("a started worker pool serves the local backend only")
+        if not pool.available:
+            raise RuntimeError("this worker pool was already used or closed: a pool serves one generate")
+        if workers is not None and workers != pool.workers:
+            raise ValueError(f"workers={workers} but the started pool has {pool.workers}")
+        workers = pool.workers
     store = Store(out_dir)
     if store.local is None:  # object stores: no lock; overwrite removes only the files our manifest names
-        return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
+        return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say, pool)
     try:
         refuse_inside_corpus(store.local)  # before the lock, whose file would lie in that corpus
         with output_lock(store.local):
-            return _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
+            return _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say,
+                                   pool)
     except OutputError as exc:
         raise CorpusError(str(exc)) from None
 
 
-def _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say) -> Summary:
+def _generate_local(store, plan, workers, resume, overwrite, progress, backend, scheduler, say,
+                    pool=None) -> Summary:
     """A local output, under its lock: checked to be ours, replaced beside itself on overwrite."""
     owned = claimed_files(store.local, corpus_owned, "corpus")
     _check_disk(store.local, plan, bool(owned) and overwrite and not resume)
     if owned and overwrite and not resume:
         with staged_folder(store.local, owned) as tmp:
             summary = _generate_into(Store(tmp), plan, workers, False, False, progress, backend,
-                                     scheduler, say)
+                                     scheduler, say, pool)
         summary.out = store
         return summary
-    return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say)
+    return _generate_into(store, plan, workers, resume, overwrite, progress, backend, scheduler, say, pool)
 
 
 def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, progress, backend, scheduler,
-                   say) -> Summary:
+                   say, pool=None) -> Summary:
     t0 = time.perf_counter()
     hashes, fresh = _prepare_output(store, plan, resume, overwrite)
     k = plan.runs_per_shard
@@ -227,52 +243,45 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
     keys = _column_order(plan)
     current = None
     if todo:
-        saved = {v: os.environ.get(v) for v in _THREAD_VARS}
-        os.environ.update({v: "1" for v in _THREAD_VARS})  # deterministic, one core per worker
-        try:
-            runner = _run_local if backend == "local" else _run_dask
-            bar = _progress(len(todo), progress)
-            windows_done = 0
-            for plan_run, res in runner(todo, workers, scheduler, plan.config_hash, say):
-                current = plan_run
-                if "error" in res:
-                    raise CorpusError(f"{res['error']}; configuration: {describe(plan_run.spec)}, "
-                                      f"seed {plan_run.seed}. Complete shards are kept; fix the "
-                                      f"config and rerun, or --resume after a transient failure.")
-                if res["retried"]:
-                    retried.append(res["retried"])
-                timings.update(res.get("timings", {}))
-                j = plan_run.index // k
-                pending.setdefault(j, []).append(res)
-                if len(pending[j]) == len(shards[j]):
-                    name = shard_name(j)
-                    tw = time.perf_counter()
-                    hashes[name] = _write_shard(store, j, pending.pop(j), keys, in_revolutions(plan))
-                    _write_plan(store, plan, hashes)  # the checksum --resume verifies against
-                    timings["write_s"] += time.perf_counter() - tw
-                windows_done += plan_run.n_windows
+        with one_thread_each():  # deterministic, one core per worker
+            try:
+                runner = partial(_run_local, pool=pool) if backend == "local" else _run_dask
+                bar = _progress(len(todo), progress)
+                windows_done = 0
+                for plan_run, res in runner(todo, workers, scheduler, plan.config_hash, say):
+                    current = plan_run
+                    if "error" in res:
+                        raise CorpusError(f"{res['error']}; configuration: {describe(plan_run.spec)}, "
+                                          f"seed {plan_run.seed}. Complete shards are kept; fix the "
+                                          f"config and rerun, or --resume after a transient failure.")
+                    if res["retried"]:
+                        retried.append(res["retried"])
+                    timings.update(res.get("timings", {}))
+                    j = plan_run.index // k
+                    pending.setdefault(j, []).append(res)
+                    if len(pending[j]) == len(shards[j]):
+                        name = shard_name(j)
+                        tw = time.perf_counter()
+                        hashes[name] = _write_shard(store, j, pending.pop(j), keys, in_revolutions(plan))
+                        _write_plan(store, plan, hashes)  # the checksum --resume verifies against
+                        timings["write_s"] += time.perf_counter() - tw
+                    windows_done += plan_run.n_windows
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(windows_per_s=f"{windows_done / (time.perf_counter() - t0):.1f}")
                 if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(windows_per_s=f"{windows_done / (time.perf_counter() - t0):.1f}")
-            if bar is not None:
-                bar.close()
-        except WorkerDied as exc:
-            raise CorpusError(f"{exc}. The complete shards are kept: generate again with resume=True "
-                              "(--resume) to continue") from None
-        except KeyboardInterrupt:
-            raise GenerationInterrupted(f"interrupted{f' at {current.run_id}' if current else ''}: the "
-                                        f"{len(hashes)} complete shards are kept; run the same command "
-                                        "with --resume to continue") from None
-        except Exception:  # a failing run, an unreachable scheduler: before any shard, the plan goes too
-            if fresh and not hashes and store.exists(PLAN_FILE):
-                store.remove(PLAN_FILE)  # a rerun then needs neither --resume nor --overwrite
-            raise
-        finally:
-            for v, old in saved.items():
-                if old is None:
-                    os.environ.pop(v, None)
-                else:
-                    os.environ[v] = old
+                    bar.close()
+            except WorkerDied as exc:
+                raise CorpusError(f"{exc}. The complete shards are kept: generate again with resume=True "
+                                  "(--resume) to continue") from None
+            except KeyboardInterrupt:
+                raise GenerationInterrupted(f"interrupted{f' at {current.run_id}' if current else ''}: the "
+                                            f"{len(hashes)} complete shards are kept; run the same command "
+                                            "with --resume to continue") from None
+            except Exception:  # a failing run, an unreachable scheduler: before any shard, the plan goes too
+                if fresh and not hashes and store.exists(PLAN_FILE):
+                    store.remove(PLAN_FILE)  # a rerun then needs neither --resume nor --overwrite
+                raise
     _write_manifest(store, plan, shards, hashes)  # last: a reader never sees a half corpus as complete
     labels = Counter()
     for r in plan.runs:
@@ -289,17 +298,25 @@ class GenerationInterrupted(KeyboardInterrupt):
     """Ctrl-C during ``generate``: workers stopped, complete shards kept; the message says how to go on."""
 
 
-def _worker_init() -> None:
-    """Workers leave Ctrl-C to the client, which stops them (no tracebacks from every worker)."""
+def worker_init() -> None:
+    """A worker's start: it leaves Ctrl-C to the client, which stops them (no tracebacks from every
+    worker), and loads scipy.fft and numba's cache machinery (its typing registries, a third of a
+    second) on a compiled function of three samples, before the first run rather than inside it."""
+    import scipy.fft  # noqa: F401 (the noise floor's; the plan's client does without it)
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    measure(np.zeros(3), Measurement(fs=1000.0, resonance_hz=100.0), np.random.default_rng(0))
 
 
-def _run_local(todo, workers, scheduler, tag, say):
+def _run_local(todo, workers, scheduler, tag, say, pool=None):
     """Runs in order from a pool of spawned processes on this machine, at most two per worker in
     flight. A worker that dies ends the pool at once (``BrokenProcessPool``), never a hang; on any
     exit other than completion (error, Ctrl-C) the workers are killed, not waited for."""
     ctx = mp.get_context("spawn")
-    ex = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
+    if pool is None:
+        ex = ProcessPoolExecutor(workers, mp_context=ctx, initializer=boot_corpus_worker)
+    else:  # started while the caller planned (its workers already import what a run needs)
+        ex = pool.take()
     it, inflight, finished = iter(todo), deque(), False
 
     def fill():
@@ -327,19 +344,7 @@ def _run_local(todo, workers, scheduler, tag, say):
         if finished:
             ex.shutdown(wait=True)
         else:
-            _kill_pool(ex)
-
-
-def _kill_pool(ex: ProcessPoolExecutor) -> None:
-    procs = list((getattr(ex, "_processes", None) or {}).values())  # no public handle on the workers
-    for p in procs:
-        try:
-            p.kill()
-        except (OSError, ValueError):
-            pass
-    ex.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        p.join(timeout=2)
+            kill_pool(ex)
 
 
 def _run_dask(todo, workers, scheduler, tag, say):

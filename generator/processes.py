@@ -51,3 +51,91 @@ def workers_born_ignoring_sigint():
     finally:
         signal.signal(signal.SIGINT, old)
         signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+
+
+# one core per worker: numpy's BLAS and numba's threads would otherwise each take every core
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+@contextmanager
+def one_thread_each():
+    """Processes started in this block see one thread per library (deterministic, one core per worker)."""
+    saved = {v: os.environ.get(v) for v in THREAD_VARS}
+    os.environ.update({v: "1" for v in THREAD_VARS})
+    try:
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def kill_pool(ex) -> None:
+    """Kill a ProcessPoolExecutor's workers now (not waiting for their runs) and shut it down."""
+    procs = list((getattr(ex, "_processes", None) or {}).values())  # no public handle on the workers
+    for p in procs:
+        try:
+            p.kill()
+        except (OSError, ValueError):
+            pass
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        p.join(timeout=2)
+
+
+class WorkerPool:
+    """``generate``'s local worker processes, started ahead of the work: the command line starts
+    them before it plans, so that each worker's interpreter start, imports and numba cache load
+    (about 0.9 s) overlap the client's own (about 1 s) instead of following them (issue 15).
+
+    A context manager: ``generate(..., pool=p)`` takes the processes over (it shuts them down or
+    kills them as it would its own); a pool that was never taken is shut down on exit.
+    """
+
+    def __init__(self, workers: int):
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be a whole number >= 1, got {workers!r}")
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.workers = workers
+        self._executor = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                                             initializer=boot_corpus_worker)
+        with main_hidden(), workers_born_ignoring_sigint(), one_thread_each():
+            for _ in range(workers):  # each submit spawns one process while none is idle
+                self._executor.submit(int)
+
+    @property
+    def available(self) -> bool:
+        """True until a generate takes the processes over, or the pool is closed."""
+        return self._executor is not None
+
+    def take(self):
+        """The executor, now the caller's to shut down; a pool is taken once."""
+        if self._executor is None:
+            raise RuntimeError("this worker pool was already used or closed")
+        ex, self._executor = self._executor, None
+        return ex
+
+    def close(self) -> None:
+        """An unused pool's workers are let finish their start and leave (at most about a second):
+        killed, they would leave their queues' semaphores to the resource tracker, which reports
+        them on stderr below a command's one-line error."""
+        if self._executor is not None:
+            self.take().shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def boot_corpus_worker() -> None:
+    """A corpus worker's start: Ctrl-C left to the client, the simulation modules imported and
+    numba's cache machinery loaded, before the first run arrives."""
+    from rotorfault.generator.corpus import worker_init
+
+    worker_init()

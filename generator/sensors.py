@@ -12,9 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft
 from numba import njit
 
+from .physics.bearing import fast_length
 from .schema import UNITS
 
 G0 = 9.80665  # m/s^2 per g
@@ -282,7 +282,9 @@ def _noise(n, fs, rms, pink_fraction, rng, floor_f_hz=(), floor_amplitude=()):
     if pink_fraction == 0 and not floor_f_hz:
         white = rng.standard_normal(n)
         return rms * white / white.std()
-    n_fft = scipy.fft.next_fast_len(n, real=True)
+    import scipy.fft  # here, not at the top: the client plans with this module and never draws noise
+
+    n_fft = fast_length(n)
     f = np.arange(n_fft // 2 + 1) * (fs / n_fft)  # Hz, the rfft bins
     bins = rng.standard_normal(2 * len(f)).view(np.complex128)  # real and imaginary parts
     bins[0] = 0.0  # no mean

@@ -38,6 +38,31 @@ def test_same_config_and_seed_is_bit_identical_for_any_worker_count(reference, t
     assert _files(other)["part-00000.parquet"] != _files(reference)["part-00000.parquet"]
 
 
+def test_a_pool_started_before_the_plan_gives_the_same_bytes_and_is_killed_when_unused(reference, tmp_path):
+    """The command line starts its workers before it plans (their start overlaps the plan's,
+    issue 15): the corpus is the same bytes, the pool serves one generate, and a pool that is never
+    used (a bad config, a dry run) leaves no process behind."""
+    import multiprocessing as mp
+
+    from rotorfault.generator.processes import WorkerPool
+
+    with WorkerPool(2) as pool:
+        s = generate(plan_corpus(load_toml(TINY)), tmp_path / "pooled", pool=pool, progress=False)
+        assert s.workers == 2 and _files(tmp_path / "pooled") == _files(reference)
+        with pytest.raises(RuntimeError, match="already used"):
+            generate(plan_corpus(load_toml(TINY)), tmp_path / "again", pool=pool, progress=False)
+    with WorkerPool(2) as pool, pytest.raises(ValueError, match="started pool has 2"):
+        generate(plan_corpus(load_toml(TINY)), tmp_path / "wrong", workers=1, pool=pool, progress=False)
+    with pytest.raises(ConfigError), WorkerPool(2):
+        plan_corpus(apply_cli_overrides(load_toml(TINY), classes="normal,cage"))
+    deadline = time.monotonic() + 10  # killed at once; the pool's own thread may reap them a moment later
+    while time.monotonic() < deadline and any(c.exitcode is None for c in mp.active_children()):
+        time.sleep(0.05)
+    assert not mp.active_children()
+    with pytest.raises(ValueError, match="whole number"):
+        WorkerPool(0)
+
+
 def test_the_summary_says_where_the_time_went(tmp_path):
     s = generate(plan_corpus(load_toml(TINY)), tmp_path / "c", workers=2, progress=False)
     assert set(s.timings) == {"build_s", "setup_s", "kernel_s", "decimate_s", "measure_s", "write_s"}
@@ -375,15 +400,16 @@ def test_extra_spalls_come_from_their_own_stream_on_the_first_spalls_bearing():
 
 def test_a_corpus_worker_and_plan_import_neither_torch_nor_scipy_signal():
     """Every worker imports the simulation afresh (spawn) and generate's client plans before any
-    worker starts: both on the critical path of a corpus (issue 15). torch (the learning side)
-    and scipy.signal / scipy.linalg (a second of import, for one filter design and one eigh)
-    must stay out of them."""
+    worker starts: both on the critical path of a corpus (issue 15). torch (the learning side),
+    scipy.signal / scipy.linalg (a second of import, for one filter design and one eigh) and
+    scipy.fft (0.2 s, for one FFT length) must stay out of them."""
     import subprocess
     import sys
 
     code = ("import sys, rotorfault as rf, rotorfault.generator.corpus\n"
             "rf.plan('rig_25k6', windows=16)\n"
-            "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'pandas') if m in sys.modules))")
+            "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'scipy.fft', 'pandas') "
+            "if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
 

@@ -161,3 +161,15 @@ def test_the_noise_floor_has_its_rms_and_the_spectral_shape_asked_for():
     assert band(f, half, 9000, 11000) / band(f, white, 9000, 11000) == pytest.approx(0.5, rel=0.15)
     f, shaped = psd(floor_f_hz=(0.0, 4000.0, 4001.0, 12800.0), floor_amplitude=(1.0, 1.0, 3.0, 3.0))
     assert band(f, shaped, 6000, 10000) / band(f, shaped, 500, 3500) == pytest.approx(9.0, rel=0.1)
+
+
+def test_fast_lengths_are_the_5_smooth_numbers_scipy_picks():
+    """The tables and the noise floor are drawn at fast FFT lengths, computed without scipy.fft's
+    import: the least 2^a 3^b 5^c >= n, as scipy.fft.next_fast_len(n, real=True) gives."""
+    import scipy.fft
+    from rotorfault.generator.physics.bearing import fast_length
+
+    ns = list(range(1, 5000)) + [5602, 36037, 65537, 102437, 999983, 2 ** 20 + 1]
+    assert [fast_length(n) for n in ns] == [scipy.fft.next_fast_len(n, real=True) for n in ns]
+    with pytest.raises(ValueError):
+        fast_length(0)

@@ -16,7 +16,6 @@ import statistics
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import scipy.fft
 from numba import njit
 
 from ..rig import BearingGeometry
@@ -377,8 +376,23 @@ def cage_slip_table(n_bearings: int, duration: float, cage_hz: float, slip_rms: 
 def fast_length(n: int) -> int:
     """The least length >= ``n`` whose real FFT is fast. A table that covers a run can be longer
     than the run, and a length with a large prime factor costs ten times as much: the cage-slip
-    table of a 1.4 s run, 5602 = 2 x 2801 samples, took 5 ms of its 25 ms model build."""
-    return scipy.fft.next_fast_len(n, real=True)
+    table of a 1.4 s run, 5602 = 2 x 2801 samples, took 5 ms of its 25 ms model build.
+
+    The least 5-smooth number (2^a 3^b 5^c), which is what ``scipy.fft.next_fast_len(n, real=True)``
+    returns (a test compares them): computed here, scipy.fft's import (0.2 s) stays out of the plan."""
+    if n < 1:
+        raise ValueError(f"fast_length needs n >= 1, got {n}")
+    best, p5 = 2 * n, 1  # a power of two at or above n is at most 2n - 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            m = p35
+            while m < n:
+                m *= 2
+            best = min(best, m)
+            p35 *= 3
+        p5 *= 5
+    return best
 
 
 def band_limited_noise(shape, dt: float, bandwidth_hz: float, rng: np.random.Generator) -> np.ndarray:
