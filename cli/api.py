@@ -26,6 +26,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from rotorfault.generator.limits import is_number, is_whole
+
 
 def bundled_configs() -> list[str]:
     """Names of the corpus configs shipped with rotorfault (usable wherever a config path is)."""
@@ -149,9 +151,9 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     from rotorfault.generator.storage import record_table, refuse_inside_corpus, write_atomic
 
     overrides = [set] if isinstance(set, str) else list(set)  # one override given as a bare string
-    if duration_s is not None and (isinstance(duration_s, bool) or not isinstance(duration_s, (int, float))):
+    if duration_s is not None and not is_number(duration_s):
         raise ConfigError(f"duration_s must be a number of seconds, got {duration_s!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+    if seed is not None and not is_whole(seed):
         raise ConfigError(f"seed must be a whole number, got {seed!r}")
     if duration_s is not None:
         overrides.append(f"measurement.duration_s={duration_s}")

@@ -29,6 +29,7 @@ from rotorfault.generator.config import (
     reject_non_finite,
     resolve_rig,
 )
+from rotorfault.generator.limits import is_number, is_whole
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.rig import BearingGeometry, characteristic_columns
@@ -125,13 +126,13 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         label = _check_label(e.get("label"), where)
         for key in ("fs_hz", "rpm"):
             v = e.get(key)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:  # inf: refused above
+            if not is_number(v) or not v > 0:  # inf: refused above
                 raise ConfigError(f"{where}: {key} must be a number > 0, got {v!r}")
         if e["fs_hz"] / 2 <= e["rpm"] / 60:  # no line of the machine fits, not even its 1x
             raise ConfigError(f"{where}: fs_hz = {e['fs_hz']:g} Hz cannot hold the shaft's own {e['rpm'] / 60:g} Hz "
                               f"at {e['rpm']:g} rpm (Nyquist {e['fs_hz'] / 2:g} Hz): is the rate or the speed wrong?")
         load = e.get("load_n", float("nan"))
-        if isinstance(load, bool) or not isinstance(load, (int, float)) or load < 0:  # NaN: not known
+        if not is_number(load) or load < 0:  # NaN: not known
             raise ConfigError(f"{where}: load_n must be a number >= 0 (or left out where not known), got {load!r}")
         units = e.get("units", "g")
         if units not in UNITS:
@@ -492,7 +493,7 @@ def _one_channel(x: np.ndarray, rec: Recording, what: str) -> np.ndarray:
     if rec.column is None:
         raise ValueError(f"{rec.path}: {what} is a {x.shape[0]} x {x.shape[1]} matrix ({channels} channels); "
                          f"set column = 0..{channels - 1} to pick one")
-    if isinstance(rec.column, bool) or not isinstance(rec.column, int) or not 0 <= rec.column < channels:
+    if not is_whole(rec.column) or not 0 <= rec.column < channels:
         raise ValueError(f"{rec.path}: column must be an integer in 0..{channels - 1} for {what} "
                          f"({x.shape[0]} x {x.shape[1]}), got {rec.column!r}")
     return x[:, rec.column] if x.shape[0] >= x.shape[1] else x[rec.column]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.ndimage
 import scipy.signal
+from rotorfault.generator.limits import is_whole
 
 
 def prewhiten(x: np.ndarray, fs: float | None = None, smooth_hz: float = 0.0) -> np.ndarray:
@@ -84,13 +85,13 @@ class OrderEnvelope:
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
                  band_hz: tuple[float, float] = (500.0, 10000.0), whiten: bool = False,
                  smooth_hz: float = 0.0, tapers: int = 1):
-        if isinstance(tapers, bool) or not isinstance(tapers, int) or not 1 <= tapers <= 8:
+        if not is_whole(tapers) or not 1 <= tapers <= 8:
             raise ValueError(f"tapers must be a whole number in 1-8, got {tapers!r}")
         self.orders = np.linspace(max_order / n_orders, max_order, n_orders)
         self.band_hz = band_hz
         self.whiten = whiten
         self.smooth_hz = smooth_hz
-        self.tapers = tapers
+        self.tapers = int(tapers)
 
     def __call__(self, x, meta):
         fs, shaft = float(meta["fs_hz"]), float(meta["shaft_hz"])

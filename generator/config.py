@@ -16,7 +16,7 @@ from typing import Any
 import tomllib
 from rotorfault.configs import bundled
 
-from .limits import config_spec, field_default
+from .limits import config_spec, field_default, is_number, is_whole
 from .physics.assembly import Housing, RotorModel
 from .physics.bearing import RingTilt
 from .physics.faults import DEFECT_KINDS, LocalDefect
@@ -264,10 +264,10 @@ def parse_rig(s: _Section, path: str = "rig") -> Rig:
     length = shaft_s.num("length_mm", check=lambda v: v > 0, accepted="> 0 mm") * MM
     dia = shaft_s.value("diameter_mm")
     if isinstance(dia, list):
-        if len(dia) != n_el or not all(isinstance(v, (int, float)) and v > 0 for v in dia):
+        if len(dia) != n_el or not all(is_number(v) and v > 0 for v in dia):
             raise ConfigError(f"{path}.shaft.diameter_mm: a list needs {n_el} positive numbers (one per element)")
         diameters = [float(v) * MM for v in dia]
-    elif isinstance(dia, (int, float)) and not isinstance(dia, bool) and dia > 0:
+    elif is_number(dia) and dia > 0:
         diameters = [float(dia) * MM] * n_el
     else:
         raise ConfigError(f"{path}.shaft.diameter_mm must be a positive number or a list of {n_el}")
@@ -387,7 +387,7 @@ class _Section:
         v = self.value(key, default)
         if v is None:
             return None
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
+        if not is_number(v):
             raise ConfigError(f"{self._key(key)} must be a number, got {v!r}")
         if not math.isfinite(v) or (check is not None and not check(v)):
             raise ConfigError(f"{self._key(key)} = {v!r} is out of range (accepted: {accepted})")
@@ -395,11 +395,11 @@ class _Section:
 
     def integer(self, key, default=_REQUIRED, check=None, accepted=""):
         v = self.value(key, default)
-        if isinstance(v, bool) or not isinstance(v, int):
+        if not is_whole(v):
             raise ConfigError(f"{self._key(key)} must be an integer, got {v!r}")
         if check is not None and not check(v):
             raise ConfigError(f"{self._key(key)} = {v!r} is out of range (accepted: {accepted})")
-        return v
+        return int(v)  # a numpy integer from a dict config stays out of specs and JSON
 
     def boolean(self, key, default=_REQUIRED):
         v = self.value(key, default)
@@ -417,15 +417,15 @@ class _Section:
 
     def num_list(self, key, default=_REQUIRED):
         v = self.value(key, default)
-        if not isinstance(v, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        if not isinstance(v, list) or not all(is_number(x) for x in v):
             raise ConfigError(f"{self._key(key)} must be a list of numbers, got {v!r}")
         return [float(x) for x in v]
 
     def int_list(self, key, default=_REQUIRED):
         v = self.value(key, default)
-        if not isinstance(v, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in v):
+        if not isinstance(v, list) or not all(is_whole(x) for x in v):
             raise ConfigError(f"{self._key(key)} must be a list of integers, got {v!r}")
-        return list(v)
+        return [int(x) for x in v]
 
     def table(self, key, default=_REQUIRED) -> _Section:
         return _Section(self.value(key, default), self._key(key))

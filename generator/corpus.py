@@ -31,6 +31,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .limits import is_whole
 from .output import OutputError, claimed_files, output_lock, staged_folder
 from .physics.solver import SimulationDiverged
 from .processes import (
@@ -180,7 +181,7 @@ def generate(plan: CorpusPlan, out_dir: str | Path, workers: int | None = None, 
         raise CorpusError("a scheduler address needs backend='dask'")
     if plan.n_windows == 0:
         raise CorpusError("the plan has no windows")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+    if workers is not None and (not is_whole(workers) or workers < 1):
         raise ValueError(f"workers must be a whole number >= 1 (or None: one per usable core), got {workers!r}")
     if pool is not None:
         if backend != "local":

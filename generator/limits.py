@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 from dataclasses import dataclass
 
 
@@ -44,6 +45,18 @@ class Range:
         if hi is not None:
             return f"{'<' if self.hi_open else '<='} {hi}{u}"
         return "any number"
+
+
+def is_number(v) -> bool:
+    """A real number given as one: an int, a float or a numpy scalar of either, but not a bool
+    (which Python counts as an int: ``true`` in a config is not 1) nor a string. NaN and inf
+    count; the range checks that follow refuse them where they must."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def is_whole(v) -> bool:
+    """A whole number given as one: an int or a numpy integer, but not a bool, and not ``2.0``."""
+    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
 
 
 def _g(x: float) -> str:

@@ -10,6 +10,8 @@ import sys
 import threading
 from contextlib import contextmanager
 
+from .limits import is_whole
+
 
 def usable_cores() -> int:
     """Cores this process may run on: its CPU affinity where the platform tells it (a container,
@@ -95,7 +97,7 @@ class WorkerPool:
     """
 
     def __init__(self, workers: int):
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        if not is_whole(workers) or workers < 1:
             raise ValueError(f"workers must be a whole number >= 1, got {workers!r}")
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor

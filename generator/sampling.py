@@ -32,7 +32,7 @@ from .config import (
     reject_non_finite,
     resolve_rig,
 )
-from .limits import config_spec
+from .limits import config_spec, is_number, is_whole
 from .physics.faults import DEFECT_KINDS
 from .physics.kinds import KINDS
 from .rig import characteristic_columns
@@ -379,7 +379,7 @@ def _draw(rng, value, key):
     if isinstance(value, (int, float)):
         return float(value)
     if isinstance(value, list):
-        if len(value) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        if len(value) != 2 or not all(is_number(v) for v in value):
             raise ConfigError(f"{key} must be a number or [min, max], got {value!r}")
         return _uniform(rng, value, key)
     if isinstance(value, dict) and "choices" in value:
@@ -414,14 +414,13 @@ def _uniform(rng, value, key) -> float:
 
 def _range_bounds(value) -> tuple[float, float] | None:
     """(least, greatest) value a range spec can draw; None where it is malformed (``_draw`` says how)."""
-    num = (int, float)
-    if isinstance(value, num) and not isinstance(value, bool):
+    if is_number(value):
         return float(value), float(value)
-    if isinstance(value, list) and len(value) == 2 and all(isinstance(v, num) and not isinstance(v, bool) for v in value):
+    if isinstance(value, list) and len(value) == 2 and all(is_number(v) for v in value):
         return float(min(value)), float(max(value))
     if isinstance(value, dict):
         ends = value.get("choices") if "choices" in value else [value.get("min"), value.get("max")]
-        if isinstance(ends, list) and ends and all(isinstance(v, num) and not isinstance(v, bool) for v in ends):
+        if isinstance(ends, list) and ends and all(is_number(v) for v in ends):
             return float(min(ends)), float(max(ends))
     return None
 
@@ -456,7 +455,7 @@ def _parse_range(text: str, flag: str) -> list[float]:
 
 
 def _fixed_number(v, key):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
+    if not is_number(v) or v < 0:
         raise ConfigError(f"{key} must be a number >= 0, got {v!r}")
     return float(v)
 
@@ -480,7 +479,7 @@ def _parse_classes(value: Any) -> dict[str, float]:
             raise ConfigError(f"classes: {exc}") from None
         if canonical in out:
             raise ConfigError(f"classes: {name!r} is {canonical!r} again")
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or w <= 0:
+        if not is_number(w) or w <= 0:
             raise ConfigError(f"classes.{name}: weight must be a number > 0, got {w!r}")
         out[canonical] = float(w)
     return out
@@ -555,7 +554,7 @@ def _draw_count(rng, value, key: str) -> int:
     """A whole number in [1, MAX_SPALLS]: fixed, ``[min, max]`` (uniform over the integers, both
     ends included) or ``{choices = [...]}``."""
     def whole(v):
-        return isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= MAX_SPALLS
+        return is_whole(v) and 1 <= v <= MAX_SPALLS
 
     if isinstance(value, list) and len(value) == 2 and all(whole(v) for v in value) and value[0] <= value[1]:
         return int(rng.integers(value[0], value[1] + 1))
@@ -563,7 +562,7 @@ def _draw_count(rng, value, key: str) -> int:
             and value["choices"] and all(whole(v) for v in value["choices"]):
         return int(value["choices"][int(rng.integers(len(value["choices"])))])
     if whole(value):
-        return value
+        return int(value)
     raise ConfigError(f"{key} must be a whole number of spalls in 1-{MAX_SPALLS}, [min, max] of such numbers "
                       f"or {{choices = [...]}}, got {value!r}")
 

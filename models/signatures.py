@@ -27,6 +27,7 @@ import numpy as np
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.transforms import WINDOW_RATIO, prewhiten
+from rotorfault.generator.limits import is_number
 from rotorfault.generator.progress import progress as bar
 from rotorfault.generator.signal import envelope_spectrum, peak_prominence
 
@@ -85,7 +86,7 @@ def _verdict(scores: dict[str, float], threshold: float) -> str:
 def _open(data: str | Path, threshold: float, channel: str | None) -> tuple[CorpusDataset, str]:
     """``data`` in memory on ``channel`` (default: its first), after checking the threshold and
     the speed and bearing columns a reading needs."""
-    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not threshold > 1:  # NaN too
+    if not is_number(threshold) or not threshold > 1:  # NaN too
         raise ValueError(f"threshold must be > 1 (a line over its neighbourhood), got {threshold!r}")
     probe = CorpusDataset(data, verify=False)
     ch = channel or probe.channels[0]

@@ -28,6 +28,7 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import mapping_pairs
 from rotorfault.datasets.splits import group_split
 from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, apply_to_chunk, make_transform
+from rotorfault.generator.limits import is_number, is_whole
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.processes import main_hidden, usable_cores, workers_born_ignoring_sigint
 from rotorfault.generator.progress import progress as bar
@@ -168,20 +169,20 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     """
     if input_kind not in INPUTS:
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
-    if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or epochs < 1:
+    if not is_whole(epochs) or epochs < 1:
         raise ValueError(f"epochs (--epochs) must be an integer >= 1, got {epochs!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if not is_whole(seed) or seed < 0:
         raise ValueError(f"seed (--seed) must be an integer >= 0, got {seed!r}")
     if not 0 <= speed_jitter < 0.5:
         raise ValueError(f"speed_jitter must be in [0, 0.5), got {speed_jitter}")
     if not 0 <= snapshot_fraction <= 1:
         raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
     _check_members(members, "members (--members)")
-    if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+    if not is_whole(batch_size) or batch_size < 1:
         raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
-    if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not 0 < lr < math.inf:
+    if not is_number(lr) or not 0 < lr < math.inf:
         raise ValueError(f"lr (the learning rate) must be a number > 0, got {lr!r}")
-    if val_corpus is None and (isinstance(val_fraction, bool) or not isinstance(val_fraction, (int, float))
+    if val_corpus is None and (not is_number(val_fraction)
                                or not 0 < val_fraction < 1):  # with a validation corpus it is not used
         raise ValueError(f"val_fraction (the held-out share of the runs) must be in (0, 1), got {val_fraction!r}")
     mapping_pairs(labels)  # a malformed mapping is refused before anything is read or written
@@ -454,7 +455,7 @@ def save_member(run: str | Path, i: int, out: str | Path) -> dict:
     new, empty or an earlier run of ours."""
     model, cfg = load_model(run)
     n = cfg.get("members", 1)
-    if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < n:
+    if not is_whole(i) or not 0 <= i < n:
         raise ValueError(f"{run} has {n} member(s) (0 to {n - 1}), not {i!r}")
     single = {k: v for k, v in cfg.items() if not k.startswith("member")}
     single["members"] = 1
@@ -484,13 +485,13 @@ def _check_run_config(config: dict, where: str) -> None:
             or not all(isinstance(c, str) and c for c in classes)):
         raise ValueError(f"{where}: classes must be a list of two or more distinct names, got {classes!r}")
     ch = config["in_channels"]
-    if isinstance(ch, bool) or not isinstance(ch, int) or ch < 1:
+    if not is_whole(ch) or ch < 1:
         raise ValueError(f"{where}: in_channels must be an integer >= 1, got {ch!r}")
 
 
 def _check_members(n, what: str) -> None:
     """``n`` must be a member count: an integer >= 1 (not a bool)."""
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+    if not is_whole(n) or n < 1:
         raise ValueError(f"{what} must be an integer >= 1, got {n!r}")
 
 

@@ -380,3 +380,36 @@ def test_operating_system_errors_are_one_line_naming_the_path(tmp_path):
     assert r.returncode != 0 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     r = _cli("--debug", "generate", str(TINY), "--out", str(f / "sub"), "--no-progress")
     assert "Traceback" in r.stderr
+
+
+def test_true_is_not_a_number_wherever_a_number_is_read():
+    """One rule for every number read from a config, a manifest or an API argument: an int, a
+    float or a numpy scalar of either, never a bool (Python counts True as 1). A shaft's element
+    diameters given as a list had taken `true` for a 1 mm element; a numpy integer from a dict
+    config leaves the parser as a plain int (JSON and the plan file take it)."""
+    from rotorfault.generator.config import (
+        ConfigError,
+        parse_simulation,
+        resolve_config,
+        resolve_rig,
+        rig_from,
+    )
+    from rotorfault.generator.limits import is_number, is_whole
+
+    assert [is_number(v) for v in (1, 2.5, np.float32(1.5), np.int64(3), float("nan"))] == [True] * 5
+    assert not any(is_number(v) for v in (True, np.bool_(True), "1", None, 1 + 2j, [1]))
+    assert [is_whole(v) for v in (1, np.int64(3), np.uint8(2))] == [True] * 3
+    assert not any(is_whole(v) for v in (2.0, True, "2", np.float64(2)))
+    rig = resolve_rig("cwru_6205")
+    n = rig["shaft"]["n_elements"]
+    rig["shaft"]["diameter_mm"] = [25.0] * (n - 1) + [True]
+    with pytest.raises(ConfigError, match="diameter_mm"):
+        rig_from(rig)
+    rig["shaft"]["diameter_mm"] = [25.0] * n
+    rig["shaft"]["n_elements"] = np.int64(n)
+    rig["shaft"]["bearing_nodes"] = [np.int64(b) for b in rig["shaft"]["bearing_nodes"]]
+    assert all(type(b) is int for b in rig_from(rig).rotor.bearing_nodes)
+    assert len(rig_from(rig).rotor.elements) == n
+    cfg = resolve_config(Path(__file__).parent.parent / "configs" / "examples" / "outer.toml")
+    cfg["seed"] = np.int64(4)
+    assert type(parse_simulation(cfg)[1]) is int and json.dumps(parse_simulation(cfg)[1]) == "4"
