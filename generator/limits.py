@@ -51,12 +51,15 @@ def is_number(v) -> bool:
     """A real number given as one: an int, a float or a numpy scalar of either, but not a bool
     (which Python counts as an int: ``true`` in a config is not 1) nor a string. NaN and inf
     count; the range checks that follow refuse them where they must."""
+    t = type(v)
+    if t is float or t is int:  # the common cases without the ABC's slower check (a plan asks ~80 000 times)
+        return True
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
 def is_whole(v) -> bool:
     """A whole number given as one: an int or a numpy integer, but not a bool, and not ``2.0``."""
-    return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+    return type(v) is int or (isinstance(v, numbers.Integral) and not isinstance(v, bool))
 
 
 def _g(x: float) -> str:
@@ -70,11 +73,17 @@ def within(lo=None, hi=None, lo_open=False, hi_open=False, unit: str = "") -> di
 
 def check_ranges(obj, prefix: str) -> None:
     """``ValueError`` naming the first field of dataclass ``obj`` outside its range."""
-    for f in dataclasses.fields(obj):
-        r = f.metadata.get("range")
-        v = getattr(obj, f.name)
-        if r is not None and v is not None and not r.contains(v):
-            raise ValueError(f"{prefix}.{f.name} must be {r.text(1.0, f.metadata['unit'])}, got {v!r}")
+    for name, r, unit in _ranged_fields(type(obj)):
+        v = getattr(obj, name)
+        if v is not None and not r.contains(v):
+            raise ValueError(f"{prefix}.{name} must be {r.text(1.0, unit)}, got {v!r}")
+
+
+@functools.cache  # a class's fields never change; a corpus plan builds ~9 000 ranged dataclasses
+def _ranged_fields(cls) -> tuple[tuple[str, Range, str], ...]:
+    """(name, range, SI unit) of each field of ``cls`` that has a range, in field order."""
+    return tuple((f.name, f.metadata["range"], f.metadata.get("unit", "")) for f in dataclasses.fields(cls)
+                 if f.metadata.get("range") is not None)
 
 
 @functools.cache  # a class's fields never change; a corpus plan asks for them ~40 000 times
