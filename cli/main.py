@@ -305,7 +305,8 @@ def _generate(args) -> int:
     if args.seed is not None and args.seed < 0:
         raise ValueError("--seed must be >= 0")
     # the workers start first, so that their interpreter start and imports overlap the plan's;
-    # a bad config or output still ends the command at once (the pool is killed on the way out)
+    # a bad config or output still ends the command with its one-line error (an unused pool is
+    # shut down on the way out, within about a second of its start)
     local = args.backend == "local" and not args.dry_run
     with WorkerPool(args.workers or usable_cores()) if local else nullcontext() as pool:
         return _generate_with(args, pool)
