@@ -136,7 +136,7 @@ def test_a_config_can_start_from_another_and_say_only_where_it_differs(tmp_path)
     (tmp_path / "sub" / "b.toml").write_text('base = "../a.toml"\n[operating]\nrpm = [900, 1000]\n')
     cfg, _ = rf.load_config(tmp_path / "sub" / "b.toml")
     assert cfg["window"] == {"length": 2048} and cfg["measurement"]["fs_hz"] == 12000
-    assert cfg["measurement"]["snr_db"] == [-6.0, 15.0]  # the general config's, kept
+    assert cfg["measurement"]["snr_db"] == [-15.0, 15.0]  # the general config's, kept
     assert cfg["operating"]["rpm"] == [900, 1000] and cfg["operating"]["load_n"]["max"] == 12000
     p = rf.plan(tmp_path / "sub" / "b.toml")  # the rig file is read from a.toml's folder
     assert p.n_windows == 40 and all(900 <= r.spec.operating.speed * 30 / math.pi <= 1000 for r in p.runs)
