@@ -376,7 +376,7 @@ def _draw(rng, value, key):
         return _uniform(rng, value, key)
     if isinstance(value, bool):
         raise ConfigError(f"{key} must be a number or a range, got {value!r}")
-    if isinstance(value, (int, float)):
+    if is_number(value):  # a numpy scalar from a dict config, as _range_bounds reads it
         return float(value)
     if isinstance(value, list):
         if len(value) != 2 or not all(is_number(v) for v in value):

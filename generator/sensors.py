@@ -274,8 +274,8 @@ def _noise(n, fs, rms, pink_fraction, rng, floor_f_hz=(), floor_amplitude=()):
     power spectrum (the pink and white parts' powers add, as for independent noises), at the
     next fast FFT length and cut to n (a record of revolutions can have any length, and one with
     a large prime factor costs ten times as much). One draw and one inverse FFT: the floor had
-    been two time-domain draws and three FFTs, 0.7 ms of a 4096-sample corpus run's 7 ms
-    outside the integrator (issue 15).
+    been two time-domain draws and three FFTs (2.0-2.2 against 1.0-1.1 ms for a 36 000-sample
+    record, about a seventh of a corpus run's time outside the integrator; issue 15).
     """
     if rms == 0:
         return np.zeros(n)
