@@ -55,7 +55,11 @@ DEFAULT_SEVERITY = {  # each defect kind's from its module (physics/kinds), then
 MACHINE_BACKGROUND = (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_ms2", "rub_impacts"),
                       ("ball_pass_modulation", "ball_pass_modulation"), ("impulse_rate_hz", "impulse_rate_hz"),
                       ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
-                      ("line_sidebands", "line_sidebands"), ("modulation_harmonics", "modulation_harmonics"))
+                      ("line_sidebands", "line_sidebands"), ("modulation_harmonics", "modulation_harmonics"),
+                      ("other_source_modulation", "other_source_modulation"))
+# the shaft orders at which another rotating part's lone envelope line is drawn (a belt below 1x, a
+# second shaft or a fan at any ratio): ``measurement.other_source_order``
+OTHER_SOURCE_ORDER = [0.3, 20.0]
 RIG_RANGES = ("radial_clearance_um", "race_roughness_um", "inner_conformity", "outer_conformity", "housing_mass_kg",
               "housing_resonance_hz", "housing_damping_ratio", "ring_damping_n_s_m", "unbalance_kg_m",
               "rotating_load_ratio")
@@ -162,7 +166,11 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         ("sensor_gain", 1.0),
         ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
         ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0),
-        *((key, 0.0) for key, _ in MACHINE_BACKGROUND))}
+        *((key, 0.0) for key, _ in MACHINE_BACKGROUND), ("other_source_order", OTHER_SOURCE_ORDER))}
+    bounds = _range_bounds(meas_ranges["other_source_order"])
+    if bounds is None or bounds[0] <= 0:  # checked where it is read, whether or not the line is on
+        raise ConfigError(f"measurement.other_source_order = {meas_ranges['other_source_order']!r}: give a "
+                          "number or a range of shaft orders, all > 0")
     floor = ms.table("floor_spectrum", {})  # a machine's own noise-floor shape (``--calibrate``)
     meas_ranges["floor"] = (tuple(floor.num_list("f_hz", [])), tuple(floor.num_list("amplitude", [])))
     floor.done()
@@ -674,6 +682,10 @@ def _draw_measurement(rng, r, fs, units, spec):
     for key, field in MACHINE_BACKGROUND:
         m[field] = _draw(rng, r[key], f"measurement.{key}")
     m["background_resonances"] = round(m["background_resonances"])
+    order = None
+    if m["other_source_modulation"] > 0:  # drawn only then: configs without the line keep their draws
+        order = _draw(rng, r["other_source_order"], "measurement.other_source_order")
+        m["other_source_hz"] = order * shaft_hz
     m["floor_f_hz"], m["floor_amplitude"] = r["floor"]
     try:
         meas = Measurement(**m)
@@ -687,4 +699,6 @@ def _draw_measurement(rng, r, fs, units, spec):
     for key, field in MACHINE_BACKGROUND:
         if r[key]:  # columns only where the config uses them: older corpora keep their schema
             params[key] = float(getattr(meas, field))
+    if r["other_source_modulation"]:
+        params["other_source_order"] = float("nan") if order is None else order
     return meas, params

@@ -48,6 +48,10 @@ class Measurement:
     background_resonances: int = 0  # structural resonances (1-10 kHz) that colour the noise floor
     line_sidebands: float = 0.0  # electrical line +- shaft sidebands, as a fraction of the line
     modulation_harmonics: float = 0.0  # largest depth of the noise's modulation at 2x-4x (misalignment, looseness)
+    # noise modulation depth at ``other_source_hz``: the lone envelope line of another rotating part
+    # (a belt, a fan, a second shaft) at an order that is no bearing's and no harmonic series of one
+    other_source_modulation: float = 0.0
+    other_source_hz: float = 0.0
     # the noise floor's spectral shape, where it is known (calibration from a machine's healthy
     # recordings): amplitude spectral density (any scale) at increasing frequencies (Hz); the
     # floor keeps its RMS. Empty: white/pink, with background_resonances.
@@ -69,6 +73,8 @@ class Measurement:
             raise ValueError("ball_pass_modulation must be in [0, 1]")
         if not 0 <= self.modulation_harmonics <= 1:
             raise ValueError("modulation_harmonics must be in [0, 1]")
+        if not 0 <= self.other_source_modulation <= 1 or self.other_source_hz < 0:
+            raise ValueError("other_source_modulation must be in [0, 1] and other_source_hz >= 0")
         if len(self.floor_f_hz) != len(self.floor_amplitude) or len(self.floor_f_hz) == 1 or (
                 self.floor_f_hz and (np.any(np.diff(self.floor_f_hz) <= 0) or min(self.floor_amplitude) < 0
                                      or max(self.floor_amplitude) <= 0)):
@@ -95,6 +101,7 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
     noise = _modulated(noise, m.noise_modulation, m.shaft_hz, m.fs, rng)  # cyclostationary at the shaft frequency
     noise = _modulated(noise, m.ball_pass_modulation, m.bpfo_hz, m.fs, rng)  # a sound bearing's ball-pass line
     noise = _harmonic_modulation(noise, m.modulation_harmonics, m.shaft_hz, t, rng)
+    noise = _modulated(noise, m.other_source_modulation, m.other_source_hz, m.fs, rng)  # another part's lone line
     lines = []  # (Hz, m/s^2, phase rad) of each sinusoid, summed at once by _sines
     if m.line_amplitude > 0:
         for k in (1, 2, 3):

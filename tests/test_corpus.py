@@ -179,6 +179,8 @@ def test_existing_corpus_of_another_config_is_never_overwritten(reference, tmp_p
     (lambda c: c["measurement"].update(channels=["b3_housing_y"]), "measurement.channels"),
     (lambda c: c["randomise"].update(housing_mass_kg=[-1, 2]), "housing"),
     (lambda c: c.update(windows=2), "too few"),
+    (lambda c: c["measurement"].update(other_source_order=[0.0, 5.0]), "measurement.other_source_order = [0.0, 5.0]"),
+    (lambda c: c["measurement"].update(other_source_modulation=[0.0, 1.5]), "other_source_modulation must be in [0, 1]"),
 ])
 def test_bad_config_stops_before_any_output(tmp_path, mutate, message):
     import tomllib
@@ -431,3 +433,27 @@ def test_each_run_records_its_defect_angle_and_load_direction():
         assert cols["outer_defect_angle_rad"] == (outer[0].angle if outer else 0.0)
         assert -math.pi <= cols["outer_defect_angle_rad"] <= math.pi
     assert any(r.label == "outer" for r in plan.runs)
+
+
+def test_another_parts_line_is_drawn_last_and_leaves_every_other_draw_as_it_was():
+    """The lone envelope line of another rotating part (measurement.other_source_modulation) is
+    drawn after everything else of a run, so a config that turns it on keeps every other draw, and
+    one that leaves it off plans exactly as before; its order lies in the range asked for."""
+    import tomllib
+    cfg = tomllib.loads(TINY.read_text())
+    base = plan_corpus(cfg)
+    cfg["measurement"]["other_source_modulation"] = [0.05, 0.2]
+    cfg["measurement"]["other_source_order"] = [2.0, 3.0]
+    on = plan_corpus(cfg)
+    for a, b in zip(base.runs, on.runs):
+        assert a.measurement.other_source_modulation == 0 and a.measurement.other_source_hz == 0
+        assert 0.05 <= b.measurement.other_source_modulation <= 0.2
+        order = b.measurement.other_source_hz / b.measurement.shaft_hz
+        assert 2.0 <= order <= 3.0 and b.params["other_source_order"] == pytest.approx(order)
+        kept = {k: v for k, v in b.params.items() if not k.startswith("other_source")}
+        assert json.dumps(kept, sort_keys=True) == json.dumps(a.params, sort_keys=True)  # NaN == NaN here
+        assert b.spec == a.spec and (b.seed, b.noise_seed) == (a.seed, a.noise_seed)
+    cfg["measurement"]["other_source_modulation"] = 0.0
+    off = plan_corpus(cfg)
+    assert json.dumps([r.params for r in off.runs]) == json.dumps([r.params for r in base.runs])
+    assert [r.measurement for r in off.runs] == [r.measurement for r in base.runs]

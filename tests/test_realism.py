@@ -77,6 +77,11 @@ def test_healthy_machine_background_puts_its_lines_where_physics_says():
     fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(5))[0], fs, (500.0, 11000.0))
     assert max(peak_prominence(fe, ae, k * shaft)[1] for k in (2, 3, 4)) > 10
     assert peak_prominence(fe, ae, shaft)[1] < 3 and peak_prominence(fe, ae, bpfo)[1] < 3
+    # another part's lone line (a belt at 0.37 x here): a line there alone, not at 1x, 2x or BPFO
+    m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, other_source_modulation=0.3, other_source_hz=0.37 * shaft)
+    fe, ae = envelope_spectrum(measure(quiet, m, np.random.default_rng(6))[0], fs, (500.0, 11000.0))
+    assert peak_prominence(fe, ae, 0.37 * shaft)[1] > 20
+    assert max(peak_prominence(fe, ae, f)[1] for f in (shaft, 2 * shaft, 0.74 * shaft, bpfo)) < 5  # chance lines: 3-4
 
 
 def test_a_rotating_load_puts_shaft_rate_sidebands_around_a_stationary_defect():
