@@ -16,6 +16,9 @@ def test_cage_slip_table_has_the_requested_speed_fluctuation():
     spec = np.abs(np.fft.rfft(speed_dev[0]))
     f = np.fft.rfftfreq(speed_dev.shape[1], dt)
     assert spec[f > 25].max() < 1e-3 * spec.max()  # band-limited to 20 Hz (60 dB down)
+    # and white within its band (a flat PSD from 0 to 20 Hz): the lower and upper halves hold equal power
+    lo, hi = (np.mean(spec[(f > a) & (f <= b)] ** 2) for a, b in ((0.5, 10.0), (10.0, 19.5)))
+    assert 0.6 < lo / hi < 1.6
 
 
 def test_race_roughness_profiles_have_the_requested_rms_and_are_seeded():

@@ -398,10 +398,15 @@ def fast_length(n: int) -> int:
 def band_limited_noise(shape, dt: float, bandwidth_hz: float, rng: np.random.Generator) -> np.ndarray:
     """Gaussian noise of ``shape`` (samples dt s apart along the last axis), zero mean, unit
     standard deviation per row, with no content above ``bandwidth_hz``."""
+    # drawn as its spectrum: white Gaussian noise's real FFT has independent complex Gaussian bins, so
+    # the bins in (0, bandwidth] are drawn alone (a few dozen of thousands) and one inverse FFT
+    # makes the rows; the same statistics as filtering a white draw, at a third of its cost
     n = shape[-1]
-    spec = np.fft.rfft(rng.standard_normal(shape), axis=-1)
-    spec[..., np.fft.rfftfreq(n, dt) > bandwidth_hz] = 0.0
-    spec[..., 0] = 0.0
+    kmax = min(int(np.floor(bandwidth_hz * n * dt + 1e-9)), n // 2)  # bins k / (n dt) <= bandwidth
+    spec = np.zeros((*shape[:-1], n // 2 + 1), dtype=complex)
+    if kmax > 0:
+        draw = rng.standard_normal((*shape[:-1], kmax, 2))
+        spec[..., 1:kmax + 1] = draw[..., 0] + 1j * draw[..., 1]
     x = np.fft.irfft(spec, n, axis=-1)
     return x / (x.std(axis=-1, keepdims=True) + 1e-300)
 
