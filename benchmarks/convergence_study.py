@@ -17,7 +17,8 @@ import os
 
 import numpy as np
 from rotorfault.generator.config import parse_simulation, resolve_config
-from rotorfault.generator.simulate import SolverSettings, simulate
+from rotorfault.generator.simulate import simulate
+from rotorfault.generator.spec import SolverSettings
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

@@ -146,8 +146,8 @@ def simulate(config: str | Path | dict, *, seed: int | None = None, duration_s: 
     from rotorfault.generator.config import ConfigError, parse_simulation, resolve_config
     from rotorfault.generator.output import OutputError, file_is_ours
     from rotorfault.generator.sampling import check_simulation_memory
-    from rotorfault.generator.simulate import parameter_columns
     from rotorfault.generator.simulate import simulate as _simulate
+    from rotorfault.generator.spec import parameter_columns
     from rotorfault.generator.storage import record_table, refuse_inside_corpus, write_atomic
 
     overrides = [set] if isinstance(set, str) else list(set)  # one override given as a bare string

@@ -23,7 +23,7 @@ from .physics.faults import DEFECT_KINDS, LocalDefect
 from .physics.loads import ShaftMisalignment, Unbalance
 from .physics.shaft import Disk, Material, ShaftElement
 from .rig import HERTZ_BALL, HERTZ_ROLLER, BearingGeometry
-from .simulate import Faults, Operating, Rig, SimulationSpec, SolverSettings
+from .spec import Faults, Operating, Rig, SimulationSpec, SolverSettings
 
 MM, UM, DEG = 1e-3, 1e-6, math.pi / 180
 _REQUIRED = object()

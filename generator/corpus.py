@@ -33,7 +33,6 @@ import pyarrow.parquet as pq
 
 from .limits import is_whole
 from .output import OutputError, claimed_files, output_lock, staged_folder
-from .physics.solver import SimulationDiverged
 from .processes import (
     boot_corpus_worker,
     kill_pool,
@@ -43,9 +42,8 @@ from .processes import (
     workers_born_ignoring_sigint,
 )
 from .sampling import CorpusPlan, RunPlan
-from .sensors import Measurement, measure
 from .signal import frames
-from .simulate import describe, parameter_columns, simulate
+from .spec import describe, parameter_columns
 from .storage import (
     CONTRACT_COLUMNS,
     LEGACY_MANIFEST,
@@ -113,6 +111,11 @@ class Summary:
 
 def simulate_run(plan: RunPlan) -> dict:
     """Simulate one run and cut its windows (executed in a worker process)."""
+    # the simulation's modules (the compiled kernels, numba) are imported here, in the workers: the
+    # client plans, writes and never simulates, and leaves their 0.4 s import to them (issue 15)
+    from .physics.solver import SimulationDiverged
+    from .sensors import measure
+
     spec = plan.spec
     retried = None
     t0 = time.perf_counter()
@@ -153,6 +156,9 @@ def simulate_run(plan: RunPlan) -> dict:
 
 def _simulate_finite(spec, plan: RunPlan):
     """``simulate``, with a non-finite sample in any channel treated as a divergence."""
+    from .physics.solver import SimulationDiverged
+    from .simulate import simulate
+
     record = simulate(spec, plan.seed, channels=plan.channels)
     for ch in plan.channels:
         bad = int(np.sum(~np.isfinite(record.channels[ch])))
@@ -304,6 +310,8 @@ def worker_init() -> None:
     worker), and loads scipy.fft and numba's cache machinery (its typing registries, a third of a
     second) on a compiled function of three samples, before the first run rather than inside it."""
     import scipy.fft  # noqa: F401 (the noise floor's; the plan's client does without it)
+
+    from .sensors import Measurement, measure
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     measure(np.zeros(3), Measurement(fs=1000.0, resonance_hz=100.0), np.random.default_rng(0))

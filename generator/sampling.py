@@ -38,7 +38,7 @@ from .physics.kinds import KINDS
 from .rig import characteristic_columns
 from .schema import UNITS, canonical_label
 from .sensors import Measurement
-from .simulate import Operating, SimulationSpec, SolverSettings
+from .spec import Operating, SimulationSpec, SolverSettings
 
 MISALIGNMENT_KINDS = ("inner_tilt", "outer_tilt", "shaft")
 CHANNELS = ("b1_housing_x", "b1_housing_y", "b2_housing_x", "b2_housing_y")

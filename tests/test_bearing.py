@@ -8,11 +8,10 @@ import pytest
 from rotorfault.generator.physics.bearing import (
     RingTilt,
     allocate_ball_states,
-    ball_states,
     build_bearing_arrays,
-    contact_forces,
     tilt_contact_geometry,
 )
+from rotorfault.generator.physics.contact import ball_states, contact_forces
 from rotorfault.generator.rig import BearingGeometry
 
 PAPER = BearingGeometry.from_raceway_radii(8, 14.55e-3, 19.98e-3, 2e-6)

@@ -365,7 +365,7 @@ def test_the_hub_loader_reads_an_exported_corpus(reference, tmp_path):
 
 def test_extra_spalls_come_from_their_own_stream_on_the_first_spalls_bearing():
     import tomllib
-    from rotorfault.generator.simulate import parameter_columns
+    from rotorfault.generator.spec import parameter_columns
 
     base = tomllib.loads(TINY.read_text())
     base.update(windows=80, classes=["normal", "outer", "inner+outer"])
@@ -400,17 +400,18 @@ def test_extra_spalls_come_from_their_own_stream_on_the_first_spalls_bearing():
             plan_corpus({**base, "severity": {"outer": {"spalls": bad}}})
 
 
-def test_a_corpus_worker_and_plan_import_neither_torch_nor_scipy_signal():
-    """Every worker imports the simulation afresh (spawn) and generate's client plans before any
-    worker starts: both on the critical path of a corpus (issue 15). torch (the learning side),
-    scipy.signal / scipy.linalg (a second of import, for one filter design and one eigh) and
-    scipy.fft (0.2 s, for one FFT length) must stay out of them."""
+def test_a_corpus_client_and_plan_import_neither_torch_nor_numba():
+    """generate's client imports the corpus writer and plans while its workers start: on the critical
+    path of a corpus (issue 15). torch (the learning side), scipy.signal / scipy.linalg (a second of
+    import, for one filter design and one eigh), scipy.fft (0.2 s, for one FFT length) and numba
+    (0.4 s: the compiled kernels are the workers', apart from the parameters the plan holds) must
+    stay out of it."""
     import subprocess
     import sys
 
     code = ("import sys, rotorfault as rf, rotorfault.generator.corpus\n"
             "rf.plan('rig_25k6', windows=16)\n"
-            "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'scipy.fft', 'pandas') "
+            "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'scipy.fft', 'pandas', 'numba') "
             "if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
@@ -423,7 +424,7 @@ def test_each_run_records_its_defect_angle_and_load_direction():
 
     from rotorfault.generator.config import load_toml
     from rotorfault.generator.sampling import plan_corpus
-    from rotorfault.generator.simulate import parameter_columns
+    from rotorfault.generator.spec import parameter_columns
 
     plan = plan_corpus(load_toml(Path(__file__).parent / "data" / "tiny_corpus.toml"))
     for r in plan.runs:

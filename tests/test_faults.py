@@ -5,12 +5,8 @@ import math
 import numpy as np
 import pytest
 import scipy.signal
-from rotorfault.generator.physics.faults import (
-    LocalDefect,
-    flat_defect_drop,
-    ring_defect_drop,
-    roughness_profile,
-)
+from rotorfault.generator.physics.drops import flat_defect_drop, ring_defect_drop
+from rotorfault.generator.physics.faults import LocalDefect, roughness_profile
 from rotorfault.generator.rig import BearingGeometry
 
 PAPER = BearingGeometry.from_raceway_radii(8, 14.55e-3, 19.98e-3, 2e-6)
@@ -125,10 +121,10 @@ def test_ball_spot_out_of_the_track_leaves_a_healthy_bearing():
         D_RATE,
         RingTilt,
         allocate_ball_states,
-        ball_states,
         build_bearing_arrays,
         with_track_gates,
     )
+    from rotorfault.generator.physics.contact import ball_states
 
     geoms = [PAPER, PAPER]
     ball = LocalDefect("ball", 0, length=1e-3, depth=1e-4, track_fraction=0.5)

@@ -103,11 +103,8 @@ def test_static_equilibrium_balances_the_loads_across_a_user_corpus():
     cycle): the residual is below 1e-6 of the largest load (the solver stops at 1e-13 m on the
     journals, about 2e-7 of it here)."""
     import rotorfault as rf
-    from rotorfault.generator.physics.bearing import (
-        allocate_ball_states,
-        ball_states,
-        contact_forces,
-    )
+    from rotorfault.generator.physics.bearing import allocate_ball_states
+    from rotorfault.generator.physics.contact import ball_states, contact_forces
 
     plan = rf.plan("configs/rig_25k6.toml", rig="cwru_6205", rpm="1700:1800",
                    classes="normal,inner,outer,ball", seed=0)

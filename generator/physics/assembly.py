@@ -2,7 +2,7 @@
 
 Global DOFs: 4 per shaft node ``(x, y, theta_x, theta_y)`` then 2 per bearing
 housing ``(x_h, y_h)``. Bearings couple shaft and housing only through the
-nonlinear contact force (see ``bearing.py``) and a linear ring-to-ring damper.
+nonlinear contact force (see ``contact.py``) and a linear ring-to-ring damper.
 """
 
 from __future__ import annotations

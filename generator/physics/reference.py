@@ -12,7 +12,8 @@ import scipy.integrate
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import BearingArrays, allocate_ball_states, ball_states_at, contact_forces
+from .bearing import BearingArrays, allocate_ball_states
+from .contact import ball_states_at, contact_forces
 from .loads import Loads
 
 

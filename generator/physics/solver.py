@@ -17,15 +17,8 @@ import numpy as np
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import (
-    B_CAGE,
-    B_PHASE,
-    BearingArrays,
-    allocate_ball_states,
-    ball_states,
-    ball_states_rotated,
-    contact_forces,
-)
+from .bearing import B_CAGE, B_PHASE, BearingArrays, allocate_ball_states
+from .contact import ball_states, ball_states_rotated, contact_forces
 from .jit import INLINE, NO_REFCOUNT
 from .loads import N_HARMONICS, Loads
 
@@ -326,7 +319,7 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
     for step in range(n_steps):
         t = (step + 1) * dt
         for b in range(nb):
-            if has_slip:  # bearing.slip_angle, inline: a call changes the fastmath rounding
+            if has_slip:  # contact.slip_angle, inline: a call changes the fastmath rounding
                 x = t / slip_dt
                 i0 = min(int(x), slip.shape[1] - 2)
                 w = x - i0

@@ -2,7 +2,7 @@
 
 Each module of this package defines one kind (``KIND``, a :class:`FaultKind`): its name in
 configs, its label part, and how a defect of that kind is packed into the contact kernel's
-row (``pack``). The kernel (``bearing.ball_states_rotated``) knows two contact geometries
+row (``pack``). The kernel (``contact.ball_states_rotated``) knows two contact geometries
 only, a dent in a raceway whose centre turns at a given rate and a spot on a ball, so a new
 kind of defect is one module here and changes neither the kernel nor the packing loop.
 Pure Python: importing the registry loads no compiled code.
