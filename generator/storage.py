@@ -153,6 +153,13 @@ COLUMN_NOTES = {
 }
 
 
+def generated_from(man: dict, config_hash: str | None) -> bool:
+    """Whether the corpus of manifest ``man`` is the synthetic corpus that ``config_hash`` made (the
+    same config and seed, so the same windows): what a model trained on it learnt and was selected
+    on. The one rule ``train --val``, ``bench-features`` and ``evaluate`` apply before they score."""
+    return bool(config_hash) and man.get("origin") == "synthetic" and man.get("config_hash") == config_hash
+
+
 def window_description(man: dict) -> str:
     """How a corpus's windows are cut, from its manifest: samples, or shaft revolutions."""
     if man.get("window_revolutions") is not None:

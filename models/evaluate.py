@@ -17,7 +17,7 @@ from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.transforms import WINDOW_RATIO  # data windows read as a model's own
 from rotorfault.generator.output import OutputError, file_is_ours, json_has_key, output_lock
-from rotorfault.generator.storage import write_json_atomic
+from rotorfault.generator.storage import generated_from, write_json_atomic
 
 from .metrics import confusion_matrix, summary
 from .train import (
@@ -61,8 +61,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         warnings.append(f"{data} is of another bearing than the model was trained on ({other}): the model reads "
                         "fault lines at its own bearing's orders, so this data's faults are read at the wrong "
                         "orders; train on a corpus of this bearing (generate --rig <its bearing>)")
-    trained_on = cfg.get("corpus_config_hash")
-    if trained_on and ds.manifest.get("origin") == "synthetic" and ds.manifest.get("config_hash") == trained_on:
+    if generated_from(ds.manifest, cfg.get("corpus_config_hash")):
         warnings.append(f"{data} is the corpus the model was trained on (the same config and seed): its score "
                         "counts the windows the model learnt and was selected on, so it says nothing about "
                         "unseen data; evaluate on a corpus of another seed (generate --seed N) or on real "

@@ -25,6 +25,7 @@ import torch
 from numba import njit
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.generator.signal import envelope_spectrum
+from rotorfault.generator.storage import generated_from
 
 from .metrics import confusion_matrix, summary
 
@@ -161,8 +162,7 @@ def bench_features(corpus: str | Path, data: str | Path, labels: str = "location
                          "is for evaluation (the second argument)")
     test_ds = CorpusDataset(data, channels=[CorpusDataset(data, verify=False).channels[0]], labels=labels,
                             classes=train_ds.classes, in_memory=True)
-    if test_ds.manifest.get("origin") == "synthetic" and test_ds.manifest.get("config_hash") == \
-            train_ds.manifest.get("config_hash"):  # every classifier would be scored on its own training windows
+    if generated_from(test_ds.manifest, train_ds.manifest.get("config_hash")):  # each scored on its training windows
         raise ValueError(f"{data} is the training corpus {corpus} (the same config and seed): test on a corpus "
                          "of another seed (generate --seed N) or on real recordings")
     known = test_ds.targets >= 0

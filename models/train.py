@@ -32,6 +32,7 @@ from rotorfault.generator.limits import is_number, is_whole
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.processes import main_hidden, usable_cores, workers_born_ignoring_sigint
 from rotorfault.generator.progress import progress as bar
+from rotorfault.generator.storage import generated_from
 from torch import nn
 
 from .cnn import WDCNN, Ensemble
@@ -236,7 +237,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
                             classes=classes, in_memory=True, verify=verify)
         if vds.manifest.get("origin") != "synthetic":
             raise ValueError(f"{val_corpus}: the validation corpus must be synthetic (real data is never used)")
-        if vds.manifest.get("config_hash") == ds.manifest.get("config_hash"):  # selection on the training windows
+        if generated_from(vds.manifest, ds.manifest.get("config_hash")):  # selection on the training windows
             raise ValueError(f"{val_corpus} is the training corpus (the same config and seed): its windows are the "
                              "ones trained on; give a corpus of another seed (generate --seed N), or leave --val "
                              "out to select on held-out runs")

@@ -379,3 +379,14 @@ def test_inputs_on_a_pool_from_a_script_without_main_guard(trained, tmp_path):
                       "print('inputs', prepare_inputs(ds, 'order_envelope', workers=2).shape)\n")
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, check=False)
     assert r.returncode == 0 and r.stdout.count("inputs (150, 1, 512)") == 1, r.stderr[-2000:]
+
+
+def test_a_corpus_is_the_training_corpus_only_when_synthetic_and_of_the_same_config_hash():
+    """The one rule train --val and bench-features refuse by, and evaluate warns by."""
+    from rotorfault.generator.storage import generated_from
+
+    syn = {"origin": "synthetic", "config_hash": "abc"}
+    assert generated_from(syn, "abc")
+    assert not generated_from(syn, "abd") and not generated_from(syn, None) and not generated_from(syn, "")
+    assert not generated_from({"origin": "real", "config_hash": "abc"}, "abc")  # imported recordings: never
+    assert not generated_from({"origin": "synthetic"}, None)  # two manifests without a hash are not "the same"
