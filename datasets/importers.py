@@ -56,6 +56,10 @@ RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", 
                   "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
 SPEED_MODES = ("estimate", "exact")
 ROWS_PER_SHARD = 2048
+# one recording's windows are cut in memory at once (float32): a hop of a few samples on a long
+# recording (--hop 1, --hop-revolutions 0.001: 116 000 windows of one 10 s record) would take
+# gigabytes before anything is written, so it is refused, naming the hop
+MAX_RECORDING_WINDOW_BYTES = 2 * 2**30
 
 
 @dataclass(frozen=True)
@@ -317,6 +321,14 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
             what = f"{revolutions:g} revolutions = {length} samples" if revolutions is not None else str(length)
             raise ValueError(f"{members[0].path}: {len(x)} samples at {rate:g} Hz is shorter than the "
                              f"window ({what})" + (" even after stitching its group" if len(members) > 1 else ""))
+        if n * length * 4 > MAX_RECORDING_WINDOW_BYTES:
+            flag = (f"--hop-revolutions {hop_revolutions:g} ({step} sample{'' if step == 1 else 's'})"
+                    if revolutions is not None
+                    else f"--hop {step}")
+            raise ValueError(f"{members[0].path}: {n} windows of {length} samples with {flag} are "
+                             f"{n * length * 4 / 2**30:.1f} GiB of float32, more than the "
+                             f"{MAX_RECORDING_WINDOW_BYTES / 2**30:.0f} GiB one recording's windows may take: "
+                             "give a larger hop (windows that share all but a few samples add no information)")
         plans.append((gname, members, n, est, source, length, step))
     return plans
 

@@ -161,6 +161,13 @@ def test_import_rig_in_revolutions_follows_each_recordings_speed(tmp_path):
     with pytest.raises(ValueError, match=r"units \(--units\) must be g or m/s2, got 'furlongs'"):
         import_rig(raw / "m.toml", tmp_path / "x", units="furlongs")
     assert not (tmp_path / "x").exists()
+    # a hop of a sample (0.0005 revolutions): 132 000 windows of the slow 12 s record, 5.9 GiB in
+    # memory before anything is written: refused, naming the hop, and the corpus already there is kept
+    before = sorted(p.name for p in (tmp_path / "real").iterdir())
+    with pytest.raises(ValueError, match=r"slow.npy: \d+ windows of \d+ samples with --hop-revolutions 0.0005 "
+                                         r"\(1 sample\) are \d+.\d GiB"):
+        import_rig(raw / "m.toml", tmp_path / "real", window_revolutions=10, hop_revolutions=0.0005, overwrite=True)
+    assert sorted(p.name for p in (tmp_path / "real").iterdir()) == before
     # a slow machine's short record: 8.5 revolutions of 10 at 600 rpm is one window of all of it
     # (as evaluate cuts); 5 of 10 (under 1 / 1.5 of a window) still stops the import, naming the file
     np.save(raw / "short.npy", np.load(raw / "slow.npy")[:int(0.85 * fs)])
