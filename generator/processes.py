@@ -138,6 +138,6 @@ class WorkerPool:
 def boot_corpus_worker() -> None:
     """A corpus worker's start: Ctrl-C left to the client, the simulation modules imported and
     numba's cache machinery loaded, before the first run arrives."""
-    from rotorfault.generator.corpus import worker_init
+    from rotorfault.generator.run import worker_init
 
     worker_init()

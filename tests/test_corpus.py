@@ -400,12 +400,13 @@ def test_extra_spalls_come_from_their_own_stream_on_the_first_spalls_bearing():
             plan_corpus({**base, "severity": {"outer": {"spalls": bad}}})
 
 
-def test_a_corpus_client_and_plan_import_neither_torch_nor_numba():
-    """generate's client imports the corpus writer and plans while its workers start: on the critical
-    path of a corpus (issue 15). torch (the learning side), scipy.signal / scipy.linalg (a second of
-    import, for one filter design and one eigh), scipy.fft (0.2 s, for one FFT length) and numba
-    (0.4 s: the compiled kernels are the workers', apart from the parameters the plan holds) must
-    stay out of it."""
+def test_a_corpus_client_imports_no_numba_and_a_worker_no_pyarrow():
+    """generate's client imports the corpus writer and plans while its workers start, and every
+    worker imports the simulation afresh (spawn): both on the critical path of a corpus (issue 15).
+    torch (the learning side), scipy.signal / scipy.linalg (a second of import, for one filter
+    design and one eigh), scipy.fft (0.2 s, for one FFT length) and numba (0.4 s: the compiled
+    kernels are the workers', apart from the parameters the plan holds) stay out of the client;
+    torch and pyarrow (the client's Parquet writing) out of the workers."""
     import subprocess
     import sys
 
@@ -413,6 +414,16 @@ def test_a_corpus_client_and_plan_import_neither_torch_nor_numba():
             "rf.plan('rig_25k6', windows=16)\n"
             "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'scipy.fft', 'pandas', 'numba') "
             "if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]", r.stdout + r.stderr
+    # and a worker (what it imports at its start and for a run) needs neither torch nor the client's
+    # Parquet writing: pyarrow's import (0.2 s) stays out of every worker's start
+    code = ("import sys, rotorfault as rf\n"
+            "from rotorfault.generator.run import simulate_run, worker_init\n"
+            "worker_init()\n"
+            "res = simulate_run(rf.plan('rig_25k6', windows=16, window_length=1024).runs[0])\n"
+            "assert 'channels' in res, res\n"
+            "print(sorted(m for m in ('torch', 'pyarrow', 'pandas', 'scipy.signal') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
 
