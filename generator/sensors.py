@@ -172,9 +172,8 @@ def _sines(n: int, fs: float, lines) -> np.ndarray:
     """sum of a sin(2 pi f i / fs + phase), i = 0..n-1, over ``lines`` of (f Hz, a, phase rad)."""
     if not lines:
         return np.zeros(n)
-    from .sensor_kernels import (
-        sine_sum,  # here: the client plans with this module and compiles nothing
-    )
+    # imported here: the client plans with sensors.py and compiles nothing
+    from .sensor_kernels import sine_sum
 
     f, a, phase = (np.array(c, dtype=float) for c in zip(*lines))
     return sine_sum(n, 2 * np.pi * f / fs, a, phase)
@@ -218,9 +217,8 @@ def _resonance(x, fs, fn, q):
     a0 = k * k + wn / q * k + wn * wn
     b = np.array([wn * wn, 2 * wn * wn, wn * wn]) / a0
     a = np.array([1.0, 2 * (wn * wn - k * k) / a0, (k * k - wn / q * k + wn * wn) / a0])
-    from .sensor_kernels import (
-        biquad,  # here: the client plans with this module and compiles nothing
-    )
+    # imported here: the client plans with sensors.py and compiles nothing
+    from .sensor_kernels import biquad
 
     return biquad(b, a, np.ascontiguousarray(x, dtype=np.float64))
 
