@@ -75,3 +75,39 @@ def test_recording_fewer_channels_leaves_every_record_unchanged():
         for name in keep:
             assert np.array_equal(part.channels[name], full.channels[name]), name
         assert part.meta == full.meta
+
+
+def test_linear_residual_bound_holds_where_balls_enter_and_leave_contact():
+    """The kernel accepts a Newton step without evaluating the contacts again when the bound says
+    the residual left by taking f(r + dr) as f(r) + J dr is below tolerance; the bound must hold
+    against the contact law itself (balls crossing d = 0 included) and not be vacuous."""
+    from rotorfault.generator.physics.bearing import allocate_ball_states
+    from rotorfault.generator.physics.contact import ball_states, contact_forces
+    from rotorfault.generator.physics.solver import _linear_residual_bound
+
+    paper = BearingGeometry.from_raceway_radii(8, 14.55e-3, 19.98e-3, 2e-6)
+    cwru = BearingGeometry(9, 7.94e-3, 39.04e-3)
+    arrays = build_bearing_arrays([paper, cwru], [RingTilt(), RingTilt()], [], 1.0, np.random.default_rng(0))
+    states = allocate_ball_states(arrays)
+    ball_states(0.0137, 157.0, arrays.bearing, arrays.tilt_clearance, arrays.tilt_cos, arrays.defect,
+                arrays.rough, *states)
+    rng = np.random.default_rng(3)
+    ratios = []
+
+    def forces(r):
+        f, jac = np.zeros(4), np.zeros((4, 4))
+        contact_forces(r, arrays.bearing, *states, f, jac, np.zeros(2))
+        return f, jac
+
+    for _ in range(3000):
+        r = rng.uniform(-25e-6, 25e-6, 4)  # some balls deep in contact, some just touching, some free
+        dr = rng.standard_normal(4) * 10.0 ** rng.uniform(-12, -6)
+        S = rng.standard_normal((4, 4)) * 1e-9  # a compliance (m/N) of the condensed step's order
+        f, jac = forces(r)
+        f_next, _ = forces(r + dr)
+        actual = np.abs(S @ (f_next - f - jac @ dr)).max()
+        bound = _linear_residual_bound(dr, S, arrays.bearing, np.zeros(4))
+        assert actual <= bound * (1 + 1e-9) + 1e-30
+        ratios.append(actual / bound)
+    # not vacuous: one ball crossing d = 0 attains it to within its bearing's ball count (0.04 here)
+    assert max(ratios) > 0.02

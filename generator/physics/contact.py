@@ -157,8 +157,10 @@ def ball_states_rotated(t, omega, cage_c, cage_s, cage_slip, bearing, tilt_clear
             j = int(math.floor(0.5 - psi0 / pitch))  # noqa: RUF046 - an int for numba's typing; in [-n/2, n/2], no modulo
             j = j + n if j < 0 else (j - n if j >= n else j)
             psi = wrap_angle(psi0 + pitch * j)
-            gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
-                                          defect[k, D_EDGE], defect[k, D_DEPTH], kind == RACE_OUTER_EDGE, rough, rs, rc)
+            if -defect[k, D_HALF] < psi < defect[k, D_HALF]:  # the drop is 0 outside: skip its call
+                gap[b, j] += ring_defect_drop(psi, defect[k, D_HALF], defect[k, D_RING], defect[k, D_RBALL],
+                                              defect[k, D_EDGE], defect[k, D_DEPTH], kind == RACE_OUTER_EDGE, rough,
+                                              rs, rc)
             continue
         for j in range(n):
             psi = psi0 + pitch * j

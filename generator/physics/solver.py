@@ -4,7 +4,9 @@ At constant speed the linear part M, C + Omega G, K is constant, so the effectiv
 stiffness K_eff = K + M/(beta dt^2) + gamma/(beta dt) C_t is inverted once. With
 q_{n+1} = q_lin + W f(r) (W = K_eff^-1 P) the step reduces to the few relative
 bearing displacements r = P^T q: solve g(r) = r - r_lin - S f(r) = 0, S = P^T W, by
-Newton with the exact Hertz Jacobian. The loop is compiled with numba.
+Newton with the exact Hertz Jacobian. A Newton step after which a bound on the residual is
+already below tolerance is accepted with f taken to first order (``_linear_residual_bound``):
+one contact evaluation a step instead of two. The loop is compiled with numba.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .assembly import LinearSystem
-from .bearing import B_CAGE, B_PHASE, BearingArrays, allocate_ball_states
+from .bearing import B_CAGE, B_CB, B_EXP, B_NBALLS, B_PHASE, BearingArrays, allocate_ball_states
 from .contact import ball_states, ball_states_rotated, contact_forces
 from .jit import INLINE, NO_REFCOUNT
 from .loads import N_HARMONICS, Loads
@@ -154,9 +156,18 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     g0 = (Keff_inv + E) @ f0
     gc, gs = proj(Keff_inv, loads.cosine[:n_active]), proj(Keff_inv, loads.sine[:n_active])
     ec, es = proj(E, loads.cosine[:n_active]), proj(E, loads.sine[:n_active])
+    # harmonic h enters as c1 gc + s1 gs + c0 ec + s0 es, (c0, s0) its phase at t_n and (c1, s1) at
+    # t_{n+1} = t_n + dt; with c0 = c1 cos D + s1 sin D, s0 = s1 cos D - c1 sin D (D = (h+1) omega dt)
+    # that is c1 hc + s1 hs: two columns of the step's one product instead of a loop of four
+    dh = (np.arange(n_active) + 1) * omega * dt
+    hc = gc + np.cos(dh)[:, None] * ec - np.sin(dh)[:, None] * es
+    hs = gs + np.sin(dh)[:, None] * ec + np.cos(dh)[:, None] * es
     W = Keff_inv @ P
-    # one product per step: q_{n+1} (linear part) = B (q_n, v_n, f_n), f_n entering through E P
-    B = np.hstack([Bqv, E @ P])
+    # one product per step: q_{n+1} (linear part) = B (q_n, v_n, f_n, cos, sin of each harmonic at
+    # t_{n+1}), f_n entering through E P
+    harmonic_columns = np.empty((len(P), 2 * n_active))
+    harmonic_columns[:, 0::2], harmonic_columns[:, 1::2] = hc.T, hs.T
+    B = np.hstack([Bqv, E @ P, harmonic_columns])
     S = P.T @ W
     q = static_equilibrium(system, loads, bearings, omega) if q0 is None else q0.copy()
     v = np.zeros_like(q)
@@ -178,8 +189,9 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     status = np.zeros(3)
     a_rec = a[acc_dofs].copy()
     t_kernel = time.perf_counter()
-    _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
-                  np.ascontiguousarray(P.T), bearings.bearing, bearings.tilt_clearance,
+    p_rows, p_vals = _sparse_columns(P)
+    _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, n_active, np.ascontiguousarray(W.T), S, p_rows, p_vals,
+                  bearings.bearing, bearings.tilt_clearance,
                   bearings.tilt_cos, bearings.defect, bearings.rough, bearings.max_balls,
                   acc_dofs, disp_dofs, acc, disp, qm, a0, a2, a3, newton_tol, max_newton,
                   runaway, status, np.ascontiguousarray(bearings.slip), bearings.slip_dt,
@@ -191,6 +203,17 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
         raise SimulationDiverged(f"{why[int(status[0])]} at step {step} (t = {step * dt:.6f} s)")
     a_final, _ = eom_acceleration(n_steps * dt)  # q, v now hold the last step (updated in place)
     return Trajectory(dt, acc, disp, qm, int(status[2]), (q, v, a_final), kernel_s)
+
+
+def _sparse_columns(P):
+    """Each column of the coupling P (journal +1, housing -1 at the bearing's DOFs) as padded
+    rows and values (m, k): P^T q costs 2 m products a step instead of m n."""
+    nz = [np.flatnonzero(P[:, j]) for j in range(P.shape[1])]
+    k = max(1, max(len(i) for i in nz))
+    rows, vals = np.zeros((P.shape[1], k), np.int64), np.zeros((P.shape[1], k))
+    for j, i in enumerate(nz):
+        rows[j, :len(i)], vals[j, :len(i)] = i, P[i, j]
+    return rows, vals
 
 
 def _journal_forces(q, P, bearings, omega, t):
@@ -206,29 +229,77 @@ def _journal_forces(q, P, bearings, omega, t):
 
 @njit(cache=True, **INLINE, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
 def _matvec_add(A, x, out):
-    """out += A @ x, four rows at a time: four independent accumulator chains keep both
-    FMA pipes busy, and reassociation lets the compiler vectorise along the rows."""
+    """out += A @ x, eight rows at a time: each load of x serves eight accumulator chains, and
+    reassociation lets the compiler vectorise each row's sum along its (contiguous) columns
+    (8 rows: 14 % faster than 4 on the step's product, 24 x 52, measured in session 23)."""
     nr, nc = A.shape
     i = 0
-    while i + 4 <= nr:
-        s0 = s1 = s2 = s3 = 0.0
+    while i + 8 <= nr:
+        s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
         for k in range(nc):
             xk = x[k]
             s0 += A[i, k] * xk
             s1 += A[i + 1, k] * xk
             s2 += A[i + 2, k] * xk
             s3 += A[i + 3, k] * xk
+            s4 += A[i + 4, k] * xk
+            s5 += A[i + 5, k] * xk
+            s6 += A[i + 6, k] * xk
+            s7 += A[i + 7, k] * xk
         out[i] += s0
         out[i + 1] += s1
         out[i + 2] += s2
         out[i + 3] += s3
-        i += 4
+        out[i + 4] += s4
+        out[i + 5] += s5
+        out[i + 6] += s6
+        out[i + 7] += s7
+        i += 8
     while i < nr:
         s = 0.0
         for k in range(nc):
             s += A[i, k] * x[k]
         out[i] += s
         i += 1
+
+
+@njit(cache=True, **INLINE, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
+def _columns_add(At, x, out):
+    """out += At.T @ x for a few columns (At is their transpose, (k, n)): one pass along the
+    contiguous n per column, which the compiler vectorises; the row-wise sums of ``_matvec_add``
+    would be four products long."""
+    nk, n = At.shape
+    for k in range(nk):
+        xk = x[k]
+        for i in range(n):
+            out[i] += At[k, i] * xk
+
+
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
+def _linear_residual_bound(dr, S, bearing, work):
+    """Upper bound (m) on the condensed residual max |g(r + dr)| once f(r + dr) is taken as
+    f(r) + J dr, the Newton step ``dr`` having zeroed the linearised residual.
+
+    Per ball, |q(d + e) - q(d) - q'(d) e| <= c_b |e|^n for a contact law q = c_b max(d, 0)^n with
+    1 <= n <= 2 (the sup over d is 1 at d = 0, |e| scaled out), and |e| <= |dx| + |dy| of its
+    bearing; so each force component is off by at most n_balls c_b (|dx| + |dy|)^n, and the
+    residual r - r_lin - S f by S's row sums of that. Another exponent returns inf (evaluate)."""
+    nb = bearing.shape[0]
+    for b in range(nb):
+        ex = bearing[b, B_EXP]
+        if ex < 1.0 or ex > 2.0:
+            return math.inf
+        e = abs(dr[2 * b]) + abs(dr[2 * b + 1])
+        eb = e * math.sqrt(e) if ex == 1.5 else e**ex
+        work[2 * b] = work[2 * b + 1] = bearing[b, B_NBALLS] * bearing[b, B_CB] * eb
+    m = dr.shape[0]
+    worst = 0.0
+    for i in range(m):
+        s = 0.0
+        for k in range(m):
+            s += abs(S[i, k]) * work[k]
+        worst = max(worst, s)
+    return worst
 
 
 @njit(cache=True, **INLINE, **NO_REFCOUNT)
@@ -261,43 +332,43 @@ def _solve_small(A, b):
 
 
 @njit(cache=True)
-def _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
+def _newmark_loop(n_steps, dt, omega, q, v, a_rec, B, g0, nh, Wt, S, p_rows, p_vals,
                   bearing, tilt_clearance, tilt_cos, defect, rough, max_balls,
                   acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                   a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race):
     """Allocate the work arrays, then run the steps in ``_newmark_steps``."""
-    n, m, nb, nh = q.shape[0], Pt.shape[0], bearing.shape[0], gc.shape[0]
-    _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
+    m, nb = p_rows.shape[0], bearing.shape[0]
+    _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, nh, Wt, S, p_rows, p_vals,
                    bearing, tilt_clearance, tilt_cos, defect, rough,
                    acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                    a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
-                   np.zeros((4, nb, max_balls)), np.zeros((6, 2 * n + m)), np.zeros((2, m, m)),
-                   np.zeros((6, nb)), np.zeros((4, nh)))
+                   np.zeros((4, nb, max_balls)), np.zeros((7, B.shape[1])), np.zeros((2, m, m)),
+                   np.zeros((6, nb)), np.zeros((2, max(nh, 1))))
 
 
 # Compiled without reference counting (jit.NO_REFCOUNT): nothing here allocates, all work
 # arrays come from the caller.
 @njit(cache=True, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
-def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S, Pt,
+def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, nh, Wt, S, p_rows, p_vals,
                    bearing, tilt_clearance, tilt_cos, defect, rough,
                    acc_dofs, disp_dofs, acc_out, disp_out, qmax_out,
                    a0, a2, a3, tol, max_newton, runaway, status, slip, slip_dt, race,
                    work_ball, work_vec, work_mat, work_bearing, work_harm):
     n = q.shape[0]
-    m = Pt.shape[0]
+    m = p_rows.shape[0]
     nb = bearing.shape[0]
-    nh = gc.shape[0]
     cos_t, sin_t, gap, cos_a = work_ball[0], work_ball[1], work_ball[2], work_ball[3]
     f, rlin, r, g = work_vec[0, :m], work_vec[1, :m], work_vec[2, :m], work_vec[3, :m]
-    qlin, z = work_vec[4, :n], work_vec[5, :2 * n + m]
+    qlin, z, fbound = work_vec[4, :n], work_vec[5], work_vec[6, :m]
     jac, A = work_mat[0], work_mat[1]
     qmax, cage_c, cage_s, cage_slip, rot_c, rot_s = (work_bearing[0], work_bearing[1], work_bearing[2],
                                                      work_bearing[3], work_bearing[4], work_bearing[5])
-    hc, hs, hrc, hrs = work_harm[0], work_harm[1], work_harm[2], work_harm[3]
+    hrc, hrs = work_harm[0], work_harm[1]
+    zh = 2 * n + m  # z = (q_n, v_n, f_n, cos and sin of each load harmonic at t_{n+1})
     for i in range(m):
         s = 0.0
-        for k in range(n):
-            s += Pt[i, k] * q[k]
+        for k in range(p_rows.shape[1]):
+            s += p_vals[i, k] * q[p_rows[i, k]]
         r[i] = s
     worst = 0
     two_dt = 2.0 / dt
@@ -310,7 +381,7 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
         cage_c[b], cage_s[b] = math.cos(bearing[b, B_PHASE]), math.sin(bearing[b, B_PHASE])
         cage_slip[b] = 0.0
     for h in range(nh):
-        hc[h], hs[h] = 1.0, 0.0  # cos, sin of (h+1) omega t at t = 0
+        z[zh + 2 * h], z[zh + 2 * h + 1] = 1.0, 0.0  # cos, sin of (h+1) omega t at t = 0
         hrc[h], hrs[h] = math.cos((h + 1) * omega * dt), math.sin((h + 1) * omega * dt)
     # the initial state is the static equilibrium's: kinematic cage, smooth races
     ball_states_rotated(0.0, omega, cage_c, cage_s, cage_slip, bearing, tilt_clearance, tilt_cos, defect,
@@ -333,27 +404,23 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
                 c, s_ = cage_c[b], cage_s[b]
                 cage_c[b] = c * rot_c[b] - s_ * rot_s[b]
                 cage_s[b] = s_ * rot_c[b] + c * rot_s[b]
-        for i in range(n):
-            qlin[i] = g0[i]
-        for h in range(nh):
-            c0, s0 = hc[h], hs[h]  # harmonic h at t_n, then advanced to t_{n+1}
+        for h in range(nh):  # each load harmonic advanced to t_{n+1}
+            c0, s0 = z[zh + 2 * h], z[zh + 2 * h + 1]
             if (step + 1) % 1024 == 0:
-                c1, s1 = math.cos((h + 1) * omega * t), math.sin((h + 1) * omega * t)
+                z[zh + 2 * h], z[zh + 2 * h + 1] = math.cos((h + 1) * omega * t), math.sin((h + 1) * omega * t)
             else:
-                c1, s1 = c0 * hrc[h] - s0 * hrs[h], s0 * hrc[h] + c0 * hrs[h]
-            hc[h], hs[h] = c1, s1
-            for i in range(n):
-                qlin[i] += c1 * gc[h, i] + s1 * gs[h, i] + c0 * ec[h, i] + s0 * es[h, i]
+                z[zh + 2 * h], z[zh + 2 * h + 1] = c0 * hrc[h] - s0 * hrs[h], s0 * hrc[h] + c0 * hrs[h]
         for k in range(n):
+            qlin[k] = g0[k]
             z[k], z[n + k] = q[k], v[k]
         for k in range(m):
             z[2 * n + k] = f[k]  # the previous step's contact force
         _matvec_add(B, z, qlin)
         for i in range(m):
-            rlin[i] = 0.0
-        _matvec_add(Pt, qlin, rlin)
-        for i in range(m):
-            s = rlin[i]
+            s = 0.0
+            for k in range(p_rows.shape[1]):
+                s += p_vals[i, k] * qlin[p_rows[i, k]]
+            rlin[i] = s
             for k in range(m):
                 s += S[i, k] * f[k]  # predictor: the previous step's force
             r[i] = s
@@ -380,12 +447,23 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, gc, gs, ec, es, W, S,
             _solve_small(A, g)
             for i in range(m):
                 r[i] += g[i]
+            if _linear_residual_bound(g, S, bearing, fbound) < tol:
+                # the residual at the updated r is below tol (bound above): take f there to first
+                # order instead of evaluating the contacts again (one evaluation a step, not two)
+                for b in range(nb):
+                    i = 2 * b
+                    dx, dy = g[i], g[i + 1]
+                    f[i] += jac[i, i] * dx + jac[i, i + 1] * dy
+                    f[i + 1] += jac[i + 1, i] * dx + jac[i + 1, i + 1] * dy
+                converged = True
+                worst = max(worst, it + 1)
+                break
         if not converged:
             status[0], status[1] = 1, step
             return
         for j in range(acc_dofs.shape[0]):
             a_rec[j] = -a2 * v[acc_dofs[j]] - a3 * a_rec[j] - a0 * q[acc_dofs[j]]
-        _matvec_add(W, f, qlin)  # q_{n+1} = q_lin + W f_{n+1}
+        _columns_add(Wt, f, qlin)  # q_{n+1} = q_lin + W f_{n+1}
         total = 0.0
         for i in range(n):
             total += qlin[i]  # a NaN or inf anywhere makes the sum non-finite
