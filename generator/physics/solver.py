@@ -129,7 +129,7 @@ def integrate(system: LinearSystem, loads: Loads, bearings: BearingArrays, omega
     with u = F + P f, and the recursion needs only (q, v):
     q_{n+1} = K_eff^-1 (u_{n+1} + A_a M^-1 u_n) + B_q q_n + B_v v_n, and for gamma = 1/2,
     beta = 1/4, v_{n+1} = 2 (q_{n+1} - q_n)/dt - v_n. Accelerations are carried only at
-    the recorded DOFs. Exactly the standard algorithm, with one n x (2n + m) product per step.
+    the recorded DOFs. Exactly the standard algorithm, with one n x (2n + m + 2 n_harmonics) product per step.
     """
     assert GAMMA == 0.5 and BETA == 0.25  # the velocity update below is specific to them
     M, K = system.M, system.K
@@ -263,6 +263,16 @@ def _matvec_add(A, x, out):
         i += 1
 
 
+@njit(cache=True, **INLINE, **NO_REFCOUNT)
+def _coupling_product(p_rows, p_vals, x, out):
+    """out = P^T x from the coupling's nonzeros (``_sparse_columns``)."""
+    for i in range(p_rows.shape[0]):
+        s = 0.0
+        for k in range(p_rows.shape[1]):
+            s += p_vals[i, k] * x[p_rows[i, k]]
+        out[i] = s
+
+
 @njit(cache=True, **INLINE, fastmath={"reassoc", "contract"}, **NO_REFCOUNT)
 def _columns_add(At, x, out):
     """out += At.T @ x for a few columns (At is their transpose, (k, n)): one pass along the
@@ -365,11 +375,7 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, nh, Wt, S, p_rows, p_
                                                      work_bearing[3], work_bearing[4], work_bearing[5])
     hrc, hrs = work_harm[0], work_harm[1]
     zh = 2 * n + m  # z = (q_n, v_n, f_n, cos and sin of each load harmonic at t_{n+1})
-    for i in range(m):
-        s = 0.0
-        for k in range(p_rows.shape[1]):
-            s += p_vals[i, k] * q[p_rows[i, k]]
-        r[i] = s
+    _coupling_product(p_rows, p_vals, q, r)
     worst = 0
     two_dt = 2.0 / dt
     # cage angles advance by a constant rotation per step; re-anchored on trig every
@@ -416,11 +422,9 @@ def _newmark_steps(n_steps, dt, omega, q, v, a_rec, B, g0, nh, Wt, S, p_rows, p_
         for k in range(m):
             z[2 * n + k] = f[k]  # the previous step's contact force
         _matvec_add(B, z, qlin)
+        _coupling_product(p_rows, p_vals, qlin, rlin)
         for i in range(m):
-            s = 0.0
-            for k in range(p_rows.shape[1]):
-                s += p_vals[i, k] * qlin[p_rows[i, k]]
-            rlin[i] = s
+            s = rlin[i]
             for k in range(m):
                 s += S[i, k] * f[k]  # predictor: the previous step's force
             r[i] = s
