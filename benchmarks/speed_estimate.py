@@ -51,8 +51,9 @@ def probe(recs: list, seconds: float, starts: tuple[float, ...]) -> tuple[Counte
     counts, errors = Counter(), []
     for r, x, true_hz in recs:
         part = x if seconds <= 0 else x[:int(seconds * r.fs_hz)]
+        cage = r.bearing.characteristic_orders()["ftf"]  # the recording's bearing, as import-rig passes it
         for s in starts:
-            e = estimate_shaft_hz(part, r.fs_hz, true_hz / s)  # the shaft at s x the nominal
+            e = estimate_shaft_hz(part, r.fs_hz, true_hz / s, cage_order=cage)  # the shaft at s x the nominal
             if e.unsure:
                 counts["unsure"] += 1
             elif abs(e.shaft_hz / true_hz - 1) > 0.02:

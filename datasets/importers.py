@@ -308,7 +308,8 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
         if speed == "exact" or members[0].speed_exact:
             est, source = SpeedEstimate(nominal, nominal, float("nan"), False), "exact"
         else:  # stitched snapshots: their spectra averaged, since the joins would smear the lines
-            est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment)
+            est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment,
+                                    cage_order=members[0].bearing.characteristic_orders()["ftf"])
             source = "nominal (estimate unsure)" if est.unsure else "estimated"
         length, step = window, hop
         if revolutions is not None:  # the window follows this recording's (estimated) speed

@@ -7,7 +7,9 @@ from the vibration itself: the harmonic comb (1x..Kx) that stands out most in th
 amplitude and envelope spectra, searched within ``tolerance`` of the nominal speed, refined
 to a fraction of a bin through the higher harmonics. A comb that stands out only at every
 second or third harmonic (mains lines, a fault's comb) is not taken for the shaft: the estimate
-is then unsure and the nominal speed kept. No physics, no numba: numpy and scipy.
+is then unsure and the nominal speed kept. Where the bearing is known, a comb at a cage family of
+another comb (2 or 3 cage orders: 0.80 x and 1.20 x a 6205's shaft) is read as the cage's when that
+other comb has the stronger 1x line. No numba: numpy and scipy.
 """
 
 from __future__ import annotations
@@ -41,6 +43,13 @@ MIN_CONFIDENCE = 4.0  # comb score over the spread of the other candidates (robu
 # comb at 3.08 f with no shaft line at most 1.8 (tests/test_speed.py)
 OFF_MIN_CONFIDENCE = 2.5
 SUBLATTICES = (2, 3)
+# a faulty bearing's spectrum carries combs at multiples of its cage frequency (m FTF, and m (1 - FTF),
+# the inner ring's rate past the balls): within +-15 % of the shaft lie 2 and 3 FTF (0.80 and 1.20 x
+# a 6205's shaft) and 2 (1 - FTF) (1.20 x), which on short records can outscore the shaft's own comb
+# (docs/SIM2REAL.md, round 24). Two sure combs in such a ratio (within CAGE_MATCH: cage slip) are read
+# as a shaft and its cage family, the shaft being the one whose 1x line stands higher, at least LINE_CAP
+CAGE_MULTIPLES = (1, 2, 3, 4, 5, 6)
+CAGE_MATCH = 0.01
 
 
 @dataclass(frozen=True)
@@ -60,7 +69,7 @@ class SpeedEstimate:
 
 def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: float = DEFAULT_TOLERANCE,
                       harmonics: int = HARMONICS, max_seconds: float = MAX_SECONDS,
-                      segment: int | None = None) -> SpeedEstimate:
+                      segment: int | None = None, cage_order: float | None = None) -> SpeedEstimate:
     """Shaft frequency (Hz) of the vibration ``x`` sampled at ``fs`` Hz, within ``tolerance``
     (a fraction) of ``nominal_hz``; falls back to the nominal value, flagged unsure, when no
     harmonic comb stands out (``MIN_CONFIDENCE``).
@@ -68,11 +77,17 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     ``segment``: ``x`` is snapshots of this many samples joined end to end (a run-to-failure
     set's 0.1 s records, stitched): their spectra are averaged instead of read as one record,
     whose joins would smear every line. Each snapshot must resolve the tolerance band by itself
-    (FEMTO's 0.1 s records do not: 10 Hz cells; the estimate is then unsure)."""
+    (FEMTO's 0.1 s records do not: 10 Hz cells; the estimate is then unsure).
+
+    ``cage_order``: the bearing's FTF as a multiple of the shaft frequency (``characteristic_orders``),
+    where it is known: a best comb that is a cage family of another sure comb with a stronger 1x line
+    (``CAGE_MULTIPLES``, ``CAGE_MATCH``) gives way to that comb."""
     if not (nominal_hz > 0 and math.isfinite(nominal_hz)):
         raise ValueError(f"nominal shaft frequency must be a finite number > 0 Hz, got {nominal_hz}")
     if not 0 < tolerance < 0.5:
         raise ValueError(f"speed tolerance must be in (0, 0.5), got {tolerance}")
+    if cage_order is not None and not 0 < cage_order < 1:
+        raise ValueError(f"cage order (FTF / shaft frequency) must be in (0, 1), got {cage_order}")
     x = np.asarray(x, dtype=np.float64).ravel()
     n = min(len(x), int(max_seconds * fs))
     top = (1 + tolerance) * nominal_hz * harmonics
@@ -105,6 +120,7 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     score = np.zeros(len(cand))
     off = [k % p != 0 for p in SUBLATTICES]  # the harmonics off each sub-comb
     off_score = np.zeros((len(SUBLATTICES), len(cand)))
+    one_x = np.zeros(len(cand))  # log(1x line / neighbourhood) in the amplitude spectrum, 0 on mains
     for j_spec, (weight, (fw, w)) in enumerate(spectra):
         grid = cand[:, None] * k[None, :]
         valid = grid < fw[-1]
@@ -116,10 +132,13 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
             guard = max(MAINS_GUARD_HZ, 2 * (fw[1] - fw[0]))
             on_mains = np.any(np.abs(cand[:, None] - np.asarray(MAINS_HZ)[None, :]) <= guard, axis=1)
             vals[:, 0] = np.where(on_mains, vals[:, 0], ONE_X_WEIGHT * np.minimum(lines[:, 0], ONE_X_CAP))
+            one_x = np.where(on_mains, 0.0, lines[:, 0])
         score += weight * vals.sum(axis=1) / np.maximum(valid.sum(axis=1), 1)
         for j, o in enumerate(off):
             off_score[j] += weight * vals[:, o].sum(axis=1) / np.maximum(valid[:, o].sum(axis=1), 1)
     i = int(np.argmax(score))
+    if cage_order is not None:
+        i = _shaft_behind_cage_comb(i, cand, score, off_score, one_x, cage_order)
     z = _robust_z(score, i)
     # a comb at p f alone is every p-th harmonic of a candidate at f: mains lines at 50 Hz near a
     # 25 Hz shaft (p = 2), a race fault's comb at 3.08 x with no shaft line (p = 3, its BPFO then
@@ -137,6 +156,25 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
         grid = cand[near, None] * k[None, :]
         best = float(cand[near][np.argmax(np.where(grid < fw[-1], np.interp(grid, fw, w), 0.0).sum(axis=1))])
     return SpeedEstimate(best, float(nominal_hz), z, False)
+
+
+def _shaft_behind_cage_comb(i: int, cand: np.ndarray, score: np.ndarray, off_score: np.ndarray,
+                            one_x: np.ndarray, cage: float) -> int:
+    """The candidate to read for the shaft, given the best one ``i``: another sure comb (a local
+    maximum of the score that passes both confidence tests) of which ``i`` is a cage family (m FTF or
+    m (1 - FTF) of it, ``i`` not the same of it), whose 1x line stands higher and at least LINE_CAP;
+    the highest-scoring such comb, else ``i``."""
+    ratios = np.array([r for m in CAGE_MULTIPLES for r in (m * cage, m * (1 - cage))])
+    ratios = ratios[np.abs(ratios - 1) > 2 * CAGE_MATCH]  # a family at the shaft's own rate is no family
+
+    def family(a: int, b: int) -> bool:  # the comb at cand[b] a cage family of a shaft at cand[a]
+        return bool(np.any(np.abs(cand[b] / (ratios * cand[a]) - 1) <= CAGE_MATCH))
+
+    peaks = np.flatnonzero((score[1:-1] >= score[:-2]) & (score[1:-1] >= score[2:])) + 1
+    shafts = [j for j in peaks if j != i and one_x[j] >= LINE_CAP and one_x[j] > one_x[i]
+              and family(j, i) and not family(i, j) and _robust_z(score, j) >= MIN_CONFIDENCE
+              and min(_robust_z(o, j) for o in off_score) >= OFF_MIN_CONFIDENCE]
+    return int(max(shafts, key=lambda j: score[j])) if shafts else i
 
 
 def _robust_z(score: np.ndarray, i: int) -> float:

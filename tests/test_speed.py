@@ -68,6 +68,28 @@ def test_a_comb_at_six_fifths_whose_first_line_is_weak_does_not_outvote_the_shaf
         assert not e.unsure and abs(e.shaft_hz / f - 1) < 0.003, (seed, e)
 
 
+def test_a_cage_family_comb_gives_way_to_the_shaft_when_the_bearing_is_known():
+    """A faulty 6205's short record: a comb at 3 cage orders (1.195 x the shaft), its first line
+    included, standing higher than the shaft's weak 2x-10x, beside a shaft with a strong 1x. On 2 s
+    the comb outscores the shaft (read 1.19-1.20 x, and sure); told the bearing's cage order, the
+    estimate reads the comb as the cage's and finds the shaft within 0.3 %, from a nominal on
+    either side of it."""
+    ftf, fs, f = 0.3983, 25600, 25.0
+    t = np.arange(2 * fs) / fs
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        x = rng.normal(0, 1, len(t)) + 0.25 * np.sin(2 * np.pi * f * t + rng.uniform(0, 6))  # 1x ~20 x floor
+        x += sum(0.03 * np.sin(2 * np.pi * k * f * t + rng.uniform(0, 6)) for k in range(2, 11))
+        x += sum(0.08 * np.sin(2 * np.pi * k * 3 * ftf * f * t + rng.uniform(0, 6)) for k in range(1, 11))
+        blind = estimate_shaft_hz(x, fs, 1.1 * f)
+        assert not blind.unsure and abs(blind.shaft_hz / (3 * ftf * f) - 1) < 0.01, (seed, blind)  # the trap
+        for nominal in (1.1 * f, 0.95 * f):
+            e = estimate_shaft_hz(x, fs, nominal, cage_order=ftf)
+            assert not e.unsure and abs(e.shaft_hz / f - 1) < 0.003, (seed, nominal, e)
+    with pytest.raises(ValueError, match="cage order"):
+        estimate_shaft_hz(x, fs, f, cage_order=1.2)
+
+
 def test_a_two_pole_motors_shaft_is_not_taken_for_the_mains_line_beside_it():
     """A shaft at 49.3 Hz (1.4 % slip of a two-pole motor on 50 Hz mains) under mains lines (50 Hz and
     five harmonics) stronger than any of its own: the 1x line's extra weight must not go to a line at
