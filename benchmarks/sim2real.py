@@ -382,10 +382,20 @@ def _window_tables(report: dict, reading: dict, real: Path) -> dict:
             "seen_recordings": f"{sum(v['recording'] in sees for v in votes)}/{len(votes)}",
             "balanced_accuracy_where_reading_sees": window_balanced([v for v in votes if v["recording"] in sees]),
             "false_alarms": healthy,
+            # per speed also on the recordings the reading sees: which recordings show their signature
+            # differs from speed to speed, and the must-show's "low speeds no worse than high" is about speed
             "per_speed": {f"{k:.0f}": {"recordings": len(vs), "balanced_accuracy": window_balanced(vs),
-                                       "classes": sorted({v["label"] for v in vs})}
+                                       "classes": sorted({v["label"] for v in vs}),
+                                       "seen_recordings": sum(v["recording"] in sees for v in vs),
+                                       "balanced_accuracy_where_reading_sees": window_balanced(vs, sees)}
                           for k, vs in sorted(speeds.items())},
             "classes_scored": classes}
+
+
+def _mean_of(values) -> float | None:
+    """The mean of the values that are numbers (not None or NaN: no recording of that kind), or None."""
+    vals = [v for v in values if v is not None and not math.isnan(v)]
+    return sum(vals) / len(vals) if vals else None
 
 
 def _phase_cell(models: list[dict]) -> str:
@@ -459,12 +469,16 @@ def _markdown(rows) -> str:
                          f"{r['balanced_accuracy']:.3f} | {sum(accs) / len(accs):.3f} ({', '.join(f'{a:.3f}' for a in accs)}) | "
                          f"{_phase_cell([r])} | {_phase_cell(alone)} |")
     lines += ["", ("Per speed (the recordings' nominal rpm): balanced accuracy over the classes recorded at "
-              "that speed (mean over seeds)."), "", "| rig | input | rpm | recordings | classes | balanced accuracy |",
-              "|---|---|---|---|---|---|"]
+              "that speed (mean over seeds), and over the recordings there whose label the envelope reading sees."),
+              "", ("| rig | input | rpm | recordings | classes | balanced accuracy | "
+                   "on the recordings the reading sees |"), "|---|---|---|---|---|---|---|"]
     for (target, inp), rs in groups.items():
         for rpm, v in rs[0]["per_speed"].items():
             acc = sum(x["per_speed"][rpm]["balanced_accuracy"] for x in rs) / len(rs)
-            lines.append(f"| {target} | {inp} | {rpm} | {v['recordings']} | {', '.join(v['classes'])} | {acc:.3f} |")
+            seen = _mean_of(x["per_speed"][rpm].get("balanced_accuracy_where_reading_sees") for x in rs)
+            cell = "-" if seen is None else f"{seen:.3f} ({v['seen_recordings']})"
+            lines.append(f"| {target} | {inp} | {rpm} | {v['recordings']} | {', '.join(v['classes'])} | {acc:.3f} | "
+                         f"{cell} |")
     return "\n".join(lines)
 
 
