@@ -161,9 +161,9 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
 def _shaft_behind_cage_comb(i: int, cand: np.ndarray, score: np.ndarray, off_score: np.ndarray,
                             one_x: np.ndarray, cage: float) -> int:
     """The candidate to read for the shaft, given the best one ``i``: another sure comb (a local
-    maximum of the score that passes both confidence tests) of which ``i`` is a cage family (m FTF or
-    m (1 - FTF) of it, ``i`` not the same of it), whose 1x line stands higher and at least LINE_CAP;
-    the highest-scoring such comb, else ``i``."""
+    maximum of the score that passes both confidence tests) whose 1x line stands higher than ``i``'s
+    and at least LINE_CAP, with ``cand[i]`` at m FTF or m (1 - FTF) of it and it at no such multiple of
+    ``cand[i]``; the highest-scoring such comb, else ``i``."""
     ratios = np.array([r for m in CAGE_MULTIPLES for r in (m * cage, m * (1 - cage))])
     ratios = ratios[np.abs(ratios - 1) > 2 * CAGE_MATCH]  # a family at the shaft's own rate is no family
 
