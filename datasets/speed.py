@@ -144,7 +144,7 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     # 25 Hz shaft (p = 2), a race fault's comb at 3.08 x with no shaft line (p = 3, its BPFO then
     # read at exactly 3x, where a diagnoser sees a shaft harmonic). The shaft's own comb must also
     # stand out at the harmonics off every such sub-comb, or the candidate is ambiguous
-    if z < MIN_CONFIDENCE or min(_robust_z(o, i) for o in off_score) < OFF_MIN_CONFIDENCE:
+    if not _stands_out(score, off_score, i):
         return SpeedEstimate(float(nominal_hz), float(nominal_hz), z, True)
     best = float(cand[i])
     if segment is not None and segment < n:
@@ -161,7 +161,7 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
 def _shaft_behind_cage_comb(i: int, cand: np.ndarray, score: np.ndarray, off_score: np.ndarray,
                             one_x: np.ndarray, cage: float) -> int:
     """The candidate to read for the shaft, given the best one ``i``: another sure comb (a local
-    maximum of the score that passes both confidence tests) whose 1x line stands higher than ``i``'s
+    maximum of the score that ``_stands_out``) whose 1x line stands higher than ``i``'s
     and at least LINE_CAP, with ``cand[i]`` at m FTF or m (1 - FTF) of it and it at no such multiple of
     ``cand[i]``; the highest-scoring such comb, else ``i``."""
     ratios = np.array([r for m in CAGE_MULTIPLES for r in (m * cage, m * (1 - cage))])
@@ -172,9 +172,15 @@ def _shaft_behind_cage_comb(i: int, cand: np.ndarray, score: np.ndarray, off_sco
 
     peaks = np.flatnonzero((score[1:-1] >= score[:-2]) & (score[1:-1] >= score[2:])) + 1
     shafts = [j for j in peaks if j != i and one_x[j] >= LINE_CAP and one_x[j] > one_x[i]
-              and family(j, i) and not family(i, j) and _robust_z(score, j) >= MIN_CONFIDENCE
-              and min(_robust_z(o, j) for o in off_score) >= OFF_MIN_CONFIDENCE]
+              and family(j, i) and not family(i, j) and _stands_out(score, off_score, j)]
     return int(max(shafts, key=lambda j: score[j])) if shafts else i
+
+
+def _stands_out(score: np.ndarray, off_score: np.ndarray, i: int) -> bool:
+    """Candidate i is a sure reading: its comb stands out among all candidates (MIN_CONFIDENCE),
+    and also at the harmonics off each sub-comb (OFF_MIN_CONFIDENCE)."""
+    return (_robust_z(score, i) >= MIN_CONFIDENCE
+            and min(_robust_z(o, i) for o in off_score) >= OFF_MIN_CONFIDENCE)
 
 
 def _robust_z(score: np.ndarray, i: int) -> float:
