@@ -12,22 +12,25 @@ rub on some recordings, impulses at random times, structural and sensor noise). 
 no Hertz contact, no code of the simulator: what a diagnoser trained on the simulator's corpus gets
 here is a test of whether it learned the fault signatures or our simulator.
 
-The rig: a 6205 deep-groove bearing (9 balls of 7.94 mm on a 39.04 mm pitch), 10 s recordings at
-51.2 kHz imported at 25.6 kHz (``import-rig --fs 25600``), at 600, 900 and 1200 rpm, two recordings
-of each class at each speed (one seed each: its own transfer path, levels and background). Impact
-amplitude scales with the shaft speed (an impact's momentum, hence its ringing, goes with the rolling
+Two rigs, as issue 13's unseen ones (``--rig``): ``6205``, a 6205 deep-groove bearing (9 balls of
+7.94 mm on a 39.04 mm pitch), 10 s at 51.2 kHz imported at 25.6 kHz, at 600, 900 and 1200 rpm, the
+shaft within 1 % of the nominal; ``uer204``, the UER204 insert bearing's ball set (8 balls of 7.92 mm
+on 34.55 mm; BPFO 3.08 and BPFI 4.92 within slip of 3x and 5x), 10 s at 20 kHz imported as recorded,
+at nominal 800, 1100 and 1400 rpm with the shaft 0.90-1.08 x the nominal. Two recordings of each
+class at each speed (one seed each: its own transfer path, levels and background). Impact amplitude
+scales with the shaft speed (an impact's momentum, hence its ringing, goes with the rolling
 velocity), the background with its square root, the shaft harmonics with its square. The model's
 ranges were fixed before the first score was seen (commit order) and are not tuned to it.
 
-The user route, as a user gets it: ``generate configs/rig_25k6.toml --rig cwru_6205 --rpm 600:1200
---classes normal,inner,outer,ball`` (the config's 10 000 windows), ``train`` (its defaults: the
+The user route, as a user gets it: ``generate configs/rig_25k6.toml --rig <bearing> --rpm <nominal
+range> --classes normal,inner,outer,ball`` (the config's 10 000 windows), ``train`` (its defaults: the
 order-envelope input, the ensemble), ``import-rig`` (speed estimated), ``evaluate``. Prints the
 balanced accuracy per window on all recordings and on those whose fault the envelope reading
 (``signatures``) sees, per speed and per class, and the share of healthy windows called faulty per
 recording; writes ``benchmarks/results/<--results>.md``.
 
-Usage: python benchmarks/emulated_rig.py [--work out/emulated_rig] [--windows 10000] [--keep]
-       [--seed 0] [--results emulated_rig]
+Usage: python benchmarks/emulated_rig.py [--rig 6205|uer204] [--work out/emulated_rig_<rig>]
+       [--windows 10000] [--keep] [--seed 0] [--results emulated_rig_<rig>]
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import json
 import math
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -44,13 +48,9 @@ from scipy.signal import lfilter
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-FS_HZ = 51200.0
 SECONDS = 10.0
-SPEEDS_RPM = (600, 900, 1200)
 CLASSES = ("normal", "inner", "outer", "ball")
 PER_CELL = 2
-# 6205 geometry (SKF catalogue): balls, ball diameter, pitch diameter (m), contact angle 0
-BALLS, BALL_D_M, PITCH_D_M = 9, 7.94e-3, 39.04e-3
 SPEED_REF_HZ = 20.0  # the shaft rate at which the levels below are given (1200 rpm)
 # a fault impact's first peak at SPEED_REF_HZ, over the floor's RMS (log-uniform)
 PEAK_RANGE = (8.0, 60.0)
@@ -58,19 +58,47 @@ PEAK_RANGE = (8.0, 60.0)
 BALL_PASS_DEPTH = (0.0, 0.05)
 
 
-def fault_orders() -> dict:
+@dataclass(frozen=True)
+class EmulatedRig:
+    """An emulated rig: its bearing (geometry in m, contact angle 0; ``bearing`` the preset a user
+    names), recording rate (Hz) and the rate it is imported at (None: as recorded), nominal speeds
+    (rpm) and how far the shaft runs from them (fractions, uniform: a motor set-point's slip or a
+    belt ratio)."""
+
+    name: str
+    bearing: str
+    balls: int
+    ball_d_m: float
+    pitch_d_m: float
+    fs_hz: float
+    import_fs_hz: float | None
+    speeds_rpm: tuple
+    shaft_off: tuple
+
+
+RIGS = {
+    # issue 13's two 6205 rigs: 51.2 kHz resampled to 25.6 kHz, speeds as told (SKF 6205 geometry)
+    "6205": EmulatedRig("6205", "cwru_6205", 9, 7.94e-3, 39.04e-3, 51200.0, 25600.0, (600, 900, 1200),
+                        (-0.01, 0.01)),
+    # issue 13's 20 kHz insert-bearing rig (UER204 ball set), its shaft 0.90-1.08 x the nominal
+    "uer204": EmulatedRig("uer204", "xjtu_uer204", 8, 7.92e-3, 34.55e-3, 20000.0, None, (800, 1100, 1400),
+                          (-0.10, 0.08)),
+}
+
+
+def fault_orders(rig: EmulatedRig) -> dict:
     """Kinematic fault frequencies per shaft revolution (no slip): the textbook formulas."""
-    g = BALL_D_M / PITCH_D_M
-    return {"ftf": 0.5 * (1 - g), "bpfo": 0.5 * BALLS * (1 - g), "bpfi": 0.5 * BALLS * (1 + g),
+    g = rig.ball_d_m / rig.pitch_d_m
+    return {"ftf": 0.5 * (1 - g), "bpfo": 0.5 * rig.balls * (1 - g), "bpfi": 0.5 * rig.balls * (1 + g),
             "bsf": 0.5 / g * (1 - g * g)}
 
 
-def _modes(rng, fs: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Three structural modes (1.5-11 kHz, damping ratio 0.02-0.08, gains 0.3-1) as impulse-invariant
-    two-pole resonators, each scaled to a unit first peak."""
+def structural_modes(rng, fs: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Three structural modes (1.5-11 kHz, below 0.4 x the rate; damping ratio 0.02-0.08, gains 0.3-1)
+    as impulse-invariant two-pole resonators, each scaled to a unit first peak."""
     out = []
     for _ in range(3):
-        fn = math.exp(rng.uniform(math.log(1500.0), math.log(11000.0)))
+        fn = math.exp(rng.uniform(math.log(1500.0), math.log(min(11000.0, 0.4 * fs))))
         zeta = rng.uniform(0.02, 0.08)
         wn = 2 * math.pi * fn
         r = math.exp(-zeta * wn / fs)
@@ -81,7 +109,7 @@ def _modes(rng, fs: float) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def _ring(x: np.ndarray, modes) -> np.ndarray:
+def ring(x: np.ndarray, modes) -> np.ndarray:
     """``x`` (forces as impulses or noise) through the transfer path: the sum of the modes' responses."""
     return sum(lfilter(b, a, x) for b, a in modes)
 
@@ -106,44 +134,58 @@ def _load_zone(angle: np.ndarray, eps: float) -> np.ndarray:
     return np.clip(1 - (1 - np.cos(angle)) / (2 * eps), 0.0, None) ** 1.5
 
 
-def recording(label: str, rpm: float, seed: int, fs: float = FS_HZ, seconds: float = SECONDS) -> np.ndarray:
-    """One recording (m/s^2) of a 6205 rig running at about ``rpm`` with fault ``label``."""
+PARTS = ("ball_pass", "sensor", "shaft", "electrical", "tone", "impulses", "rub")
+
+
+def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: float = SECONDS,
+              omit: tuple = ()) -> tuple[np.ndarray, float]:
+    """One recording (m/s^2, at ``rig.fs_hz``) of ``rig`` told to run at ``rpm``, with fault ``label``,
+    and the shaft rate it ran at (Hz). ``omit``: background PARTS left out (drawn all the same, so
+    that the rest of the recording is unchanged), to find which part a diagnoser answers to."""
+    bad = set(omit) - set(PARTS)
+    if bad:
+        raise ValueError(f"unknown parts {sorted(bad)} (known: {', '.join(PARTS)})")
+
+    def on(part: str) -> float:
+        return 0.0 if part in omit else 1.0
+
     rng = np.random.default_rng(seed)
+    fs = rig.fs_hz
     n = int(fs * seconds)
     t = np.arange(n) / fs
-    fr = rpm / 60.0 * (1 + rng.uniform(-0.01, 0.01))  # the nominal within 1 %
+    fr = rpm / 60.0 * (1 + rng.uniform(*rig.shaft_off))
     s = fr / SPEED_REF_HZ
-    orders = fault_orders()
-    modes = _modes(rng, fs)
+    orders = fault_orders(rig)
+    modes = structural_modes(rng, fs)
     sigma_b = math.exp(rng.uniform(math.log(0.05), math.log(0.5))) * math.sqrt(s)
-    floor = _ring(rng.standard_normal(n), modes)
+    floor = ring(rng.standard_normal(n), modes)
     floor *= sigma_b / floor.std()
     # a sound bearing's ball-pass line: the floor modulated at BPFO (varying compliance)
-    floor *= 1 + rng.uniform(*BALL_PASS_DEPTH) * np.cos(2 * np.pi * orders["bpfo"] * fr * t + rng.uniform(0, 2 * np.pi))
-    x = floor + math.exp(rng.uniform(math.log(0.01), math.log(0.05))) * rng.standard_normal(n)
+    floor *= 1 + on("ball_pass") * rng.uniform(*BALL_PASS_DEPTH) * np.cos(2 * np.pi * orders["bpfo"] * fr * t + rng.uniform(0, 2 * np.pi))
+    x = floor + on("sensor") * math.exp(rng.uniform(math.log(0.01), math.log(0.05))) * rng.standard_normal(n)
     a1 = math.exp(rng.uniform(math.log(0.01), math.log(0.2))) * s * s
     for k in range(1, 11):
         ak = a1 if k == 1 else a1 * (rng.uniform(0.2, 1.2) if k == 2 else rng.uniform(0.05, 0.6))
-        x += ak * np.cos(2 * np.pi * k * fr * t + rng.uniform(0, 2 * np.pi))
+        x += on("shaft") * ak * np.cos(2 * np.pi * k * fr * t + rng.uniform(0, 2 * np.pi))
     line = rng.choice([50.0, 60.0])
     el = rng.uniform(0.0, 0.1)
     for f, a in ((2 * line, el), (2 * line - fr, 0.2 * el), (2 * line + fr, 0.2 * el)):
-        x += a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+        x += on("electrical") * a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
     if rng.random() < 0.5:  # a coupling or gear tone with shaft sidebands
         teeth, g = int(rng.integers(15, 41)), rng.uniform(0.0, 0.2)
         for f, a in ((teeth * fr, g), ((teeth - 1) * fr, 0.3 * g), ((teeth + 1) * fr, 0.3 * g)):
-            x += a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+            x += on("tone") * a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
     rate = rng.uniform(0.0, 3.0)  # impulses at random times (not periodic at any order)
     k = int(rng.poisson(rate * seconds))
-    x += _ring(_train(rng.uniform(0, seconds, k), sigma_b * np.exp(rng.uniform(math.log(0.5), math.log(3.0), k)),
+    x += on("impulses") * ring(_train(rng.uniform(0, seconds, k), sigma_b * np.exp(rng.uniform(math.log(0.5), math.log(3.0), k)),
                       n, fs), modes)
     if rng.random() < 0.3:  # once-per-revolution rub
         tr = _times(fr, 0.002, seconds, rng)
-        x += _ring(_train(tr, sigma_b * rng.uniform(0.2, 1.0) * (1 + 0.2 * rng.standard_normal(tr.size)), n, fs),
+        x += on("rub") * ring(_train(tr, sigma_b * rng.uniform(0.2, 1.0) * (1 + 0.2 * rng.standard_normal(tr.size)), n, fs),
                    modes)
     if label != "normal":
         x += _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng)
-    return x.astype(np.float32)
+    return x.astype(np.float32), fr
 
 
 def _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng) -> np.ndarray:
@@ -164,19 +206,25 @@ def _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng) -> np.ndar
         race = np.where(np.arange(tk.size) % 2 == 0, 1.0, rng.uniform(0.3, 0.8))
         amp = peak * race * _load_zone(2 * np.pi * orders["ftf"] * creep * fr * tk + rng.uniform(0, 2 * np.pi),
                                        eps) * (1 + 0.3 * rng.standard_normal(tk.size))
-    return _ring(_train(tk, amp, n, fs), modes)
+    return ring(_train(tk, amp, n, fs), modes)
 
 
-def write_rig(folder: Path, seed: int) -> Path:
-    """The recordings (``.npy``, m/s^2) and their rig manifest in ``folder``; returns the manifest."""
+def write_rig(rig: EmulatedRig, folder: Path, seed: int) -> Path:
+    """The recordings (``.npy``, m/s^2), their rig manifest and ``shaft_hz.json`` (each recording's true
+    shaft rate, which the manifest does not tell) in ``folder``; returns the manifest."""
     folder.mkdir(parents=True, exist_ok=True)
-    lines = ["# an emulated 6205 rig (benchmarks/emulated_rig.py): not our simulator's model", "[defaults]",
-             'format = "npy"', f"fs_hz = {FS_HZ:g}", 'units = "m/s2"', 'bearing = "cwru_6205"']
-    for i, (rpm, label, k) in enumerate((r, c, k) for r in SPEEDS_RPM for c in CLASSES for k in range(PER_CELL)):
+    lines = [f"# an emulated {rig.name} rig (benchmarks/emulated_rig.py): not our simulator's model", "[defaults]",
+             'format = "npy"', f"fs_hz = {rig.fs_hz:g}", 'units = "m/s2"', f'bearing = "{rig.bearing}"']
+    base = seed * 1000 + 100 * list(RIGS).index(rig.name)
+    cells = ((r, c, k) for r in rig.speeds_rpm for c in CLASSES for k in range(PER_CELL))
+    truth = {}
+    for i, (rpm, label, k) in enumerate(cells):
         name = f"{label}_{rpm}_{k}"
-        np.save(folder / f"{name}.npy", recording(label, rpm, seed=seed * 1000 + i))
+        x, truth[f"{name}.npy"] = recording(rig, label, rpm, seed=base + i)
+        np.save(folder / f"{name}.npy", x)
         lines += ["", "[[recording]]", f'path = "{name}.npy"', f'label = "{label}"', f"rpm = {rpm}",
                   f'group = "{name}"']
+    (folder / "shaft_hz.json").write_text(json.dumps(truth, indent=1) + "\n")
     manifest = folder / "rig.toml"
     manifest.write_text("\n".join(lines) + "\n")
     return manifest
@@ -185,49 +233,64 @@ def write_rig(folder: Path, seed: int) -> Path:
 def main(argv=None) -> None:
     import rotorfault as rf
     from rotorfault.generator.storage import manifest_path
-    from sim2real import _reading, _seen, _window_tables
+    from sim2real import _reading, _window_tables
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--work", default="out/emulated_rig")
+    ap.add_argument("--rig", choices=sorted(RIGS), default="6205")
+    ap.add_argument("--work", default=None, help="work folder (default out/emulated_rig_<rig>)")
     ap.add_argument("--windows", type=int, default=None, help="corpus windows (default: the config's)")
     ap.add_argument("--seed", type=int, default=0, help="the emulated rig's seed")
     ap.add_argument("--keep", action="store_true", help="reuse the rig, corpus and model already in --work")
-    ap.add_argument("--results", default="emulated_rig")
+    ap.add_argument("--config", default="rig_25k6", help="corpus config (a bundled name or a file)")
+    ap.add_argument("--results", default=None, help="results name (default emulated_rig_<rig>)")
     args = ap.parse_args(argv)
-    work = Path(args.work)
+    rig = RIGS[args.rig]
+    work = Path(args.work or f"out/emulated_rig_{rig.name}")
     real, corpus, run = work / "real", work / "corpus", work / "run"
     t0 = time.perf_counter()
     if not (args.keep and manifest_path(real).exists()):
-        manifest = write_rig(work / "rig", args.seed)
-        rf.import_rig(manifest, real, fs=25600.0, overwrite=True)
+        manifest = write_rig(rig, work / "rig", args.seed)
+        rf.import_rig(manifest, real, fs=rig.import_fs_hz, overwrite=True)
     reading = _reading(real, "location", work)
-    over = {"rig": "cwru_6205", "rpm": f"{min(SPEEDS_RPM)}:{max(SPEEDS_RPM)}", "classes": ",".join(CLASSES)}
+    # what a user gives: the bearing, the nominal speed range, the classes
+    over = {"rig": rig.bearing, "rpm": f"{min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}", "classes": ",".join(CLASSES)}
     if args.windows is not None:
         over["windows"] = args.windows
     if not (args.keep and manifest_path(corpus).exists()):
         if corpus.exists():
             shutil.rmtree(corpus)
-        rf.generate("rig_25k6", corpus, **over)
+        rf.generate(args.config, corpus, **over)
     gen_s = time.perf_counter() - t0
     if not (args.keep and (run / "config.json").is_file()):
         rf.train(corpus, run, log=None, overwrite=True)
     cfg = json.loads((run / "config.json").read_text())
     report = rf.evaluate(run, real, work / "report.json")
     tables = _window_tables(report, reading, real)
-    sees = _seen(reading)
-    text = _markdown(report, tables, reading, sees, cfg, gen_s)
+    text = _markdown(rig, args.config, report, tables, reading, cfg, gen_s, _speeds(real, work / "rig" / "shaft_hz.json"))
     out = HERE / "results"
     out.mkdir(exist_ok=True)
-    (out / f"{args.results}.md").write_text(text + "\n")
+    (out / f"{args.results or 'emulated_rig_' + rig.name}.md").write_text(text + "\n")
     print(text)
 
 
-def _markdown(report, tables, reading, sees, cfg, gen_s) -> str:
+def _speeds(real: Path, truth: Path) -> dict:
+    """{recording: (nominal rpm, the rpm import-rig used, the true rpm, where import-rig's came from)}."""
+    import pandas as pd
+    from rotorfault.datasets.corpus import CorpusDataset
+
+    true_hz = json.loads(truth.read_text())
+    m = pd.DataFrame(CorpusDataset(real, verify=False).meta).drop_duplicates("run_id")
+    return {r.run_id: (r.rpm_nominal, r.rpm, 60 * true_hz[r.run_id], r.speed_source) for r in m.itertuples()}
+
+
+def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
     """The scores, per speed and class, the reading and the false alarms, as one Markdown block."""
     votes = report["per_recording"]["votes"]
-    head = (f"Emulated 6205 rig (benchmarks/emulated_rig.py), {len(votes)} recordings of {SECONDS:g} s at "
-            f"{FS_HZ / 1000:g} kHz imported at 25.6 kHz; user route: rig_25k6 --rig cwru_6205 --rpm "
-            f"{min(SPEEDS_RPM)}:{max(SPEEDS_RPM)}, {cfg.get('members', 1)} members, trained in "
+    at = f"imported at {rig.import_fs_hz / 1000:g} kHz" if rig.import_fs_hz else "imported as recorded"
+    head = (f"Emulated {rig.name} rig (benchmarks/emulated_rig.py), {len(votes)} recordings of {SECONDS:g} s at "
+            f"{rig.fs_hz / 1000:g} kHz {at}, the shaft at {1 + rig.shaft_off[0]:.2f}-{1 + rig.shaft_off[1]:.2f} x "
+            f"the nominal; user route: {Path(config).stem} --rig {rig.bearing} --rpm "
+            f"{min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}, {cfg.get('members', 1)} members, trained in "
             f"{cfg.get('train_s', float('nan')):.0f} s (corpus {gen_s:.0f} s).\n\n"
             f"- balanced accuracy per window: **{report['balanced_accuracy']:.3f}** "
             f"(the envelope reading, per window: {reading['window_balanced_accuracy']:.3f}); on the "
@@ -236,7 +299,7 @@ def _markdown(report, tables, reading, sees, cfg, gen_s) -> str:
             f"- per-recording vote accuracy {report['per_recording'].get('accuracy', float('nan')):.3f}\n")
     rows = ["| speed (rpm) | balanced accuracy | on the seen recordings (seen) | "
             + " | ".join(f"{c} recall" for c in CLASSES) + " |", "|---" * (3 + len(CLASSES)) + "|"]
-    for rpm in SPEEDS_RPM:
+    for rpm in rig.speeds_rpm:
         ps = tables["per_speed"].get(f"{rpm:.0f}", {})
         rec = []
         for c in CLASSES:
@@ -246,11 +309,17 @@ def _markdown(report, tables, reading, sees, cfg, gen_s) -> str:
         rows.append(f"| {rpm} | {ps.get('balanced_accuracy', float('nan')):.3f} | "
                     f"{ps.get('balanced_accuracy_where_reading_sees', float('nan')):.3f} "
                     f"({ps.get('seen_recordings', 0)}/{ps.get('recordings', 0)}) | " + " | ".join(rec) + " |")
-    recs = ["| recording | reading | windows called |", "|---|---|---|"]
+    recs = ["| recording | reading (line scores) | nominal / used / true rpm | windows called |", "|---|---|---|---|"]
     called = {v["recording"]: v["predicted"] for v in votes}
     for r in reading["per_recording"]:
         calls = ", ".join(f"{k} {n}" for k, n in sorted(called.get(r["recording"], {}).items(), key=lambda kv: -kv[1]))
-        recs.append(f"| {r['recording']} | {r['verdict']} | {calls} |")
+        lines = " ".join(f"{k[0]} {v:.1f}" for k, v in r["scores"].items())
+        nom, used, true, source = speeds[r["recording"]]
+        recs.append(f"| {r['recording']} | {r['verdict']} ({lines}) | {nom:.0f} / {used:.0f} ({source}) / {true:.0f} "
+                    f"| {calls} |")
+    err = [abs(u / t - 1) for _, u, t, _ in speeds.values()]
+    head += (f"- speed used against the true shaft: median error {np.median(err):.2%}, worst {max(err):.2%} "
+             f"({sum(e > 0.02 for e in err)} of {len(err)} beyond 2 %)\n")
     fa = [h for h in tables["false_alarms"]]
     alarms = (f"\nHealthy windows called faulty: worst recording {max(h['called_faulty'] for h in fa):.1%}, "
               f"mean {sum(h['called_faulty'] for h in fa) / len(fa):.1%} ({len(fa)} recordings)\n") if fa else ""

@@ -6,8 +6,14 @@ This takes the healthy recording of a sim2real target, amplitude-modulates its v
 with depth d (the line a sound bearing's passing balls make), and prints for each depth the
 envelope reading's BPFO score and the share of windows each trained model calls faulty.
 
+Then the other end: healthy machines with nothing at any order. ``--noise N`` recordings each of
+white, pink and structurally coloured noise (three modes, ``emulated_rig.py``'s), at the healthy
+recording's rate, rpm, RMS and length, labelled normal: the share of their windows each model
+calls faulty. A diagnoser that calls pure noise a fault has learnt that a window without evidence
+may be faulty.
+
 Usage: python benchmarks/false_alarm_probe.py [--work out/sim2real] [--target user_cwru12k]
-       [--depths 0,0.05,0.1,0.2,0.3]   (needs benchmarks/sim2real.py's runs of that target)
+       [--depths 0,0.05,0.1,0.2,0.3] [--noise 4]   (needs benchmarks/sim2real.py's runs of that target)
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default=str(REPO / "out" / "sim2real"))
     ap.add_argument("--target", default="user_cwru12k")
     ap.add_argument("--depths", default="0,0.05,0.1,0.2,0.3", help="modulation depths at BPFO")
+    ap.add_argument("--noise", type=int, default=4,
+                    help="featureless healthy machines: this many recordings of each kind of pure noise (0: none)")
     ap.add_argument("--results", default="false_alarm_probe", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
     d = Path(args.work) / args.target
@@ -57,6 +65,11 @@ def main(argv=None) -> int:
             y = x * (1 + dep * np.cos(2 * np.pi * bpfo * t + 0.7))  # the phase is immaterial
             np.savetxt(tmp / f"d{dep:g}.csv", y[:, None], fmt="%.7e")
             lines += ["[[recording]]", f'path = "d{dep:g}.csv"', "column = 0", f'group = "d{dep:g}"', ""]
+        noise = featureless(len(x), r.fs_hz, float(np.std(x)), args.noise)
+        for name, y in noise.items():
+            np.savetxt(tmp / f"{name}.csv", y[:, None], fmt="%.7e")
+            # pure noise carries no speed to estimate: the manifest's is the shaft's
+            lines += ["[[recording]]", f'path = "{name}.csv"', "column = 0", f'group = "{name}"', "speed_exact = true", ""]
         # the bearing, as the target's manifest names it (a preset name or a table)
         text = "\n".join(lines)
         defaults = (d / "rig.toml").read_text().split("[[recording]]")[0]
@@ -73,15 +86,43 @@ def main(argv=None) -> int:
         for dep in depths:
             name = f"d{dep:g}.csv"
             rows.append((dep, reading[name], faulty[name]))
+        kinds = {}
+        for name in noise:
+            kinds.setdefault(name.rsplit("_", 1)[0], []).append(faulty[f"{name}.csv"])
     head = (f"# False-alarm probe: {r.rel} ({args.target}, {r.rpm:g} rpm) with a ball-pass line added\n\n"
             "| modulation depth at BPFO | reading's BPFO score | windows called faulty, per model | mean |\n|---|---|---|---|")
     body = [f"| {dep:g} | {score:.1f} | " + ", ".join(f"{v:.0%}" for v in fa) + f" | {np.mean(fa):.0%} |"
             for dep, score, fa in rows]
     text = "\n".join([head, *body]) + "\n"
+    if kinds:
+        text += (f"\nFeatureless healthy machines: {args.noise} recordings of each kind of pure noise at the "
+                 f"recording's rate, rpm, RMS and length, labelled normal (nothing in them at any order)\n\n"
+                 "| noise | windows called faulty, per model (as above): mean over its recordings (worst) | mean |"
+                 "\n|---|---|---|\n")
+        for kind, per_rec in kinds.items():
+            per_model = np.array(per_rec).T  # (models, recordings)
+            text += (f"| {kind} | " + ", ".join(f"{m.mean():.0%} ({m.max():.0%})" for m in per_model)
+                     + f" | {per_model.mean():.0%} |\n")
     print(text)
     (HERE / "results").mkdir(exist_ok=True)
     (HERE / "results" / f"{args.results}.md").write_text(text)
     return 0
+
+
+def featureless(n: int, fs: float, rms: float, count: int) -> dict:
+    """{name: signal} of ``count`` pure-noise recordings of each kind, ``n`` samples at ``rms``: white,
+    pink (1/f power, 1 Hz up) and white through three structural modes (``emulated_rig``'s)."""
+    from emulated_rig import ring, structural_modes
+
+    out = {}
+    for i in range(count):
+        rng = np.random.default_rng(7000 + i)
+        f = np.fft.rfftfreq(n, 1 / fs)
+        pink = np.fft.irfft(np.fft.rfft(rng.standard_normal(n)) / np.sqrt(np.maximum(f, 1.0)), n)
+        for kind, y in (("white", rng.standard_normal(n)), ("pink", pink),
+                        ("modal", ring(rng.standard_normal(n), structural_modes(rng, fs)))):
+            out[f"{kind}_{i}"] = rms * (y - y.mean()) / y.std()
+    return out
 
 
 if __name__ == "__main__":
