@@ -16,7 +16,9 @@ import numpy as np
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.transforms import WINDOW_RATIO  # data windows read as a model's own
+from rotorfault.generator.limits import is_number
 from rotorfault.generator.output import OutputError, file_is_ours, json_has_key, output_lock
+from rotorfault.generator.schema import NORMAL
 from rotorfault.generator.storage import generated_from, write_json_atomic
 
 from .metrics import confusion_matrix, summary
@@ -35,9 +37,15 @@ REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only
 
 
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
-             channel: str | None = None, verify: bool = True, progress: bool = False) -> dict:
+             channel: str | None = None, verify: bool = True, progress: bool = False,
+             fault_threshold: float | None = None) -> dict:
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
-    (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours."""
+    (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours.
+    ``fault_threshold``: call a window faulty only where its most probable fault has at least this
+    probability, else normal (``alarm_calls``; a model without a normal class calls its most probable
+    class); None (the default): the most probable class."""
+    if fault_threshold is not None and not (is_number(fault_threshold) and 0 < fault_threshold < 1):
+        raise ValueError(f"fault_threshold must be a probability in (0, 1), got {fault_threshold!r}")
     out_png = None
     if out is not None:
         out = Path(out)
@@ -51,6 +59,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         if out_png.exists() and not out.exists():
             raise OutputError(f"{out_png} exists and belongs to no report of ours; refusing to replace it")
     model, cfg = load_model(run)
+    if NORMAL not in cfg["classes"]:
+        fault_threshold = None  # nothing to call instead of a fault: the most probable class
     ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
     ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
@@ -74,7 +84,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
             "(speed_exact = true, or import-rig --speed exact)")
     proba = predict_proba(model, X)  # no label has been looked at so far
-    pred = most_probable(proba)
+    pred = alarm_calls(proba, cfg["classes"], fault_threshold)
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
     true = np.array([mapping(x) for x in stored])
@@ -83,7 +93,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     y = np.array([lookup.get(t, -1) for t in true])
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
-              "members": cfg.get("members", 1),
+              "members": cfg.get("members", 1), "fault_threshold": fault_threshold,
               "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
               "reframed_to_samples": reframed, "warnings": warnings,
               "speed_sources": dict(Counter(speeds.values())) if speeds else None}
@@ -100,6 +110,26 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
             write_json_atomic(report, out)
     return report
+
+
+def alarm_calls(proba: np.ndarray, classes: list[str], fault_threshold: float | None = None) -> np.ndarray:
+    """The class index of each row of ``proba``: with ``fault_threshold`` the most probable fault where
+    its probability reaches the threshold, else normal; with None the most probable class.
+
+    The most probable class among four can be a fault at 0.35: a window without evidence (a
+    featureless floor, whose chance lines reach a weak fault's height in one window in five at 16
+    revolutions) is then called faulty. With the shipped ensembles, a fault called only where it is
+    more probable than not (0.5; a binary model's most probable class) cuts the
+    false alarms on featureless healthy machines by 2-4x and costs windows of recordings that show no
+    line of their label (docs/SIM2REAL.md, round 25). Not the default: a model whose probabilities
+    are soft (a small corpus, few epochs) calls every window normal at 0.5."""
+    pred = most_probable(proba)
+    if fault_threshold is None or not len(proba):
+        return pred
+    k = classes.index(NORMAL)
+    faults = np.where(np.arange(proba.shape[1]) == k, -np.inf, proba)
+    best = faults.argmax(axis=1)
+    return np.where(faults.max(axis=1) >= fault_threshold, best, k)
 
 
 def _speed_sources(ds: CorpusDataset) -> tuple[dict, list]:

@@ -79,6 +79,14 @@ def test_a_snapshot_fraction_outside_0_1_is_refused_before_any_work(tmp_path, va
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("value", ["1", "0", "nan", "high"])
+def test_a_fault_threshold_that_is_no_probability_is_refused_before_any_work(tmp_path, value):
+    r = _run("evaluate", str(tmp_path / "no_run"), str(tmp_path / "no_data"), "--fault-threshold", value)
+    assert r.returncode == 2
+    assert "--fault-threshold" in r.stderr and "expected a probability in (0, 1)" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_evaluate_lists_real_recordings_with_their_votes():
     """A real corpus's report text names each recording's vote (a miss marked), the share of its windows
     behind the vote and its mean probability; past ``most`` recordings only the misses."""

@@ -69,6 +69,29 @@ def test_recordings_of_a_label_the_model_lacks_get_their_vote_unscored(trained, 
     assert first not in {v["recording"] for v in r["per_recording"]["votes"]}
 
 
+def test_an_alarm_threshold_calls_a_fault_only_at_its_probability(trained):
+    from rotorfault.models.evaluate import alarm_calls
+
+    classes = ["inner", "normal", "outer"]
+    p = np.array([[0.50, 0.40, 0.10],   # inner most probable at 0.5
+                  [0.30, 0.45, 0.25],   # normal most probable, inner 0.30
+                  [0.05, 0.05, 0.90]])
+    assert alarm_calls(p, classes).tolist() == [0, 1, 2]            # the most probable class
+    assert alarm_calls(p, classes, 0.6).tolist() == [1, 1, 2]       # inner at 0.5 < 0.6: normal
+    assert alarm_calls(p, classes, 0.3).tolist() == [0, 0, 2]       # a sensitive alarm: inner at 0.30 >= 0.3
+    base = evaluate(trained / "run", trained / "test")  # the default: the most probable class
+    strict = evaluate(trained / "run", trained / "test", fault_threshold=0.95)
+    assert strict["fault_threshold"] == 0.95 and base["fault_threshold"] is None
+    cm0, cm1 = np.array(base["confusion_matrix"]), np.array(strict["confusion_matrix"])
+    k = base["classes"].index("normal")
+    # above 0.5 a threshold only turns fault calls into normal ones: the normal column can only grow
+    assert (cm1[:, k] >= cm0[:, k]).all() and cm1.sum() == cm0.sum()
+    assert (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
+    for bad in (0, 1, 1.5, float("nan"), "0.5"):
+        with pytest.raises(ValueError, match="fault_threshold must be a probability"):
+            evaluate(trained / "run", trained / "test", fault_threshold=bad)
+
+
 def test_checkpoint_loads_in_a_fresh_process_and_evaluation_is_deterministic(trained):
     here = evaluate(trained / "run", trained / "test")
     code = ("import json, sys; from rotorfault.models.evaluate import evaluate; "

@@ -1,0 +1,119 @@
+"""The alarm threshold (``evaluate --fault-threshold``), measured: what it costs and what it saves.
+
+For each trained run and the real (or emulated) corpus it was scored on: balanced accuracy per window,
+the same on the recordings whose fault the envelope reading sees, the share of windows of the worst
+healthy recording called faulty, and the share called faulty on featureless healthy machines (pure
+white, pink and modal noise at the corpus's rate, speed, level and length: ``false_alarm_probe``'s),
+at each threshold and with the most probable class (the default). Probabilities are computed once
+per run and corpus; each threshold is a different call on them.
+
+Usage: python benchmarks/alarm_threshold.py --pair NAME=RUN_DIR:CORPUS_DIR:BEARING [--pair ...]
+       [--thresholds 0.5,0.6,0.7,0.8,0.9] [--noise 4] [--results alarm_threshold]
+  e.g. --pair cwru12k=out/sim2real/user_cwru12k/run_order_envelope_seed0_corpus0_members3:out/sim2real/user_cwru12k/real:cwru_6205
+  (BEARING: the rig preset of the noise recordings' manifest)
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def probabilities(run: Path, data: Path):
+    """(classes, probabilities per window, stored label mapped, recording per window) of ``run`` on ``data``."""
+    from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.datasets.labels import get_mapping
+    from rotorfault.models.evaluate import model_channel, model_inputs
+    from rotorfault.models.train import load_model, predict_proba
+
+    model, cfg = load_model(run)
+    ch = model_channel(cfg, CorpusDataset(data, verify=False).channels)
+    ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=False)
+    X, stored, runs, _, _ = model_inputs(cfg, ds)
+    mapping = get_mapping(cfg["labels"])
+    return cfg, predict_proba(model, X), np.array([mapping(s) for s in stored]), np.asarray(runs)
+
+
+def scores(classes, calls, true, runs, seen) -> dict:
+    """Balanced accuracy over windows (all, and on the ``seen`` recordings) and the worst healthy
+    recording's share of windows called faulty."""
+    def balanced(mask):
+        rec = [np.mean(calls[mask & (true == c)] == i) for i, c in enumerate(classes) if np.any(mask & (true == c))]
+        return float(np.mean(rec)) if rec else float("nan")
+
+    k = classes.index("normal") if "normal" in classes else None
+    healthy = [float(np.mean(calls[runs == r] != k)) for r in dict.fromkeys(runs[true == "normal"])] if k is not None else []
+    return {"all": balanced(np.ones(len(true), bool)), "seen": balanced(np.isin(runs, list(seen))),
+            "worst_healthy": max(healthy) if healthy else float("nan")}
+
+
+def noise_corpus(data: Path, bearing: str, tmp: Path, count: int) -> Path:
+    """Featureless healthy recordings at ``data``'s first recording's rate, speed, RMS level and length."""
+    import rotorfault as rf
+    from false_alarm_probe import featureless
+    from rotorfault.datasets.corpus import CorpusDataset
+
+    ds = CorpusDataset(data, in_memory=True, verify=False)
+    first = ds.meta["run_id"][0]
+    rows = [k for k in ds.indices if ds.meta["run_id"][k] == first]
+    x = np.concatenate([ds.window(k)[0] for k in rows])
+    fs, rpm = float(ds.meta["fs_hz"][rows[0]]), float(ds.meta["rpm"][rows[0]])
+    lines = ["[defaults]", 'format = "npy"', f"fs_hz = {fs:g}", 'units = "m/s2"', f"rpm = {rpm:.4f}",
+             'label = "normal"', "speed_exact = true", f'bearing = "{bearing}"', ""]
+    for name, y in featureless(max(len(x), int(20 * fs)), fs, float(np.std(x)), count).items():
+        np.save(tmp / f"{name}.npy", y.astype(np.float32))
+        lines += ["[[recording]]", f'path = "{name}.npy"', f'group = "{name}"', ""]
+    (tmp / "rig.toml").write_text("\n".join(lines))
+    rf.import_rig(tmp / "rig.toml", tmp / "noise", overwrite=True)
+    return tmp / "noise"
+
+
+def main(argv=None) -> int:
+    from rotorfault.models.evaluate import alarm_calls
+    from sim2real import _reading, _seen
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--pair", action="append", required=True, help="NAME=RUN_DIR:CORPUS_DIR:BEARING")
+    ap.add_argument("--thresholds", default="0.5,0.6,0.7,0.8,0.9")
+    ap.add_argument("--noise", type=int, default=4, help="recordings of each kind of pure noise")
+    ap.add_argument("--results", default="alarm_threshold")
+    args = ap.parse_args(argv)
+    thresholds = [None] + [float(t) for t in args.thresholds.split(",")]
+    out = [("| run | fault threshold | balanced accuracy | on the seen recordings | worst healthy recording "
+            "called faulty | pure noise called faulty (mean / worst recording) |"), "|---|---|---|---|---|---|"]
+    for pair in args.pair:
+        name, paths = pair.split("=", 1)
+        run, data, bearing = paths.split(":")
+        run, data = Path(run), Path(data)
+        cfg, p, true, runs = probabilities(run, data)
+        classes = cfg["classes"]
+        with tempfile.TemporaryDirectory() as tmp:
+            seen = _seen(_reading(data, cfg["labels"], Path(tmp)))
+            noise = noise_corpus(data, bearing, Path(tmp), args.noise) if "normal" in classes else None
+            pn, _, nruns = probabilities(run, noise)[1:] if noise is not None else (None, None, None)
+        for t in thresholds:
+            if t is not None and "normal" not in classes:
+                continue
+            s = scores(classes, alarm_calls(p, classes, t), true, runs, seen)
+            cell = "-"
+            if pn is not None:
+                faulty = alarm_calls(pn, classes, t) != classes.index("normal")
+                per = [float(np.mean(faulty[nruns == r])) for r in dict.fromkeys(nruns)]
+                cell = f"{np.mean(per):.1%} / {max(per):.1%}"
+            out.append(f"| {name} | {'most probable' if t is None else t} | {s['all']:.3f} | {s['seen']:.3f} | "
+                       f"{s['worst_healthy']:.1%} | {cell} |")
+        print(out[-1], flush=True)
+    text = "\n".join(out) + "\n"
+    print(text)
+    (HERE / "results").mkdir(exist_ok=True)
+    (HERE / "results" / f"{args.results}.md").write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
