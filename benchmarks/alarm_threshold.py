@@ -1,10 +1,11 @@
-"""The alarm threshold (``evaluate --fault-threshold``), measured: what it costs and what it saves.
+"""The alarm threshold (``evaluate --fault-threshold``, ``--false-alarm-rate``), measured: what it costs and what it saves.
 
 For each trained run and the real (or emulated) corpus it was scored on: balanced accuracy per window,
 the same on the recordings whose fault the envelope reading sees, the share of windows of the worst
 healthy recording called faulty, and the share called faulty on featureless healthy machines (pure
 white, pink and modal noise at the corpus's rate, speed, level and length: ``false_alarm_probe``'s),
-at each threshold and with the most probable class (the default). Probabilities are computed once
+at each threshold, at the thresholds each false-alarm rate sets (a constant-false-alarm-rate detector:
+``null_threshold``), and with the most probable class. Probabilities are computed once
 per run and corpus; each threshold is a different call on them.
 
 Usage: python benchmarks/alarm_threshold.py --pair NAME=RUN_DIR:CORPUS_DIR:BEARING [--pair ...]
@@ -22,6 +23,19 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+
+
+def null_thresholds(run: Path, data: Path, rates: list[float]) -> dict:
+    """{rate: the threshold evaluate's ``false_alarm_rate`` sets on ``data``}."""
+    from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.models.evaluate import _window_shapes, model_channel, null_threshold
+    from rotorfault.models.train import load_model
+
+    model, cfg = load_model(run)
+    ds = CorpusDataset(data, channels=[model_channel(cfg, CorpusDataset(data, verify=False).channels)],
+                       in_memory=True, verify=False)
+    shapes = _window_shapes(cfg, ds)
+    return {r: null_threshold(model, cfg, shapes, r) for r in rates}
 
 
 def probabilities(run: Path, data: Path):
@@ -80,6 +94,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--pair", action="append", required=True, help="NAME=RUN_DIR:CORPUS_DIR:BEARING")
     ap.add_argument("--thresholds", default="0.5,0.6,0.7,0.8,0.9")
+    ap.add_argument("--rates", default="0.01,0.02,0.05", help="false-alarm rates (evaluate --false-alarm-rate)")
     ap.add_argument("--noise", type=int, default=4, help="recordings of each kind of pure noise")
     ap.add_argument("--results", default="alarm_threshold")
     args = ap.parse_args(argv)
@@ -96,7 +111,11 @@ def main(argv=None) -> int:
             seen = _seen(_reading(data, cfg["labels"], Path(tmp)))
             noise = noise_corpus(data, bearing, Path(tmp), args.noise) if "normal" in classes else None
             pn, _, nruns = probabilities(run, noise)[1:] if noise is not None else (None, None, None)
-        for t in thresholds:
+        rows = [(t, "most probable" if t is None else f"{t:g}") for t in thresholds]
+        if "normal" in classes:
+            rows += [(t, f"false-alarm rate {r:g} (threshold {t:.3f})")
+                     for r, t in null_thresholds(run, data, [float(v) for v in args.rates.split(",")]).items()]
+        for t, label in rows:
             if t is not None and "normal" not in classes:
                 continue
             s = scores(classes, alarm_calls(p, classes, t), true, runs, seen)
@@ -105,7 +124,7 @@ def main(argv=None) -> int:
                 faulty = alarm_calls(pn, classes, t) != classes.index("normal")
                 per = [float(np.mean(faulty[nruns == r])) for r in dict.fromkeys(nruns)]
                 cell = f"{np.mean(per):.1%} / {max(per):.1%}"
-            out.append(f"| {name} | {'most probable' if t is None else t} | {s['all']:.3f} | {s['seen']:.3f} | "
+            out.append(f"| {name} | {label} | {s['all']:.3f} | {s['seen']:.3f} | "
                        f"{s['worst_healthy']:.1%} | {cell} |")
         print(out[-1], flush=True)
     text = "\n".join(out) + "\n"

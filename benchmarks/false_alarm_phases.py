@@ -56,10 +56,14 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     return list(cfg["classes"]), out
 
 
-def alarm_shares(classes: list[str], probabilities: dict) -> dict:
-    """{recording: [share of windows whose most probable class is not normal, per phase]}."""
+def alarm_shares(classes: list[str], probabilities: dict, fault_threshold: float | None = None) -> dict:
+    """{recording: [share of windows called faulty, per phase]}: their most probable class not normal,
+    or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more."""
+    from rotorfault.models.evaluate import alarm_calls
+
     normal = classes.index("normal")
-    return {rec: [float(np.mean(np.concatenate(p).argmax(1) != normal)) if p else float("nan") for p in per_phase]
+    return {rec: [float(np.mean(alarm_calls(np.concatenate(p), classes, fault_threshold) != normal)) if p
+                  else float("nan") for p in per_phase]
             for rec, per_phase in probabilities.items()}
 
 

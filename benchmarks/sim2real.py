@@ -277,7 +277,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
                        overwrite=True, **(train_kw or {}))  # without --keep a run is trained anew
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
-    phases = _phase_alarms(d / f"run_{tag}", real)
+    phases = _phase_alarms(d / f"run_{tag}", real, r.get("fault_threshold"))
     # the same reading on each window the model was scored on (re-cut as evaluate cut them)
     revs = cfg.get("window_revolutions") if r.get("reframed_to_samples") is not None else None
     per_window = _reading(real, labels, d, reading_name, per_window=True, revolutions=revs)
@@ -309,7 +309,7 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
         one = run.parent / f"{run.name}_member{i}"
         seed = save_member(run, i, one)["seed"]
         r = rf.evaluate(one, real)
-        phases = _phase_alarms(one, real)
+        phases = _phase_alarms(one, real, r.get("fault_threshold"))
         alarms = _window_tables(r, reading, real)["false_alarms"]
         for h in alarms:
             h["called_faulty_phases"] = phases.get(h["recording"])
@@ -317,13 +317,14 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
     return out
 
 
-def _phase_alarms(run: Path, real: Path) -> dict:
+def _phase_alarms(run: Path, real: Path, fault_threshold: float | None = None) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
-    the false alarms with the windows cut from other starting points, not only evaluate's."""
+    the false alarms with the windows cut from other starting points, not only evaluate's, at the
+    alarm threshold evaluate set (``fault_threshold``; None: the most probable class)."""
     from rotorfault.models.train import load_model
 
     classes, probabilities = phase_probabilities(*load_model(run), real, list(PHASES))
-    return alarm_shares(classes, probabilities) if "normal" in classes else {}
+    return alarm_shares(classes, probabilities, fault_threshold) if "normal" in classes else {}
 
 
 def _reading(real: Path, labels: str, d: Path, name: str = "reading", per_window: bool = False,

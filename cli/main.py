@@ -203,11 +203,16 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("data", help="corpus directory (generate or import-rig)")
     e.add_argument("--out", help="REPORT.json (a confusion-matrix PNG is written beside it)")
     e.add_argument("--channel", help="channel of DATA to use (default: the model's, else the first)")
+    from rotorfault.models.metrics import FALSE_ALARM_RATE
+
+    e.add_argument("--false-alarm-rate", type=_probability, metavar="A", default=FALSE_ALARM_RATE,
+                   help="the alarm threshold: a window's most probable fault is called only at a probability that "
+                        "calls at most this share of featureless windows (white noise shaped as the data's) faulty, "
+                        f"else normal (default {FALSE_ALARM_RATE}; lower: fewer false alarms, weak faults missed)")
     e.add_argument("--fault-threshold", type=_probability, metavar="P",
-                   help="an alarm threshold: call a window faulty only where its most probable fault has at least "
-                        "this probability, else normal (default: the most probable class, fault or not). 0.5, a "
-                        "fault more probable than not, cuts false alarms on featureless healthy machines 2-4x with "
-                        "the shipped ensembles; higher: fewer alarms, more weak faults missed")
+                   help="a fixed alarm threshold instead: a fault called only at probability >= P")
+    e.add_argument("--most-probable", action="store_true",
+                   help="no alarm threshold: each window its most probable class, fault or not")
     e.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     e.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
@@ -393,7 +398,8 @@ def _evaluate(args) -> int:
     from rotorfault.api import evaluate
 
     r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify,
-                 progress=_bars(args), fault_threshold=args.fault_threshold)
+                 progress=_bars(args), fault_threshold=None if args.most_probable else args.fault_threshold,
+                 false_alarm_rate=None if args.most_probable else args.false_alarm_rate)
     print(_report_text(r))
     return 0
 
@@ -406,7 +412,9 @@ def _report_text(r: dict) -> str:
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
     if r.get("fault_threshold") is not None:
-        lines.append(f"  a fault called only at probability >= {r['fault_threshold']:g}, else normal")
+        rate = r.get("false_alarm_rate")
+        why = f" (calls {rate:g} of featureless windows faulty)" if rate is not None else ""
+        lines.append(f"  a fault called only at probability >= {r['fault_threshold']:.3f}{why}, else normal")
     if r.get("reframed_to_samples"):
         n = r["reframed_to_samples"]
         n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n

@@ -21,7 +21,7 @@ from rotorfault.generator.output import OutputError, file_is_ours, json_has_key,
 from rotorfault.generator.schema import NORMAL
 from rotorfault.generator.storage import generated_from, write_json_atomic
 
-from .metrics import confusion_matrix, summary
+from .metrics import FALSE_ALARM_RATE, confusion_matrix, summary
 from .train import (
     fault_orders,
     load_model,
@@ -38,14 +38,20 @@ REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only
 
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
              channel: str | None = None, verify: bool = True, progress: bool = False,
-             fault_threshold: float | None = None) -> dict:
+             fault_threshold: float | None = None, false_alarm_rate: float | None = FALSE_ALARM_RATE) -> dict:
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
     (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours.
-    ``fault_threshold``: call a window faulty only where its most probable fault has at least this
-    probability, else normal (``alarm_calls``; a model without a normal class calls its most probable
-    class); None (the default): the most probable class."""
+    Each window is called its most probable class, except that a fault below the alarm threshold is
+    called normal (``alarm_calls``): by default the threshold at which ``false_alarm_rate`` of
+    featureless windows shaped as the data's are called faulty (``null_threshold``), or a fixed
+    ``fault_threshold`` (which then wins). Both None: the most probable class. A model without a
+    normal class calls its most probable class."""
     if fault_threshold is not None and not (is_number(fault_threshold) and 0 < fault_threshold < 1):
         raise ValueError(f"fault_threshold must be a probability in (0, 1), got {fault_threshold!r}")
+    if false_alarm_rate is not None and not (is_number(false_alarm_rate) and 0 < false_alarm_rate < 1):
+        raise ValueError(f"false_alarm_rate must be a fraction in (0, 1), got {false_alarm_rate!r}")
+    if fault_threshold is not None:
+        false_alarm_rate = None
     out_png = None
     if out is not None:
         out = Path(out)
@@ -60,7 +66,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             raise OutputError(f"{out_png} exists and belongs to no report of ours; refusing to replace it")
     model, cfg = load_model(run)
     if NORMAL not in cfg["classes"]:
-        fault_threshold = None  # nothing to call instead of a fault: the most probable class
+        fault_threshold = false_alarm_rate = None  # nothing to call instead of a fault: the most probable class
     ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
     ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
@@ -84,6 +90,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
             "(speed_exact = true, or import-rig --speed exact)")
     proba = predict_proba(model, X)  # no label has been looked at so far
+    if false_alarm_rate is not None:
+        fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
     pred = alarm_calls(proba, cfg["classes"], fault_threshold)
     classes = cfg["classes"]
     mapping = get_mapping(cfg["labels"])
@@ -94,6 +102,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
               "members": cfg.get("members", 1), "fault_threshold": fault_threshold,
+              "false_alarm_rate": false_alarm_rate,
               "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
               "reframed_to_samples": reframed, "warnings": warnings,
               "speed_sources": dict(Counter(speeds.values())) if speeds else None}
@@ -113,23 +122,48 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
 
 
 def alarm_calls(proba: np.ndarray, classes: list[str], fault_threshold: float | None = None) -> np.ndarray:
-    """The class index of each row of ``proba``: with ``fault_threshold`` the most probable fault where
-    its probability reaches the threshold, else normal; with None the most probable class.
+    """The class index of each row of ``proba``: the most probable class, except that with
+    ``fault_threshold`` a most probable fault below the threshold is called normal instead.
 
     The most probable class among four can be a fault at 0.35: a window without evidence (a
     featureless floor, whose chance lines reach a weak fault's height in one window in five at 16
-    revolutions) is then called faulty. With the shipped ensembles, a fault called only where it is
-    more probable than not (0.5; a binary model's most probable class) cuts the
-    false alarms on featureless healthy machines by 2-4x and costs windows of recordings that show no
-    line of their label (docs/SIM2REAL.md, round 25). Not the default: a model whose probabilities
-    are soft (a small corpus, few epochs) calls every window normal at 0.5."""
+    revolutions) is then called faulty. A threshold cuts those false alarms and costs windows of
+    recordings that show no line of their label (docs/SIM2REAL.md, round 25). A fixed one depends on
+    how sure the model is (a soft one, from a small corpus, calls every window normal at 0.5), so the
+    default takes it from the model's own calls on noise (``null_threshold``)."""
     pred = most_probable(proba)
     if fault_threshold is None or not len(proba):
         return pred
     k = classes.index(NORMAL)
-    faults = np.where(np.arange(proba.shape[1]) == k, -np.inf, proba)
-    best = faults.argmax(axis=1)
-    return np.where(faults.max(axis=1) >= fault_threshold, best, k)
+    return np.where(proba[np.arange(len(pred)), pred] >= fault_threshold, pred, k)
+
+
+NULL_WINDOWS = 400  # featureless windows behind a false-alarm-rate threshold (null_threshold)
+
+
+def null_threshold(model, cfg: dict, shapes: list, false_alarm_rate: float, seed: int = 0) -> float:
+    """The alarm threshold at which at most ``false_alarm_rate`` of featureless windows are called
+    faulty: a constant-false-alarm-rate detector. White Gaussian noise (the order-envelope input
+    pre-whitens, so a coloured floor reads alike), NULL_WINDOWS windows shaped as ``shapes`` (per
+    recording: its window length in samples and its metadata, rate and speed), through the model."""
+    rng = np.random.default_rng(seed)
+    noise = [(rng.standard_normal((1, n)).astype(np.float32), meta)
+             for n, meta in (shapes[i % len(shapes)] for i in range(NULL_WINDOWS))]
+    p = predict_proba(model, transform_windows(noise, len(noise), cfg["input"], cfg["transform"], workers=1))
+    pred = most_probable(p)
+    faulty = np.where(pred != cfg["classes"].index(NORMAL), p[np.arange(len(pred)), pred], 0.0)
+    t = float(np.quantile(faulty, 1 - false_alarm_rate, method="higher"))
+    # called faulty at >= the threshold: just above the quantile, so at most the rate of the noise is
+    return float(np.nextafter(t, np.inf)) if t > 0 else 0.0
+
+
+def _window_shapes(cfg: dict, ds: CorpusDataset) -> list:
+    """Per recording of ``ds``: (samples of a window as the model reads it, its first window's metadata)."""
+    first = {}
+    for k in ds.indices:
+        first.setdefault(ds.meta["run_id"][k], int(k))
+    return [(model_window_samples(cfg, ds.row_meta(k)) if cfg["input"] == "order_envelope" else ds.window(k).shape[-1],
+             ds.row_meta(k)) for k in first.values()]
 
 
 def _speed_sources(ds: CorpusDataset) -> tuple[dict, list]:

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# evaluate's default alarm threshold: the one at which this share of featureless windows (white noise
+# shaped as the data's) is called faulty (``rotorfault.models.evaluate.null_threshold``)
+FALSE_ALARM_RATE = 0.02
+
 
 def confusion_matrix(y_true, y_pred, n_classes: int) -> np.ndarray:
     cm = np.zeros((n_classes, n_classes), dtype=np.int64)

@@ -74,22 +74,54 @@ def test_an_alarm_threshold_calls_a_fault_only_at_its_probability(trained):
 
     classes = ["inner", "normal", "outer"]
     p = np.array([[0.50, 0.40, 0.10],   # inner most probable at 0.5
-                  [0.30, 0.45, 0.25],   # normal most probable, inner 0.30
+                  [0.30, 0.45, 0.25],   # normal most probable
                   [0.05, 0.05, 0.90]])
     assert alarm_calls(p, classes).tolist() == [0, 1, 2]            # the most probable class
     assert alarm_calls(p, classes, 0.6).tolist() == [1, 1, 2]       # inner at 0.5 < 0.6: normal
-    assert alarm_calls(p, classes, 0.3).tolist() == [0, 0, 2]       # a sensitive alarm: inner at 0.30 >= 0.3
-    base = evaluate(trained / "run", trained / "test")  # the default: the most probable class
+    assert alarm_calls(p, classes, 0.3).tolist() == [0, 1, 2]       # a threshold never adds a fault call
+    base = evaluate(trained / "run", trained / "test", false_alarm_rate=None)  # the most probable class
     strict = evaluate(trained / "run", trained / "test", fault_threshold=0.95)
     assert strict["fault_threshold"] == 0.95 and base["fault_threshold"] is None
     cm0, cm1 = np.array(base["confusion_matrix"]), np.array(strict["confusion_matrix"])
     k = base["classes"].index("normal")
-    # above 0.5 a threshold only turns fault calls into normal ones: the normal column can only grow
+    # a threshold only turns fault calls into normal ones: the normal column can only grow
     assert (cm1[:, k] >= cm0[:, k]).all() and cm1.sum() == cm0.sum()
     assert (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
     for bad in (0, 1, 1.5, float("nan"), "0.5"):
         with pytest.raises(ValueError, match="fault_threshold must be a probability"):
             evaluate(trained / "run", trained / "test", fault_threshold=bad)
+        with pytest.raises(ValueError, match="false_alarm_rate must be a fraction"):
+            evaluate(trained / "run", trained / "test", false_alarm_rate=bad)
+
+
+def test_the_default_threshold_calls_its_false_alarm_rate_of_unseen_noise_faulty(trained):
+    """A constant-false-alarm-rate threshold, checked on noise it was not set on. The model is a stub
+    that calls noise faulty half the time (its fault probability the logistic of the window's first
+    standardised sample), so the most probable class would call 50 % of noise faulty: white noise of
+    another seed is called faulty at about the rate asked for, and at none of the threshold's own draws."""
+    import torch
+    from rotorfault.models.evaluate import alarm_calls, null_threshold
+    from rotorfault.models.train import predict_proba, transform_windows
+
+    class Stub(torch.nn.Module):
+        def forward(self, x):
+            z = 2 * x[:, 0, 0]
+            return torch.log_softmax(torch.stack([z, -z], dim=1), dim=1)
+
+    model, cfg = Stub(), {"classes": ["inner", "normal"], "input": "time", "transform": None}
+    shapes = [(4096, {"fs_hz": 25600.0, "shaft_hz": 25.0})]
+    rng = np.random.default_rng(12345)
+    fresh = [(rng.standard_normal((1, 4096)).astype(np.float32), shapes[0][1]) for _ in range(4000)]
+    p = predict_proba(model, transform_windows(fresh, len(fresh), "time", None, workers=1))
+    assert abs(np.mean(alarm_calls(p, cfg["classes"]) == 0) - 0.5) < 0.05  # no threshold: half called faulty
+    thresholds = [null_threshold(model, cfg, shapes, rate) for rate in (0.2, 0.05, 0.02)]
+    assert 0.5 < thresholds[0] < thresholds[1] < thresholds[2] < 1
+    for threshold, rate in zip(thresholds, (0.2, 0.05, 0.02)):
+        called = np.mean(alarm_calls(p, cfg["classes"], threshold) == 0)
+        # the threshold is a quantile of NULL_WINDOWS draws: within their binomial spread of the rate
+        assert abs(called - rate) < 3 * np.sqrt(rate * (1 - rate) / 400) + 0.005
+    r = evaluate(trained / "run", trained / "test")
+    assert r["false_alarm_rate"] == 0.02 and r["fault_threshold"] is not None  # the default
 
 
 def test_checkpoint_loads_in_a_fresh_process_and_evaluation_is_deterministic(trained):
