@@ -411,10 +411,12 @@ def _report_text(r: dict) -> str:
              f"over {r['per_recording']['recordings']} recordings")]
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
-    if r.get("fault_threshold") is not None:
-        rate = r.get("false_alarm_rate")
+    rate, threshold = r.get("false_alarm_rate"), r.get("fault_threshold")
+    if rate is not None and not threshold:
+        lines.append(f"  alarm threshold: none needed, the model calls under {rate:g} of featureless windows faulty")
+    elif threshold is not None:
         why = f" (calls {rate:g} of featureless windows faulty)" if rate is not None else ""
-        lines.append(f"  a fault called only at probability >= {r['fault_threshold']:.3f}{why}, else normal")
+        lines.append(f"  alarm threshold: a fault called only at probability >= {threshold:.3f}{why}, else normal")
     if r.get("reframed_to_samples"):
         n = r["reframed_to_samples"]
         n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n
