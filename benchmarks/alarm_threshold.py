@@ -25,32 +25,24 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 
 
-def null_thresholds(run: Path, data: Path, rates: list[float]) -> dict:
-    """{rate: the threshold evaluate's ``false_alarm_rate`` sets on ``data``}."""
+def in_memory(cfg: dict, data: Path):
+    """``data`` in memory on the channel the model of ``cfg`` reads."""
     from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import _window_shapes, model_channel, null_threshold
-    from rotorfault.models.train import load_model
+    from rotorfault.models.evaluate import model_channel
 
-    model, cfg = load_model(run)
-    ds = CorpusDataset(data, channels=[model_channel(cfg, CorpusDataset(data, verify=False).channels)],
-                       in_memory=True, verify=False)
-    shapes = _window_shapes(cfg, ds)
-    return {r: null_threshold(model, cfg, shapes, r) for r in rates}
-
-
-def probabilities(run: Path, data: Path):
-    """(classes, probabilities per window, stored label mapped, recording per window) of ``run`` on ``data``."""
-    from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.datasets.labels import get_mapping
-    from rotorfault.models.evaluate import model_channel, model_inputs
-    from rotorfault.models.train import load_model, predict_proba
-
-    model, cfg = load_model(run)
     ch = model_channel(cfg, CorpusDataset(data, verify=False).channels)
-    ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=False)
+    return CorpusDataset(data, channels=[ch], in_memory=True, verify=False)
+
+
+def probabilities(model, cfg: dict, ds):
+    """(probabilities per window, stored label mapped, recording per window) of ``model`` on ``ds``."""
+    from rotorfault.datasets.labels import get_mapping
+    from rotorfault.models.evaluate import model_inputs
+    from rotorfault.models.train import predict_proba
+
     X, stored, runs, _, _ = model_inputs(cfg, ds)
     mapping = get_mapping(cfg["labels"])
-    return cfg, predict_proba(model, X), np.array([mapping(s) for s in stored]), np.asarray(runs)
+    return predict_proba(model, X), np.array([mapping(s) for s in stored]), np.asarray(runs)
 
 
 def scores(classes, calls, true, runs, seen) -> dict:
@@ -66,13 +58,11 @@ def scores(classes, calls, true, runs, seen) -> dict:
             "worst_healthy": max(healthy) if healthy else float("nan")}
 
 
-def noise_corpus(data: Path, bearing: str, tmp: Path, count: int) -> Path:
-    """Featureless healthy recordings at ``data``'s first recording's rate, speed, RMS level and length."""
+def noise_corpus(ds, bearing: str, tmp: Path, count: int) -> Path:
+    """Featureless healthy recordings at the first recording of ``ds``'s rate, speed, RMS level and length."""
     import rotorfault as rf
     from false_alarm_probe import featureless
-    from rotorfault.datasets.corpus import CorpusDataset
 
-    ds = CorpusDataset(data, in_memory=True, verify=False)
     first = ds.meta["run_id"][0]
     rows = [k for k in ds.indices if ds.meta["run_id"][k] == first]
     x = np.concatenate([ds.window(k)[0] for k in rows])
@@ -88,7 +78,8 @@ def noise_corpus(data: Path, bearing: str, tmp: Path, count: int) -> Path:
 
 
 def main(argv=None) -> int:
-    from rotorfault.models.evaluate import alarm_calls
+    from rotorfault.models.evaluate import _window_shapes, alarm_calls, null_threshold
+    from rotorfault.models.train import load_model
     from sim2real import _reading, _seen
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -98,29 +89,35 @@ def main(argv=None) -> int:
     ap.add_argument("--noise", type=int, default=4, help="recordings of each kind of pure noise")
     ap.add_argument("--results", default="alarm_threshold")
     args = ap.parse_args(argv)
-    thresholds = [None] + [float(t) for t in args.thresholds.split(",")]
+    thresholds = [float(t) for t in args.thresholds.split(",")]
+    rates = [float(v) for v in args.rates.split(",")]
     out = [("| run | fault threshold | balanced accuracy | on the seen recordings | worst healthy recording "
             "called faulty | pure noise called faulty (mean / worst recording) |"), "|---|---|---|---|---|---|"]
     for pair in args.pair:
         name, paths = pair.split("=", 1)
         run, data, bearing = paths.split(":")
         run, data = Path(run), Path(data)
-        cfg, p, true, runs = probabilities(run, data)
+        model, cfg = load_model(run)
+        ds = in_memory(cfg, data)
+        p, true, runs = probabilities(model, cfg, ds)
         classes = cfg["classes"]
+        healthy = "normal" in classes
         with tempfile.TemporaryDirectory() as tmp:
             seen = _seen(_reading(data, cfg["labels"], Path(tmp)))
-            noise = noise_corpus(data, bearing, Path(tmp), args.noise) if "normal" in classes else None
-            pn, _, nruns = probabilities(run, noise)[1:] if noise is not None else (None, None, None)
-        rows = [(t, "most probable" if t is None else f"{t:g}") for t in thresholds]
-        if "normal" in classes:
-            rows += [(t, f"false-alarm rate {r:g} (threshold {t:.3f})")
-                     for r, t in null_thresholds(run, data, [float(v) for v in args.rates.split(",")]).items()]
+            if healthy:
+                noise = in_memory(cfg, noise_corpus(ds, bearing, Path(tmp), args.noise))
+                pn, _, nruns = probabilities(model, cfg, noise)
+        rows = [(None, "most probable")]
+        if healthy:  # without a normal class there is nothing to call instead of a fault
+            shapes = _window_shapes(cfg, ds)
+            rows += [(t, f"{t:g}") for t in thresholds]
+            for r in rates:
+                t = null_threshold(model, cfg, shapes, r)
+                rows.append((t, f"false-alarm rate {r:g} (threshold {t:.3f})"))
         for t, label in rows:
-            if t is not None and "normal" not in classes:
-                continue
             s = scores(classes, alarm_calls(p, classes, t), true, runs, seen)
             cell = "-"
-            if pn is not None:
+            if healthy:
                 faulty = alarm_calls(pn, classes, t) != classes.index("normal")
                 per = [float(np.mean(faulty[nruns == r])) for r in dict.fromkeys(nruns)]
                 cell = f"{np.mean(per):.1%} / {max(per):.1%}"

@@ -177,12 +177,13 @@ def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: floa
             x += on("tone") * a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
     rate = rng.uniform(0.0, 3.0)  # impulses at random times (not periodic at any order)
     k = int(rng.poisson(rate * seconds))
-    x += on("impulses") * ring(_train(rng.uniform(0, seconds, k), sigma_b * np.exp(rng.uniform(math.log(0.5), math.log(3.0), k)),
-                      n, fs), modes)
+    times = rng.uniform(0, seconds, k)
+    peaks = sigma_b * np.exp(rng.uniform(math.log(0.5), math.log(3.0), k))
+    x += on("impulses") * ring(_train(times, peaks, n, fs), modes)
     if rng.random() < 0.3:  # once-per-revolution rub
         tr = _times(fr, 0.002, seconds, rng)
-        x += on("rub") * ring(_train(tr, sigma_b * rng.uniform(0.2, 1.0) * (1 + 0.2 * rng.standard_normal(tr.size)), n, fs),
-                   modes)
+        peaks = sigma_b * rng.uniform(0.2, 1.0) * (1 + 0.2 * rng.standard_normal(tr.size))
+        x += on("rub") * ring(_train(tr, peaks, n, fs), modes)
     if label != "normal":
         x += _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng)
     return x.astype(np.float32), fr
