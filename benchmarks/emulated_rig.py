@@ -17,7 +17,12 @@ Two rigs, as issue 13's unseen ones (``--rig``): ``6205``, a 6205 deep-groove be
 shaft within 1 % of the nominal; ``uer204``, the UER204 insert bearing's ball set (8 balls of 7.92 mm
 on 34.55 mm; BPFO 3.08 and BPFI 4.92 within slip of 3x and 5x), 10 s at 20 kHz imported as recorded,
 at nominal 800, 1100 and 1400 rpm with the shaft 0.90-1.08 x the nominal. Two recordings of each
-class at each speed (one seed each: its own transfer path, levels and background). Impact amplitude
+class at each speed (one seed each: its own transfer path, levels and background). And ``pronostia``,
+issue 13's run-to-failure platform of the FEMTO kind with other bearings and runs than ``shared/``'s:
+PRONOSTIA's 13-ball bearing at 1500, 1650 and 1800 rpm, 25.6 kHz, each run's start (a sound bearing)
+and end (an inner, outer or ball fault under a floor raised 1-3 x by wear) as 20 snapshots of 0.1 s
+every 10 s, stitched as ``recipes.femto`` imports PRONOSTIA; six runs per speed; its user route is the
+shipped ``femto_25k6.toml`` as is and ``train --labels binary``. Impact amplitude
 scales with the shaft speed (an impact's momentum, hence its ringing, goes with the rolling
 velocity), the background with its square root, the shaft harmonics with its square. The model's
 ranges were fixed before the first score was seen (commit order) and are not tuned to it.
@@ -29,7 +34,7 @@ balanced accuracy per window on all recordings and on those whose fault the enve
 (``signatures``) sees, per speed and per class, and the share of healthy windows called faulty per
 recording; writes ``benchmarks/results/<--results>.md``.
 
-Usage: python benchmarks/emulated_rig.py [--rig 6205|uer204] [--work out/emulated_rig_<rig>]
+Usage: python benchmarks/emulated_rig.py [--rig 6205|uer204|pronostia] [--work out/emulated_rig_<rig>]
        [--windows 10000] [--keep] [--seed 0] [--results emulated_rig_<rig>]
 """
 
@@ -74,6 +79,12 @@ class EmulatedRig:
     import_fs_hz: float | None
     speeds_rpm: tuple
     shaft_off: tuple
+    # a run-to-failure platform: each run's start and end segments as SNAPSHOTS snapshots of this
+    # many seconds every INTERVAL_S, stitched (None: continuous recordings of SECONDS)
+    snapshot_s: float | None = None
+    config: str = "rig_25k6"  # the corpus config a user of this rig takes
+    labels: str = "location"  # train's label scheme
+    told: bool = True  # the user tells generate the rig's bearing, speed range and classes
 
 
 RIGS = {
@@ -83,7 +94,20 @@ RIGS = {
     # issue 13's 20 kHz insert-bearing rig (UER204 ball set), its shaft 0.90-1.08 x the nominal
     "uer204": EmulatedRig("uer204", "xjtu_uer204", 8, 7.92e-3, 34.55e-3, 20000.0, None, (800, 1100, 1400),
                           (-0.10, 0.08)),
+    # issue 13's run-to-failure platform of the FEMTO kind, other bearings and runs than shared/'s:
+    # PRONOSTIA's bearing and speeds, the shipped femto_25k6.toml as is, train --labels binary
+    "pronostia": EmulatedRig("pronostia", "femto", 13, 3.5e-3, 25.6e-3, 25600.0, None, (1500, 1650, 1800),
+                             (-0.01, 0.01), snapshot_s=0.1, config="femto_25k6", labels="binary", told=False),
 }
+# the run-to-failure rig: per speed RUNS_PER_SPEED runs (each fault kind twice), each with a start
+# segment (normal) and an end segment (fault) of SNAPSHOTS snapshots, as recipes.femto imports them
+SNAPSHOTS = 20
+INTERVAL_S = 10.0
+FAULT_KINDS = ("inner", "outer", "ball")
+RUNS_PER_SPEED = 6
+# an end-of-life bearing's distributed wear: its floor raised by this factor (log-uniform), under the
+# localized fault's impacts, which keep their height: the lines stand lower than on a new defect
+WEAR_GAIN = (1.0, 3.0)
 
 
 def fault_orders(rig: EmulatedRig) -> dict:
@@ -138,10 +162,11 @@ PARTS = ("ball_pass", "sensor", "shaft", "electrical", "tone", "impulses", "rub"
 
 
 def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: float = SECONDS,
-              omit: tuple = ()) -> tuple[np.ndarray, float]:
+              omit: tuple = (), floor_gain: float = 1.0) -> tuple[np.ndarray, float]:
     """One recording (m/s^2, at ``rig.fs_hz``) of ``rig`` told to run at ``rpm``, with fault ``label``,
     and the shaft rate it ran at (Hz). ``omit``: background PARTS left out (drawn all the same, so
-    that the rest of the recording is unchanged), to find which part a diagnoser answers to."""
+    that the rest of the recording is unchanged), to find which part a diagnoser answers to.
+    ``floor_gain``: the structural floor raised by this factor (wear), the other parts unchanged."""
     bad = set(omit) - set(PARTS)
     if bad:
         raise ValueError(f"unknown parts {sorted(bad)} (known: {', '.join(PARTS)})")
@@ -159,7 +184,7 @@ def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: floa
     modes = structural_modes(rng, fs)
     sigma_b = math.exp(rng.uniform(math.log(0.05), math.log(0.5))) * math.sqrt(s)
     floor = ring(rng.standard_normal(n), modes)
-    floor *= sigma_b / floor.std()
+    floor *= floor_gain * sigma_b / floor.std()
     # a sound bearing's ball-pass line: the floor modulated at BPFO (varying compliance)
     floor *= 1 + on("ball_pass") * rng.uniform(*BALL_PASS_DEPTH) * np.cos(2 * np.pi * orders["bpfo"] * fr * t + rng.uniform(0, 2 * np.pi))
     x = floor + on("sensor") * math.exp(rng.uniform(math.log(0.01), math.log(0.05))) * rng.standard_normal(n)
@@ -217,6 +242,8 @@ def write_rig(rig: EmulatedRig, folder: Path, seed: int) -> Path:
     lines = [f"# an emulated {rig.name} rig (benchmarks/emulated_rig.py): not our simulator's model", "[defaults]",
              'format = "npy"', f"fs_hz = {rig.fs_hz:g}", 'units = "m/s2"', f'bearing = "{rig.bearing}"']
     base = seed * 1000 + 100 * list(RIGS).index(rig.name)
+    if rig.snapshot_s is not None:
+        return _write_runs(rig, folder, base, lines)
     cells = ((r, c, k) for r in rig.speeds_rpm for c in CLASSES for k in range(PER_CELL))
     truth = {}
     for i, (rpm, label, k) in enumerate(cells):
@@ -225,6 +252,34 @@ def write_rig(rig: EmulatedRig, folder: Path, seed: int) -> Path:
         np.save(folder / f"{name}.npy", x)
         lines += ["", "[[recording]]", f'path = "{name}.npy"', f'label = "{label}"', f"rpm = {rpm}",
                   f'group = "{name}"']
+    (folder / "shaft_hz.json").write_text(json.dumps(truth, indent=1) + "\n")
+    manifest = folder / "rig.toml"
+    manifest.write_text("\n".join(lines) + "\n")
+    return manifest
+
+
+def _write_runs(rig: EmulatedRig, folder: Path, base: int, lines: list) -> Path:
+    """A run-to-failure rig: per speed RUNS_PER_SPEED runs, each a start segment (``normal``: a sound
+    bearing) and an end segment (``fault``: FAULT_KINDS in turn, under WEAR_GAIN's raised floor), each
+    SNAPSHOTS snapshots of ``rig.snapshot_s`` taken every INTERVAL_S from one continuous recording and
+    stitched by the manifest (groups ``normal_<rpm>_<k>`` and ``fault-<kind>_<rpm>_<k>``)."""
+    lines.append("stitch = true")
+    seconds = (SNAPSHOTS - 1) * INTERVAL_S + rig.snapshot_s
+    take, every = round(rig.snapshot_s * rig.fs_hz), round(INTERVAL_S * rig.fs_hz)
+    truth, i = {}, 0
+    for rpm in rig.speeds_rpm:
+        for k in range(RUNS_PER_SPEED):
+            kind = FAULT_KINDS[k % len(FAULT_KINDS)]
+            wear = math.exp(np.random.default_rng([base, rpm, k]).uniform(*np.log(WEAR_GAIN)))
+            for label, name, gain in (("normal", f"normal_{rpm}_{k}", 1.0), (kind, f"fault-{kind}_{rpm}_{k}", wear)):
+                i += 1
+                x, truth[name] = recording(rig, label, rpm, seed=base + i, seconds=seconds, floor_gain=gain)
+                (folder / name).mkdir(exist_ok=True)
+                for j in range(SNAPSHOTS):
+                    rel = f"{name}/acc_{j + 1:05d}.npy"
+                    np.save(folder / rel, x[j * every:j * every + take])
+                    lines += ["", "[[recording]]", f'path = "{rel}"', f'label = "{"normal" if label == "normal" else "fault"}"',
+                              f"rpm = {rpm}", f'group = "{name}"']
     (folder / "shaft_hz.json").write_text(json.dumps(truth, indent=1) + "\n")
     manifest = folder / "rig.toml"
     manifest.write_text("\n".join(lines) + "\n")
@@ -242,7 +297,8 @@ def main(argv=None) -> None:
     ap.add_argument("--windows", type=int, default=None, help="corpus windows (default: the config's)")
     ap.add_argument("--seed", type=int, default=0, help="the emulated rig's seed")
     ap.add_argument("--keep", action="store_true", help="reuse the rig, corpus and model already in --work")
-    ap.add_argument("--config", default="rig_25k6", help="corpus config (a bundled name or a file)")
+    ap.add_argument("--config", default=None, help="corpus config (a bundled name or a file; default: the "
+                    "rig's, rig_25k6 or for pronostia femto_25k6)")
     ap.add_argument("--results", default=None, help="results name (default emulated_rig_<rig>)")
     args = ap.parse_args(argv)
     rig = RIGS[args.rig]
@@ -252,22 +308,24 @@ def main(argv=None) -> None:
     if not (args.keep and manifest_path(real).exists()):
         manifest = write_rig(rig, work / "rig", args.seed)
         rf.import_rig(manifest, real, fs=rig.import_fs_hz, overwrite=True)
-    reading = _reading(real, "location", work)
-    # what a user gives: the bearing, the nominal speed range, the classes
-    over = {"rig": rig.bearing, "rpm": f"{min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}", "classes": ",".join(CLASSES)}
+    reading = _reading(real, rig.labels, work)
+    config = args.config or rig.config
+    # what a user gives: the bearing, the nominal speed range, the classes (or a config aimed at the rig)
+    over = {"rig": rig.bearing, "rpm": f"{min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}",
+            "classes": ",".join(CLASSES)} if rig.told else {}
     if args.windows is not None:
         over["windows"] = args.windows
     if not (args.keep and manifest_path(corpus).exists()):
         if corpus.exists():
             shutil.rmtree(corpus)
-        rf.generate(args.config, corpus, **over)
+        rf.generate(config, corpus, **over)
     gen_s = time.perf_counter() - t0
     if not (args.keep and (run / "config.json").is_file()):
-        rf.train(corpus, run, log=None, overwrite=True)
+        rf.train(corpus, run, labels=rig.labels, log=None, overwrite=True)
     cfg = json.loads((run / "config.json").read_text())
     report = rf.evaluate(run, real, work / "report.json")
     tables = _window_tables(report, reading, real)
-    text = _markdown(rig, args.config, report, tables, reading, cfg, gen_s, _speeds(real, work / "rig" / "shaft_hz.json"))
+    text = _markdown(rig, config, report, tables, reading, cfg, gen_s, _speeds(real, work / "rig" / "shaft_hz.json"))
     out = HERE / "results"
     out.mkdir(exist_ok=True)
     (out / f"{args.results or 'emulated_rig_' + rig.name}.md").write_text(text + "\n")
@@ -288,10 +346,17 @@ def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
     """The scores, per speed and class, the reading and the false alarms, as one Markdown block."""
     votes = report["per_recording"]["votes"]
     at = f"imported at {rig.import_fs_hz / 1000:g} kHz" if rig.import_fs_hz else "imported as recorded"
-    head = (f"Emulated {rig.name} rig (benchmarks/emulated_rig.py), {len(votes)} recordings of {SECONDS:g} s at "
+    if rig.snapshot_s is None:
+        what, kinds = f"recordings of {SECONDS:g} s", CLASSES
+    else:  # a run's start and end segments; recall per fault kind (the label says only "fault")
+        what = (f"run segments (start: normal, end: fault) of {SNAPSHOTS} snapshots of {rig.snapshot_s:g} s "
+                f"every {INTERVAL_S:g} s, stitched,")
+        kinds = ("normal", *(f"fault-{k}" for k in FAULT_KINDS))
+    told = f" --rig {rig.bearing} --rpm {min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}" if rig.told else " as shipped"
+    head = (f"Emulated {rig.name} rig (benchmarks/emulated_rig.py), {len(votes)} {what} at "
             f"{rig.fs_hz / 1000:g} kHz {at}, the shaft at {1 + rig.shaft_off[0]:.2f}-{1 + rig.shaft_off[1]:.2f} x "
-            f"the nominal; user route: {Path(config).stem} --rig {rig.bearing} --rpm "
-            f"{min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}, {cfg.get('members', 1)} members, trained in "
+            f"the nominal; user route: {Path(config).stem}{told}, train --labels {rig.labels}, "
+            f"{cfg.get('members', 1)} members, trained in "
             f"{cfg.get('train_s', float('nan')):.0f} s (corpus {gen_s:.0f} s).\n\n"
             f"- balanced accuracy per window: **{report['balanced_accuracy']:.3f}** "
             f"(the envelope reading, per window: {reading['window_balanced_accuracy']:.3f}); on the "
@@ -299,14 +364,15 @@ def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
             f"**{tables['balanced_accuracy_where_reading_sees']:.3f}**\n"
             f"- per-recording vote accuracy {report['per_recording'].get('accuracy', float('nan')):.3f}\n")
     rows = ["| speed (rpm) | balanced accuracy | on the seen recordings (seen) | "
-            + " | ".join(f"{c} recall" for c in CLASSES) + " |", "|---" * (3 + len(CLASSES)) + "|"]
+            + " | ".join(f"{c} recall" for c in kinds) + " |", "|---" * (3 + len(kinds)) + "|"]
     for rpm in rig.speeds_rpm:
         ps = tables["per_speed"].get(f"{rpm:.0f}", {})
         rec = []
-        for c in CLASSES:
-            vs = [v for v in votes if v["label"] == c and v["recording"].split("_")[1] == str(rpm)]
+        for c in kinds:
+            vs = [v for v in votes if v["recording"].split("_")[:2] == [c, str(rpm)]]
             n = sum(sum(v["predicted"].values()) for v in vs)
-            rec.append(f"{sum(v['predicted'].get(c, 0) for v in vs) / n:.2f}" if n else "-")
+            right = sum(v["predicted"].get(v["label"], 0) for v in vs)
+            rec.append(f"{right / n:.2f}" if n else "-")
         rows.append(f"| {rpm} | {ps.get('balanced_accuracy', float('nan')):.3f} | "
                     f"{ps.get('balanced_accuracy_where_reading_sees', float('nan')):.3f} "
                     f"({ps.get('seen_recordings', 0)}/{ps.get('recordings', 0)}) | " + " | ".join(rec) + " |")
