@@ -7,10 +7,14 @@ draw of where the windows fall. A user's recording starts anywhere. For every mo
 again with its first window moved by 0, 1/4, 1/2 and 3/4 of a window (the model's window: its
 revolutions at the recording's speed, or its seconds) and prints the share of windows called
 faulty: per phase, the mean over phases, and the worst model, recording and phase. With
-``--ensemble`` the models count as one, their class probabilities averaged window by window.
+``--ensemble`` the models count as one, their class probabilities averaged window by window. Windows
+are called as ``evaluate`` calls them by default: a fault below the alarm threshold that
+``--false-alarm-rate`` sets on the model's own calls on noise is called normal (``--most-probable``:
+each window's most probable class, as before round 25).
 
 Usage: python benchmarks/false_alarm_phases.py [--work out/sim2real] [--targets user_cwru12k,user_femto]
-       [--runs 'run_order_envelope*'] [--ensemble] [--real real] [--phases 0,0.25,0.5,0.75] [--results false_alarm_phases]
+       [--runs 'run_order_envelope*'] [--ensemble] [--real real] [--phases 0,0.25,0.5,0.75]
+       [--false-alarm-rate 0.02 | --most-probable] [--results false_alarm_phases]
 """
 
 from __future__ import annotations
@@ -82,7 +86,21 @@ def as_ensemble(runs: list[Path]):
     return Ensemble([m for m, _ in loaded]).eval(), cfg
 
 
+def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None) -> float | None:
+    """The alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
+    ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class)."""
+    from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.models.evaluate import _window_shapes, model_channel, null_threshold
+
+    if false_alarm_rate is None or "normal" not in cfg["classes"]:
+        return None
+    ds = CorpusDataset(real, channels=[model_channel(cfg, CorpusDataset(real, verify=False).channels)],
+                       verify=False)
+    return null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
+
+
 def main(argv=None) -> int:
+    from rotorfault.models.metrics import FALSE_ALARM_RATE
     from rotorfault.models.train import load_model
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -94,8 +112,16 @@ def main(argv=None) -> int:
     ap.add_argument("--real", default="real", help="the real corpus in each target's folder (sim2real --calibrate "
                                                     "scores on 'evaluated', the healthy data it did not calibrate on)")
     ap.add_argument("--phases", default="0,0.25,0.5,0.75", help="first-window offsets, fractions of a window")
+    calls = ap.add_mutually_exclusive_group()
+    calls.add_argument("--false-alarm-rate", type=float, default=FALSE_ALARM_RATE,
+                       help="evaluate's alarm threshold: the share of featureless windows called faulty (default "
+                            f"{FALSE_ALARM_RATE})")
+    calls.add_argument("--most-probable", action="store_true", help="call each window its most probable class")
     ap.add_argument("--results", default="false_alarm_phases", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
+    rate = None if args.most_probable else args.false_alarm_rate
+    if rate is not None and not 0 < rate < 1:
+        raise SystemExit(f"--false-alarm-rate must be a fraction in (0, 1), got {rate!r}")
     try:
         phases = [float(p) for p in args.phases.split(",")]
     except ValueError:
@@ -105,7 +131,10 @@ def main(argv=None) -> int:
     lines = ["# False alarms at other window cut phases", "",
              ("Share of each healthy recording's windows called faulty with the first window moved by a fraction "
              "of a window (phase 0: as `evaluate` cuts); mean over models, then the mean over phases and the worst "
-             "model x phase."), "",
+             "model x phase. Windows called "
+             + ("their most probable class." if rate is None else
+                f"as evaluate calls them: a fault below the alarm threshold at false-alarm rate {rate:g} is normal.")),
+             "",
              "| target | healthy recording | models | " + " | ".join(f"phase {p:g}" for p in phases)
              + " | mean over phases | worst model x phase |",
              "|---|---|---|" + "---|" * len(phases) + "---|---|"]
@@ -117,7 +146,8 @@ def main(argv=None) -> int:
             return 1
         models = [as_ensemble(runs)] if args.ensemble else [load_model(r) for r in runs]
         probabilities = [phase_probabilities(m, cfg, d / args.real, phases) for m, cfg in models]
-        per_model = [alarm_shares(c, p) for c, p in probabilities if "normal" in c]
+        thresholds = [evaluate_threshold(m, cfg, d / args.real, rate) for m, cfg in models]
+        per_model = [alarm_shares(c, p, t) for (c, p), t in zip(probabilities, thresholds) if "normal" in c]
         for rec in sorted(set().union(*per_model)):
             m = np.array([pm[rec] for pm in per_model if rec in pm])
             count = f"ensemble of {len(runs)}" if args.ensemble else str(len(m))
