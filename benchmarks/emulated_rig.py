@@ -22,7 +22,9 @@ issue 13's run-to-failure platform of the FEMTO kind with other bearings and run
 PRONOSTIA's 13-ball bearing at 1500, 1650 and 1800 rpm, 25.6 kHz, each run's start (a sound bearing)
 and end (an inner, outer or ball fault under a floor raised 1-3 x by wear) as 20 snapshots of 0.1 s
 every 10 s, stitched as ``recipes.femto`` imports PRONOSTIA; six runs per speed; its user route is the
-shipped ``femto_25k6.toml`` as is and ``train --labels binary``. Impact amplitude
+shipped ``femto_25k6.toml`` as is and ``train --labels binary``. ``6205_low``: the 6205 rig's bearing
+and rates at 300, 600 and 900 rpm (the issue's low speeds; 10 s is 50 revolutions at 300 rpm, three
+windows of 16). Impact amplitude
 scales with the shaft speed (an impact's momentum, hence its ringing, goes with the rolling
 velocity), the background with its square root, the shaft harmonics with its square. The model's
 ranges were fixed before the first score was seen (commit order) and are not tuned to it.
@@ -34,7 +36,7 @@ balanced accuracy per window on all recordings and on those whose fault the enve
 (``signatures``) sees, per speed and per class, and the share of healthy windows called faulty per
 recording; writes ``benchmarks/results/<--results>.md``.
 
-Usage: python benchmarks/emulated_rig.py [--rig 6205|uer204|pronostia] [--work out/emulated_rig_<rig>]
+Usage: python benchmarks/emulated_rig.py [--rig 6205|6205_low|uer204|pronostia] [--work out/emulated_rig_<rig>]
        [--windows 10000] [--keep] [--seed 0] [--results emulated_rig_<rig>]
 """
 
@@ -94,6 +96,9 @@ RIGS = {
     # issue 13's 20 kHz insert-bearing rig (UER204 ball set), its shaft 0.90-1.08 x the nominal
     "uer204": EmulatedRig("uer204", "xjtu_uer204", 8, 7.92e-3, 34.55e-3, 20000.0, None, (800, 1100, 1400),
                           (-0.10, 0.08)),
+    # the issue's low speeds (300-900 rpm): the 6205 rig's bearing and rates, a rig of its own draws
+    "6205_low": EmulatedRig("6205_low", "cwru_6205", 9, 7.94e-3, 39.04e-3, 51200.0, 25600.0, (300, 600, 900),
+                            (-0.01, 0.01)),
     # issue 13's run-to-failure platform of the FEMTO kind, other bearings and runs than shared/'s:
     # PRONOSTIA's bearing and speeds, the shipped femto_25k6.toml as is, train --labels binary
     "pronostia": EmulatedRig("pronostia", "femto", 13, 3.5e-3, 25.6e-3, 25600.0, None, (1500, 1650, 1800),
