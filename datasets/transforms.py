@@ -7,6 +7,8 @@ grid, so that BPFO of a 6205 sits at order 3.58 whatever the speed or sampling r
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.ndimage
 import scipy.signal
@@ -101,8 +103,7 @@ class OrderEnvelope:
         if self.whiten:
             y = prewhiten(y, fs, self.smooth_hz)
         if lo < hi:
-            sos = scipy.signal.butter(4, [lo, hi], btype="bandpass", fs=fs, output="sos")
-            y = scipy.signal.sosfiltfilt(sos, y, axis=-1)
+            y = scipy.signal.sosfiltfilt(_bandpass(lo, hi, fs), y, axis=-1)
         env = np.abs(scipy.signal.hilbert(y, axis=-1))
         env -= env.mean(axis=-1, keepdims=True)
         n = env.shape[-1]
@@ -115,6 +116,19 @@ class OrderEnvelope:
         out = np.stack([np.interp(self.orders, order_axis, s) for s in np.atleast_2d(spec)])
         out /= np.median(out, axis=-1, keepdims=True) + 1e-12
         return np.log1p(out).astype(np.float32)
+
+
+def _bandpass(lo_hz: float, hi_hz: float, fs_hz: float) -> np.ndarray:
+    """The 4th-order Butterworth band-pass (second-order sections) of every window at one rate:
+    designed once, not per window (a tenth of a long window's transform); a copy, since
+    scipy's filters want a writable array and the cached one must not change."""
+    return _bandpass_design(lo_hz, hi_hz, fs_hz).copy()
+
+
+@lru_cache(maxsize=16)
+def _bandpass_design(lo_hz: float, hi_hz: float, fs_hz: float) -> np.ndarray:
+    """The band-pass's design, cached per band and rate (Hz)."""
+    return scipy.signal.butter(4, [lo_hz, hi_hz], btype="bandpass", fs=fs_hz, output="sos")
 
 
 def sine_tapers(n: int, k: int) -> np.ndarray:
