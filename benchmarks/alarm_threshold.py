@@ -27,11 +27,9 @@ HERE = Path(__file__).resolve().parent
 
 def in_memory(cfg: dict, data: Path):
     """``data`` in memory on the channel the model of ``cfg`` reads."""
-    from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import model_channel
+    from false_alarm_phases import model_corpus
 
-    ch = model_channel(cfg, CorpusDataset(data, verify=False).channels)
-    return CorpusDataset(data, channels=[ch], in_memory=True, verify=False)
+    return model_corpus(cfg, data, in_memory=True)
 
 
 def probabilities(model, cfg: dict, ds):

@@ -28,20 +28,27 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 
 
+def model_corpus(cfg: dict, real: Path, in_memory: bool = False):
+    """The corpus ``real`` opened on the channel the model of ``cfg`` reads."""
+    from rotorfault.datasets.corpus import CorpusDataset
+    from rotorfault.models.evaluate import model_channel
+
+    ch = model_channel(cfg, CorpusDataset(real, verify=False).channels)
+    return CorpusDataset(real, channels=[ch], in_memory=in_memory, verify=False)
+
+
 def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tuple[list[str], dict]:
     """The classes of ``model`` (with its run's ``cfg``), and {recording: [[class probabilities
     (windows, classes)] per piece] per phase} for the healthy recordings of ``real``, cut at each
     phase of ``phases``."""
     import torch
-    from rotorfault.datasets.corpus import CorpusDataset
     from rotorfault.datasets.transforms import WINDOW_RATIO
-    from rotorfault.models.evaluate import model_channel, model_window_samples
+    from rotorfault.models.evaluate import model_window_samples
     from rotorfault.models.train import transform_windows
 
     if "normal" not in cfg["classes"]:
         return list(cfg["classes"]), {}
-    ds = CorpusDataset(real, channels=[model_channel(cfg, CorpusDataset(real, verify=False).channels)],
-                       in_memory=True, verify=False)
+    ds = model_corpus(cfg, real, in_memory=True)
     healthy = ds.subset(ds.indices[np.asarray(ds.stored_labels)[ds.indices] == "normal"])
     out: dict = {}
     if len(healthy.indices) == 0:  # a rig without healthy recordings (CWRU at 48 kHz)
@@ -89,14 +96,11 @@ def as_ensemble(runs: list[Path]):
 def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None) -> float | None:
     """The alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
     ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class)."""
-    from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import _window_shapes, model_channel, null_threshold
+    from rotorfault.models.evaluate import _window_shapes, null_threshold
 
     if false_alarm_rate is None or "normal" not in cfg["classes"]:
         return None
-    ds = CorpusDataset(real, channels=[model_channel(cfg, CorpusDataset(real, verify=False).channels)],
-                       verify=False)
-    return null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
+    return null_threshold(model, cfg, _window_shapes(cfg, model_corpus(cfg, real)), false_alarm_rate)
 
 
 def main(argv=None) -> int:
