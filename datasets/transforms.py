@@ -82,23 +82,32 @@ class OrderEnvelope:
     ``tapers`` = 1: one Hann-windowed spectrum; K > 1: the RMS over K sine tapers (Riedel &
     Sidorenko 1995), a multitaper estimate whose main lobe is about as wide as Hann's at K = 3
     but whose bins' power has K times less variance, so that a noise bin seldom rises to a fault line's height.
+    ``fast_length``: each window is first cut to ``fast_length_below`` its length (above 500 samples
+    at most 2.2 % of its end dropped, its lines as much wider): windows in revolutions have any
+    length, and the FFTs of a length with a large prime factor cost 3-4 x a smooth one's. False (the
+    whole window) is what models saved before the option existed were trained on.
     """
 
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
                  band_hz: tuple[float, float] = (500.0, 10000.0), whiten: bool = False,
-                 smooth_hz: float = 0.0, tapers: int = 1):
+                 smooth_hz: float = 0.0, tapers: int = 1, fast_length: bool = False):
         if not is_whole(tapers) or not 1 <= tapers <= 8:
             raise ValueError(f"tapers must be a whole number in 1-8, got {tapers!r}")
+        if not isinstance(fast_length, bool):
+            raise TypeError(f"fast_length must be true or false, got {fast_length!r}")
         self.orders = np.linspace(max_order / n_orders, max_order, n_orders)
         self.band_hz = band_hz
         self.whiten = whiten
         self.smooth_hz = smooth_hz
         self.tapers = int(tapers)
+        self.fast_length = fast_length
 
     def __call__(self, x, meta):
         fs, shaft = float(meta["fs_hz"]), float(meta["shaft_hz"])
         lo, hi = self.band_hz[0], min(self.band_hz[1], 0.45 * fs)
         y = np.asarray(x, dtype=np.float64)
+        if self.fast_length:
+            y = y[..., :fast_length_below(y.shape[-1])]
         y = y - y.mean(axis=-1, keepdims=True)
         if self.whiten:
             y = prewhiten(y, fs, self.smooth_hz)
@@ -116,6 +125,20 @@ class OrderEnvelope:
         out = np.stack([np.interp(self.orders, order_axis, s) for s in np.atleast_2d(spec)])
         out /= np.median(out, axis=-1, keepdims=True) + 1e-12
         return np.log1p(out).astype(np.float32)
+
+
+def fast_length_below(n: int, within: float = 0.03) -> int:
+    """The largest 11-smooth length (prime factors 2-11 only: pocketfft's radices, the lengths
+    ``scipy.fft.next_fast_len`` calls fast) at or below ``n`` samples, or ``n`` itself where none lies
+    within the fraction ``within`` of it. Above 500 samples one always lies within 2.2 %, above
+    8000 within 1.5 %; a prime length's FFT costs 3-4 x a smooth one's."""
+    if n < 1:
+        raise ValueError(f"fast_length_below needs n >= 1, got {n}")
+    odd = [1]  # every 3^b 5^c 7^d 11^e <= n
+    for p in (3, 5, 7, 11):
+        odd = [m * p ** k for m in odd for k in range(64) if m * p ** k <= n]
+    best = max(m << ((n // m).bit_length() - 1) for m in odd)  # each times the largest 2^a that fits
+    return best if best >= (1.0 - within) * n else n
 
 
 def _bandpass(lo_hz: float, hi_hz: float, fs_hz: float) -> np.ndarray:
@@ -149,7 +172,7 @@ WINDOW_RATIO = 1.5
 # "transform"): a model is always fed exactly what it was trained on
 TRANSFORM_DEFAULTS = {
     "time": {"whiten": True},
-    "order_envelope": {"whiten": True, "smooth_hz": 500.0, "tapers": 3},
+    "order_envelope": {"whiten": True, "smooth_hz": 500.0, "tapers": 3, "fast_length": True},
     "spectrum": {},
 }
 _CLASSES = {"time": Standardize, "order_envelope": OrderEnvelope, "spectrum": MagnitudeSpectrum}

@@ -316,6 +316,35 @@ def test_order_envelope_puts_a_defect_line_at_its_order():
     assert not math.isnan(out.sum())
 
 
+def test_fast_length_below_is_the_largest_11_smooth_length_and_keeps_a_line_at_its_order():
+    """Against a count down from n with trial division: the largest length <= n with no prime
+    factor above 11; within 2.2 % of n above 500 samples. A prime-length window (8191) cut to it
+    keeps a defect line at its order; a model saved without the option is fed whole windows."""
+    from rotorfault.datasets.transforms import fast_length_below, make_transform
+
+    def smooth(m):
+        for p in (2, 3, 5, 7, 11):
+            while m % p == 0:
+                m //= p
+        return m == 1
+
+    rng = np.random.default_rng(3)
+    for n in [1, 2, 13, 97, 501, 8191, 43199, 65537] + list(rng.integers(500, 120_000, 60)):
+        m = fast_length_below(int(n), within=1.0)
+        assert m <= n and smooth(m) and not any(smooth(k) for k in range(m + 1, n + 1))
+        assert n <= 500 or m >= 0.978 * n
+    assert fast_length_below(13) == 13 and fast_length_below(13, within=0.1) == 12  # 12 is 7.7 % below
+    fs, shaft = 25600.0, 29.95
+    t = np.arange(8191) / fs
+    x = (1 + np.cos(2 * np.pi * 3.585 * shaft * t)) * np.sin(2 * np.pi * 3000 * t)
+    tr = OrderEnvelope(max_order=12, n_orders=1200, band_hz=(1000, 10000), fast_length=True)
+    assert tr.orders[np.argmax(tr(x[None, :], {"fs_hz": fs, "shaft_hz": shaft})[0])] == pytest.approx(3.585, abs=0.1)
+    assert make_transform("order_envelope").fast_length
+    assert not make_transform("order_envelope", {"whiten": True, "smooth_hz": 500.0, "tapers": 3}).fast_length
+    with pytest.raises(TypeError, match="fast_length must be true or false"):
+        OrderEnvelope(fast_length="yes")
+
+
 def test_sine_multitaper_scatters_noise_bins_k_times_less_and_keeps_a_line_at_its_order():
     """White noise: a Hann periodogram's bins scatter as chi-square with 2 degrees of freedom (power
     CV 1), the mean of K orthogonal tapers as chi-square with 2K (CV 1 / sqrt K); a defect line stays
