@@ -27,7 +27,7 @@ HERE = Path(__file__).resolve().parent
 
 def in_memory(cfg: dict, data: Path):
     """``data`` in memory on the channel the model of ``cfg`` reads."""
-    from false_alarm_phases import model_corpus
+    from rotorfault.models.evaluate import model_corpus
 
     return model_corpus(cfg, data, in_memory=True)
 

@@ -28,22 +28,13 @@ HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 
 
-def model_corpus(cfg: dict, real: Path, in_memory: bool = False):
-    """The corpus ``real`` opened on the channel the model of ``cfg`` reads."""
-    from rotorfault.datasets.corpus import CorpusDataset
-    from rotorfault.models.evaluate import model_channel
-
-    ch = model_channel(cfg, CorpusDataset(real, verify=False).channels)
-    return CorpusDataset(real, channels=[ch], in_memory=in_memory, verify=False)
-
-
 def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tuple[list[str], dict]:
     """The classes of ``model`` (with its run's ``cfg``), and {recording: [[class probabilities
     (windows, classes)] per piece] per phase} for the healthy recordings of ``real``, cut at each
     phase of ``phases``."""
     import torch
     from rotorfault.datasets.transforms import WINDOW_RATIO
-    from rotorfault.models.evaluate import model_window_samples
+    from rotorfault.models.evaluate import model_corpus, model_window_samples
     from rotorfault.models.train import transform_windows
 
     if "normal" not in cfg["classes"]:
@@ -96,7 +87,7 @@ def as_ensemble(runs: list[Path]):
 def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None) -> float | None:
     """The alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
     ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class)."""
-    from rotorfault.models.evaluate import _window_shapes, null_threshold
+    from rotorfault.models.evaluate import _window_shapes, model_corpus, null_threshold
 
     if false_alarm_rate is None or "normal" not in cfg["classes"]:
         return None

@@ -1,16 +1,16 @@
-"""What trimming each window to a fast FFT length would cost and save, before it is made a default.
+"""What cutting each window to a fast FFT length costs and saves: the route retrained with the
+order-envelope option ``fast_length`` the other way from the model already in ``--work``.
 
-Windows in revolutions have any length, and a prime length's FFT is about 10 x slower than a smooth
-one's, so the order-envelope input spends most of its time in FFTs of awkward lengths (training at 300
-rpm spends 830 of 1300 s preparing inputs). This trains the shipped route on a corpus that
-``emulated_rig.py`` left in ``--work`` with the order-envelope input fed each window cut to the largest
-fast real-FFT length at or below it (``scipy.fft.next_fast_len``: at most 3 % and typically under 1 %
-of its samples dropped), scores it on the same rig's recordings, and prints the training time, the
-scores and the windows whose calls differ from the shipped route's report (``<work>/report.json``).
-The trimmed transform is a subclass put in place of the shipped one for this process and the pool's
-workers (this module is importable from them); nothing of the library changes.
+Windows in revolutions have any length, and a length with a large prime factor costs 3-4 x a smooth
+one's FFTs, so without the cut most of the order-envelope input's time goes to FFTs of awkward lengths
+(training at 300 rpm spent 830 of 1300 s preparing inputs). Since round 27 new models cut each window to
+the largest 11-smooth length at or below it (``transforms.fast_length_below``: above 500 samples at most
+2.2 % of it dropped); models saved before are fed whole windows. This trains the shipped route on a
+corpus that ``emulated_rig.py`` left in ``--work`` with the option flipped against ``<work>/run``'s
+(whole windows against a new run, cut ones against an old run), scores it on the same rig's
+recordings, and prints both training times, both scores and the recordings whose votes differ.
 
-Usage: python benchmarks/fast_length_probe.py --work out/emulated_rig_6205_low [--run run_fast_length]
+Usage: python benchmarks/fast_length_probe.py --work out/emulated_rig_6205_low [--run NAME]
 """
 
 from __future__ import annotations
@@ -21,57 +21,48 @@ import sys
 import time
 from pathlib import Path
 
-import scipy.fft
 from rotorfault.datasets import transforms
 
 HERE = Path(__file__).resolve().parent
-
-
-def fast_length_below(n: int) -> int:
-    """The largest length <= ``n`` whose real FFT is fast (2, 3, 5 smooth), within 3 % of ``n``
-    (``n`` itself where none is)."""
-    m = scipy.fft.next_fast_len(max(16, int(n * 0.97)), real=True)
-    while (nxt := scipy.fft.next_fast_len(m + 1, real=True)) <= n:
-        m = nxt
-    return min(m, n)
-
-
-class FastLengthOrderEnvelope(transforms.OrderEnvelope):
-    """The order-envelope input of each window cut to ``fast_length_below`` its length."""
-
-    def __call__(self, x, meta):
-        return super().__call__(x[..., :fast_length_below(x.shape[-1])], meta)
-
 
 
 def main(argv=None) -> int:
     import rotorfault as rf
 
     sys.path.insert(0, str(HERE))
-    # this file as a module: the pool's workers unpickle the transform's class by that name (not __main__)
-    import fast_length_probe as probe
     from sim2real import _window_tables
 
-    transforms._CLASSES["order_envelope"] = probe.FastLengthOrderEnvelope  # for this process only
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, report.json)")
-    ap.add_argument("--run", default="run_fast_length", help="the probe's model folder, inside --work")
+    ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, run, report.json)")
+    ap.add_argument("--run", default=None,
+                    help="the probe's model folder, inside --work (default run_whole_windows or run_fast_length)")
     args = ap.parse_args(argv)
     work = Path(args.work)
-    for need in ("corpus", "real", "report.json", "reading.json"):
+    for need in ("corpus", "real", "run/config.json", "report.json", "reading.json"):
         if not (work / need).exists():
             print(f"{work / need} is missing: run benchmarks/emulated_rig.py --work {work} first")
             return 1
-    run = work / args.run
+    shipped_cfg = json.loads((work / "run" / "config.json").read_text())
+    cut = not shipped_cfg["transform"].get("fast_length", False)  # the other way from the shipped run
+    name = args.run or ("run_fast_length" if cut else "run_whole_windows")
+    run = work / name
+    # train records its input transform as these defaults (config.json) and hands the pool's workers
+    # the transform object itself: flipping the default in this process flips the model's input
+    transforms.TRANSFORM_DEFAULTS["order_envelope"] = {**transforms.TRANSFORM_DEFAULTS["order_envelope"],
+                                                       "fast_length": cut}
     t0 = time.perf_counter()
     if not (run / "model.pt").exists():
         rf.train(work / "corpus", run, overwrite=True, log=None)
-    train_s = time.perf_counter() - t0
-    rep = rf.evaluate(run, work / "real", work / f"report_{args.run}.json")
+    cfg = json.loads((run / "config.json").read_text())
+    if cfg["transform"].get("fast_length", False) != cut:
+        print(f"{run} was trained with fast_length={not cut}, not the probe's {cut}: remove it or pick --run")
+        return 1
+    rep = rf.evaluate(run, work / "real", work / f"report_{name}.json")
     shipped = json.loads((work / "report.json").read_text())
     tab = _window_tables(rep, json.loads((work / "reading.json").read_text()), work / "real")
-    print(f"trimmed to fast FFT lengths: trained in {train_s:.0f} s (0 if reused); balanced accuracy "
+    how, other = ("cut to fast lengths", "whole windows") if cut else ("whole windows", "cut to fast lengths")
+    print(f"{how}: trained in {cfg.get('train_s', 0):.0f} s ({other}, the shipped run: "
+          f"{shipped_cfg.get('train_s', 0):.0f} s; this call {time.perf_counter() - t0:.0f} s); balanced accuracy "
           f"{rep['balanced_accuracy']:.3f} (shipped {shipped['balanced_accuracy']:.3f}); on the recordings the "
           f"reading sees {tab['balanced_accuracy_where_reading_sees']:.3f} ({tab['seen_recordings']}); alarm threshold "
           f"{rep['fault_threshold']:.3f} (shipped {shipped['fault_threshold']:.3f})")
@@ -81,7 +72,7 @@ def main(argv=None) -> int:
     before = {v["recording"]: v["predicted"] for v in shipped["per_recording"]["votes"]}
     for v in rep["per_recording"]["votes"]:
         if before.get(v["recording"]) != v["predicted"]:
-            print(f"  {v['recording']}: shipped {before.get(v['recording'])} -> trimmed {v['predicted']}")
+            print(f"  {v['recording']}: shipped {before.get(v['recording'])} -> probe {v['predicted']}")
     return 0
 
 

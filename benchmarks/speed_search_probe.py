@@ -29,7 +29,7 @@ import torch
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import get_mapping
 from rotorfault.datasets.splits import group_split
-from rotorfault.models.evaluate import model_channel, model_inputs
+from rotorfault.models.evaluate import model_corpus, model_inputs
 from rotorfault.models.train import load_model, transform_windows
 
 HERE = Path(__file__).resolve().parent
@@ -48,10 +48,9 @@ def real_windows(run: Path, real: Path, grid: np.ndarray) -> list[dict]:
     that speed told (fault probability, true label, recording)."""
     model, cfg = load_model(run)
     mapping = get_mapping(cfg["labels"])
-    ch = model_channel(cfg, CorpusDataset(real, verify=False).channels)
     out = []
     for e in grid:
-        ds = CorpusDataset(real, channels=[ch], in_memory=True, verify=False)
+        ds = model_corpus(cfg, real, in_memory=True)
         ds.meta["shaft_hz"] = np.asarray(ds.meta["shaft_hz"], dtype=float) * (1 + e)
         X, stored, runs, _, _ = model_inputs(cfg, ds)
         out.append({"p": _fault_probability(model, cfg, X), "true": np.array([mapping(x) for x in stored]),

@@ -67,8 +67,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     model, cfg = load_model(run)
     if NORMAL not in cfg["classes"]:
         fault_threshold = false_alarm_rate = None  # nothing to call instead of a fault: the most probable class
-    ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
-    ds = CorpusDataset(data, channels=[ch], in_memory=True, verify=verify)
+    ds = model_corpus(cfg, data, channel, in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
     trained_at = cfg.get("fault_orders") if cfg["input"] == "order_envelope" else None
     here = fault_orders(ds) if trained_at else None
@@ -100,7 +99,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     known = np.array([t in lookup for t in true], dtype=bool)
     y = np.array([lookup.get(t, -1) for t in true])
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
-              "origin": ds.manifest.get("origin"), "channel": ch, "input": cfg["input"],
+              "origin": ds.manifest.get("origin"), "channel": ds.channels[0], "input": cfg["input"],
               "members": cfg.get("members", 1), "fault_threshold": fault_threshold,
               "false_alarm_rate": false_alarm_rate,
               "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
@@ -182,6 +181,14 @@ def model_channel(cfg: dict, channels: list[str], channel: str | None = None) ->
     """The channel a model (``cfg``: its config.json) reads from data with ``channels``: the one
     asked for, else the model's own where the data has it, else the data's first."""
     return channel or (cfg["channel"] if cfg["channel"] in channels else channels[0])
+
+
+def model_corpus(cfg: dict, data: str | Path, channel: str | None = None, in_memory: bool = False,
+                 verify: bool = False) -> CorpusDataset:
+    """The corpus ``data`` opened on the one channel the model of ``cfg`` reads (``model_channel``);
+    ``verify``: check its files' hashes first."""
+    ch = model_channel(cfg, CorpusDataset(data, verify=False).channels, channel)
+    return CorpusDataset(data, channels=[ch], in_memory=in_memory, verify=verify)
 
 
 def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
