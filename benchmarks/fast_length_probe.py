@@ -52,7 +52,8 @@ def main(argv=None) -> int:
                                                        "fast_length": cut}
     t0 = time.perf_counter()
     if not (run / "model.pt").exists():
-        rf.train(work / "corpus", run, overwrite=True, log=None)
+        # the shipped run's label scheme (the emulated run-to-failure platform trains --labels binary)
+        rf.train(work / "corpus", run, labels=shipped_cfg["labels"], overwrite=True, log=None)
     cfg = json.loads((run / "config.json").read_text())
     if cfg["transform"].get("fast_length", False) != cut:
         print(f"{run} was trained with fast_length={not cut}, not the probe's {cut}: remove it or pick --run")
