@@ -1,16 +1,19 @@
-"""What cutting each window to a fast FFT length costs and saves: the route retrained with the
-order-envelope option ``fast_length`` the other way from the model already in ``--work``.
+"""What cutting each window to a fast FFT length costs and saves: the route trained with the
+order-envelope option ``fast_length`` on and off, over several training seeds, on one machine.
 
 Windows in revolutions have any length, and a length with a large prime factor costs 3-4 x a smooth
 one's FFTs, so without the cut most of the order-envelope input's time goes to FFTs of awkward lengths
-(training at 300 rpm spent 830 of 1300 s preparing inputs). Since round 27 new models cut each window to
-the largest 11-smooth length at or below it (``transforms.fast_length_below``: above 500 samples at most
-2.2 % of it dropped); models saved before are fed whole windows. This trains the shipped route on a
-corpus that ``emulated_rig.py`` left in ``--work`` with the option flipped against ``<work>/run``'s
-(whole windows against a new run, cut ones against an old run), scores it on the same rig's
-recordings, and prints both training times, both scores and the recordings whose votes differ.
+(training at 300 rpm spent 830 of 1300 s preparing inputs). ``OrderEnvelope(fast_length=True)`` cuts each
+window to the largest 11-smooth length at or below it (``transforms.fast_length_below``: above 500 samples at
+most 2.2 % of it dropped); off by default since round 27, which this probe decided. On a corpus and recordings that
+``emulated_rig.py`` left in ``--work``, this trains the shipped route (its label scheme, three members)
+with the cut on and off for each ``--seeds`` (an ensemble of seeds S..S+2; ``<work>/run`` is reused for
+its own seed and option), scores each on the rig's recordings and prints, per seed and option, training
+time, balanced accuracy, that on the recordings the envelope reading sees, and the healthy windows called
+faulty, then the recordings whose votes differ between the options at a seed. Training times compare
+only within one call (one machine).
 
-Usage: python benchmarks/fast_length_probe.py --work out/emulated_rig_6205_low [--run NAME]
+Usage: python benchmarks/fast_length_probe.py --work out/emulated_rig_6205_low [--seeds 0,3]
 """
 
 from __future__ import annotations
@@ -18,12 +21,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 from rotorfault.datasets import transforms
 
 HERE = Path(__file__).resolve().parent
+OPTIONS = {True: "cut to fast lengths", False: "whole windows"}
 
 
 def main(argv=None) -> int:
@@ -33,47 +36,58 @@ def main(argv=None) -> int:
     from sim2real import _window_tables
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, run, report.json)")
-    ap.add_argument("--run", default=None,
-                    help="the probe's model folder, inside --work (default run_whole_windows or run_fast_length)")
+    ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, run, reading.json)")
+    ap.add_argument("--seeds", default="0", help="training seeds, comma-separated (each an ensemble of S..S+2)")
     args = ap.parse_args(argv)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        raise SystemExit(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
+    if any(s < 0 for s in seeds):
+        raise SystemExit(f"--seeds must be >= 0, got {args.seeds!r}")
     work = Path(args.work)
-    for need in ("corpus", "real", "run/config.json", "report.json", "reading.json"):
+    for need in ("corpus", "real", "run/config.json", "reading.json"):
         if not (work / need).exists():
-            print(f"{work / need} is missing: run benchmarks/emulated_rig.py --work {work} first")
-            return 1
-    shipped_cfg = json.loads((work / "run" / "config.json").read_text())
-    cut = not shipped_cfg["transform"].get("fast_length", False)  # the other way from the shipped run
-    name = args.run or ("run_fast_length" if cut else "run_whole_windows")
-    run = work / name
-    # train records its input transform as these defaults (config.json) and hands the pool's workers
-    # the transform object itself: flipping the default in this process flips the model's input
-    transforms.TRANSFORM_DEFAULTS["order_envelope"] = {**transforms.TRANSFORM_DEFAULTS["order_envelope"],
-                                                       "fast_length": cut}
-    t0 = time.perf_counter()
-    if not (run / "model.pt").exists():
-        # the shipped run's label scheme (the emulated run-to-failure platform trains --labels binary)
-        rf.train(work / "corpus", run, labels=shipped_cfg["labels"], overwrite=True, log=None)
-    cfg = json.loads((run / "config.json").read_text())
-    if cfg["transform"].get("fast_length", False) != cut:
-        print(f"{run} was trained with fast_length={not cut}, not the probe's {cut}: remove it or pick --run")
-        return 1
-    rep = rf.evaluate(run, work / "real", work / f"report_{name}.json")
-    shipped = json.loads((work / "report.json").read_text())
-    tab = _window_tables(rep, json.loads((work / "reading.json").read_text()), work / "real")
-    how, other = ("cut to fast lengths", "whole windows") if cut else ("whole windows", "cut to fast lengths")
-    print(f"{how}: trained in {cfg.get('train_s', 0):.0f} s ({other}, the shipped run: "
-          f"{shipped_cfg.get('train_s', 0):.0f} s; this call {time.perf_counter() - t0:.0f} s); balanced accuracy "
-          f"{rep['balanced_accuracy']:.3f} (shipped {shipped['balanced_accuracy']:.3f}); on the recordings the "
-          f"reading sees {tab['balanced_accuracy_where_reading_sees']:.3f} ({tab['seen_recordings']}); alarm threshold "
-          f"{rep['fault_threshold']:.3f} (shipped {shipped['fault_threshold']:.3f})")
-    for rpm, v in tab["per_speed"].items():
-        print(f"  {rpm} rpm: {v['balanced_accuracy']:.3f}, seen {v['balanced_accuracy_where_reading_sees']:.3f}")
-    print("  healthy windows called faulty: " + ", ".join(f"{h['called_faulty']:.1%}" for h in tab["false_alarms"]))
-    before = {v["recording"]: v["predicted"] for v in shipped["per_recording"]["votes"]}
-    for v in rep["per_recording"]["votes"]:
-        if before.get(v["recording"]) != v["predicted"]:
-            print(f"  {v['recording']}: shipped {before.get(v['recording'])} -> probe {v['predicted']}")
+            raise SystemExit(f"{work / need} is missing: run benchmarks/emulated_rig.py --work {work} first")
+    shipped = json.loads((work / "run" / "config.json").read_text())
+    reading = json.loads((work / "reading.json").read_text())
+    base = dict(transforms.TRANSFORM_DEFAULTS["order_envelope"])
+    rows, votes = [], {}
+    for seed in seeds:
+        for cut in (True, False):
+            if seed == shipped["seed"] and cut == shipped["transform"].get("fast_length", False):
+                run = work / "run"
+            else:
+                run = work / f"run_{'fast_length' if cut else 'whole_windows'}_seed{seed}"
+            # train records its input transform as these defaults (config.json) and hands the pool's
+            # workers the transform object itself: setting the default in this process sets the model's input
+            transforms.TRANSFORM_DEFAULTS["order_envelope"] = {**base, "fast_length": cut}
+            if not (run / "config.json").is_file():
+                rf.train(work / "corpus", run, labels=shipped["labels"], seed=seed, members=shipped["members"],
+                         overwrite=True, log=None)
+            cfg = json.loads((run / "config.json").read_text())
+            if cfg["transform"].get("fast_length", False) != cut or cfg["seed"] != seed:
+                raise SystemExit(f"{run} holds another model (seed {cfg['seed']}, fast_length "
+                                 f"{cfg['transform'].get('fast_length', False)}): remove it")
+            rep = rf.evaluate(run, work / "real", work / f"report_{run.name}.json")
+            tab = _window_tables(rep, reading, work / "real")
+            alarms = [h["called_faulty"] for h in tab["false_alarms"]]
+            rows.append((seed, OPTIONS[cut], cfg.get("train_s", float("nan")), rep["balanced_accuracy"],
+                         tab["balanced_accuracy_where_reading_sees"], max(alarms), sum(alarms) / len(alarms),
+                         rep["fault_threshold"]))
+            votes[seed, cut] = {v["recording"]: v["predicted"] for v in rep["per_recording"]["votes"]}
+    transforms.TRANSFORM_DEFAULTS["order_envelope"] = base
+    print(f"{work.name}: {shipped['members']} members, labels {shipped['labels']}")
+    print("| seed | input | training (s) | balanced accuracy | on the seen recordings | healthy windows called "
+          "faulty: worst / mean | alarm threshold |")
+    print("|---|---|---|---|---|---|---|")
+    for seed, how, t, acc, seen, worst, mean, thr in rows:
+        seen = "n/a" if seen is None else f"{seen:.3f}"  # no recording whose fault the reading sees
+        print(f"| {seed} | {how} | {t:.0f} | {acc:.3f} | {seen} | {worst:.1%} / {mean:.1%} | {thr:.3f} |")
+    for seed in seeds:
+        for rec, called in votes[seed, True].items():
+            if votes[seed, False].get(rec) != called:
+                print(f"  seed {seed}, {rec}: whole windows {votes[seed, False].get(rec)}, cut {called}")
     return 0
 
 

@@ -84,8 +84,9 @@ class OrderEnvelope:
     but whose bins' power has K times less variance, so that a noise bin seldom rises to a fault line's height.
     ``fast_length``: each window is first cut to ``fast_length_below`` its length (above 500 samples
     at most 2.2 % of its end dropped, its lines as much wider): windows in revolutions have any
-    length, and the FFTs of a length with a large prime factor cost 3-4 x a smooth one's. False (the
-    whole window) is what models saved before the option existed were trained on.
+    length, and the FFTs of a length with a large prime factor cost 3-4 x a smooth one's. Off by
+    default: paired over training seeds it saved 14-50 % of training time but called a healthy
+    recording faulty more often (docs/SIM2REAL.md, round 27); models saved with it are fed cut windows.
     """
 
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
@@ -172,7 +173,7 @@ WINDOW_RATIO = 1.5
 # "transform"): a model is always fed exactly what it was trained on
 TRANSFORM_DEFAULTS = {
     "time": {"whiten": True},
-    "order_envelope": {"whiten": True, "smooth_hz": 500.0, "tapers": 3, "fast_length": True},
+    "order_envelope": {"whiten": True, "smooth_hz": 500.0, "tapers": 3, "fast_length": False},
     "spectrum": {},
 }
 _CLASSES = {"time": Standardize, "order_envelope": OrderEnvelope, "spectrum": MagnitudeSpectrum}

@@ -319,7 +319,8 @@ def test_order_envelope_puts_a_defect_line_at_its_order():
 def test_fast_length_below_is_the_largest_11_smooth_length_and_keeps_a_line_at_its_order():
     """Against a count down from n with trial division: the largest length <= n with no prime
     factor above 11; within 2.2 % of n above 500 samples. A prime-length window (8191) cut to it
-    keeps a defect line at its order; a model saved without the option is fed whole windows."""
+    keeps a defect line at its order; new models and those saved without the option are fed whole
+    windows, a model saved with it cut ones."""
     from rotorfault.datasets.transforms import fast_length_below, make_transform
 
     def smooth(m):
@@ -339,8 +340,10 @@ def test_fast_length_below_is_the_largest_11_smooth_length_and_keeps_a_line_at_i
     x = (1 + np.cos(2 * np.pi * 3.585 * shaft * t)) * np.sin(2 * np.pi * 3000 * t)
     tr = OrderEnvelope(max_order=12, n_orders=1200, band_hz=(1000, 10000), fast_length=True)
     assert tr.orders[np.argmax(tr(x[None, :], {"fs_hz": fs, "shaft_hz": shaft})[0])] == pytest.approx(3.585, abs=0.1)
-    assert make_transform("order_envelope").fast_length
+    assert not make_transform("order_envelope").fast_length
     assert not make_transform("order_envelope", {"whiten": True, "smooth_hz": 500.0, "tapers": 3}).fast_length
+    saved = {"whiten": True, "smooth_hz": 500.0, "tapers": 3, "fast_length": True}
+    assert make_transform("order_envelope", saved).fast_length
     with pytest.raises(TypeError, match="fast_length must be true or false"):
         OrderEnvelope(fast_length="yes")
 
