@@ -10,8 +10,10 @@ most 2.2 % of it dropped); off by default since round 27, which this probe decid
 with the cut on and off for each ``--seeds`` (an ensemble of seeds S..S+2; ``<work>/run`` is reused for
 its own seed and option), scores each on the rig's recordings and prints, per seed and option, training
 time, balanced accuracy, that on the recordings the envelope reading sees, and the healthy windows called
-faulty, then the recordings whose votes differ between the options at a seed. Training times compare
-only within one call (one machine).
+faulty, then the recordings whose votes differ between the options at a seed; last, with several
+seeds, each option's members of every seed pooled into one ensemble (what the seeds say together, with
+the seed-to-seed spread of one 3-member ensemble averaged out) and scored the same way. Training times
+compare only within one call (one machine).
 
 Usage: python benchmarks/fast_length_probe.py --work out/emulated_rig_6205_low [--seeds 0,3]
 """
@@ -32,9 +34,7 @@ OPTIONS = {True: "cut to fast lengths", False: "whole windows"}
 def main(argv=None) -> int:
     import rotorfault as rf
 
-    sys.path.insert(0, str(HERE))
-    from sim2real import _window_tables
-
+    sys.path.insert(0, str(HERE))  # sim2real's tables, read by _score
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, run, reading.json)")
     ap.add_argument("--seeds", default="0", help="training seeds, comma-separated (each an ensemble of S..S+2)")
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     shipped = json.loads((work / "run" / "config.json").read_text())
     reading = json.loads((work / "reading.json").read_text())
     base = dict(transforms.TRANSFORM_DEFAULTS["order_envelope"])
-    rows, votes = [], {}
+    rows, votes, runs = [], {}, {True: [], False: []}
     for seed in seeds:
         for cut in (True, False):
             if seed == shipped["seed"] and cut == shipped["transform"].get("fast_length", False):
@@ -69,26 +69,65 @@ def main(argv=None) -> int:
             if cfg["transform"].get("fast_length", False) != cut or cfg["seed"] != seed:
                 raise SystemExit(f"{run} holds another model (seed {cfg['seed']}, fast_length "
                                  f"{cfg['transform'].get('fast_length', False)}): remove it")
-            rep = rf.evaluate(run, work / "real", work / f"report_{run.name}.json")
-            tab = _window_tables(rep, reading, work / "real")
-            alarms = [h["called_faulty"] for h in tab["false_alarms"]]
-            rows.append((seed, OPTIONS[cut], cfg.get("train_s", float("nan")), rep["balanced_accuracy"],
-                         tab["balanced_accuracy_where_reading_sees"], max(alarms), sum(alarms) / len(alarms),
-                         rep["fault_threshold"]))
-            votes[seed, cut] = {v["recording"]: v["predicted"] for v in rep["per_recording"]["votes"]}
+            runs[cut].append(run)
+            rows.append((seed, OPTIONS[cut], cfg.get("train_s"), *_score(run, work, reading)))
+            votes[seed, cut] = rows[-1][-1]
     transforms.TRANSFORM_DEFAULTS["order_envelope"] = base
+    if len(seeds) > 1:
+        for cut in (True, False):
+            pooled = _pool(runs[cut], work / f"run_pooled_{'fast_length' if cut else 'whole_windows'}")
+            rows.append(("+".join(map(str, seeds)), OPTIONS[cut] + ", pooled", None,
+                         *_score(pooled, work, reading)))
     print(f"{work.name}: {shipped['members']} members, labels {shipped['labels']}")
     print("| seed | input | training (s) | balanced accuracy | on the seen recordings | healthy windows called "
           "faulty: worst / mean | alarm threshold |")
     print("|---|---|---|---|---|---|---|")
-    for seed, how, t, acc, seen, worst, mean, thr in rows:
+    for seed, how, t, acc, seen, worst, mean, thr, _ in rows:
         seen = "n/a" if seen is None else f"{seen:.3f}"  # no recording whose fault the reading sees
-        print(f"| {seed} | {how} | {t:.0f} | {acc:.3f} | {seen} | {worst:.1%} / {mean:.1%} | {thr:.3f} |")
+        t = "" if t is None else f"{t:.0f}"  # a pooled ensemble: not trained
+        print(f"| {seed} | {how} | {t} | {acc:.3f} | {seen} | {worst:.1%} / {mean:.1%} | {thr:.3f} |")
     for seed in seeds:
         for rec, called in votes[seed, True].items():
             if votes[seed, False].get(rec) != called:
                 print(f"  seed {seed}, {rec}: whole windows {votes[seed, False].get(rec)}, cut {called}")
     return 0
+
+
+def _score(run: Path, work: Path, reading: dict) -> tuple:
+    """(balanced accuracy, that on the recordings the reading sees, worst and mean share of a healthy
+    recording's windows called faulty, the alarm threshold, {recording: windows per class}) of ``run``."""
+    import rotorfault as rf
+    from sim2real import _window_tables
+
+    rep = rf.evaluate(run, work / "real", work / f"report_{run.name}.json")
+    tab = _window_tables(rep, reading, work / "real")
+    alarms = [h["called_faulty"] for h in tab["false_alarms"]]
+    return (rep["balanced_accuracy"], tab["balanced_accuracy_where_reading_sees"], max(alarms),
+            sum(alarms) / len(alarms), rep["fault_threshold"],
+            {v["recording"]: v["predicted"] for v in rep["per_recording"]["votes"]})
+
+
+def _pool(runs: list[Path], out: Path) -> Path:
+    """The members of the ensembles ``runs`` (one input transform) as one ensemble in ``out``: a
+    run folder as train writes it (model.pt, config.json), their class probabilities averaged."""
+    import torch
+    from rotorfault.models.cnn import Ensemble
+    from rotorfault.models.train import load_model
+
+    nets, cfgs = [], []
+    for run in runs:
+        model, cfg = load_model(run)
+        nets += list(model.members) if isinstance(model, Ensemble) else [model]
+        cfgs.append(cfg)
+    if any(c["transform"] != cfgs[0]["transform"] for c in cfgs):
+        raise SystemExit(f"{', '.join(map(str, runs))}: not one input transform, cannot be pooled")
+    cfg = {**cfgs[0], "members": len(nets)}
+    for key in ("member_seeds", "member_heldout_balanced_accuracy", "member_history"):
+        cfg[key] = [v for c in cfgs for v in c.get(key, [])]
+    out.mkdir(exist_ok=True)
+    torch.save(Ensemble(nets).state_dict(), out / "model.pt")
+    (out / "config.json").write_text(json.dumps(cfg, indent=2) + "\n")
+    return out
 
 
 if __name__ == "__main__":

@@ -85,9 +85,9 @@ class OrderEnvelope:
     ``fast_length``: each window is first cut to ``fast_length_below`` its length (above 500 samples
     at most 2.2 % of its end dropped, its lines as much wider): windows in revolutions have any
     length, and the FFTs of a length with a large prime factor cost 3-4 x a smooth one's. Off by
-    default: paired over training seeds it saved 11-57 % of training time, and its effect on the
-    scores was within the seed spread but not shown to be nil (docs/SIM2REAL.md, round 27); models
-    saved with it are fed cut windows.
+    default: paired over training seeds it saved 11-57 % of training time at scores no better, and
+    worse with nine members pooled (docs/SIM2REAL.md, round 27); models saved with it are fed cut
+    windows.
     """
 
     def __init__(self, max_order: float = 12.0, n_orders: int = 512,
