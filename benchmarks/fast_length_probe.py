@@ -34,7 +34,9 @@ OPTIONS = {True: "cut to fast lengths", False: "whole windows"}
 def main(argv=None) -> int:
     import rotorfault as rf
 
-    sys.path.insert(0, str(HERE))  # sim2real's tables, read by _score
+    sys.path.insert(0, str(HERE))  # sim2real's tables, read by _score, and pool_members
+    from pool_members import pool
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, run, reading.json)")
     ap.add_argument("--seeds", default="0", help="training seeds, comma-separated (each an ensemble of S..S+2)")
@@ -75,7 +77,7 @@ def main(argv=None) -> int:
     transforms.TRANSFORM_DEFAULTS["order_envelope"] = base
     if len(seeds) > 1:
         for cut in (True, False):
-            pooled = _pool(runs[cut], work / f"run_pooled_{'fast_length' if cut else 'whole_windows'}")
+            pooled = pool(runs[cut], work / f"run_pooled_{'fast_length' if cut else 'whole_windows'}")
             rows.append(("+".join(map(str, seeds)), OPTIONS[cut] + ", pooled", None,
                          *_score(pooled, work, reading)))
     print(f"{work.name}: {shipped['members']} members, labels {shipped['labels']}")
@@ -105,29 +107,6 @@ def _score(run: Path, work: Path, reading: dict) -> tuple:
     return (rep["balanced_accuracy"], tab["balanced_accuracy_where_reading_sees"], max(alarms),
             sum(alarms) / len(alarms), rep["fault_threshold"],
             {v["recording"]: v["predicted"] for v in rep["per_recording"]["votes"]})
-
-
-def _pool(runs: list[Path], out: Path) -> Path:
-    """The members of the ensembles ``runs`` (one input transform) as one ensemble in ``out``: a
-    run folder as train writes it (model.pt, config.json), their class probabilities averaged."""
-    import torch
-    from rotorfault.models.cnn import Ensemble
-    from rotorfault.models.train import load_model
-
-    nets, cfgs = [], []
-    for run in runs:
-        model, cfg = load_model(run)
-        nets += list(model.members) if isinstance(model, Ensemble) else [model]
-        cfgs.append(cfg)
-    if any(c["transform"] != cfgs[0]["transform"] for c in cfgs):
-        raise SystemExit(f"{', '.join(map(str, runs))}: not one input transform, cannot be pooled")
-    cfg = {**cfgs[0], "members": len(nets)}
-    for key in ("member_seeds", "member_heldout_balanced_accuracy", "member_history"):
-        cfg[key] = [v for c in cfgs for v in c.get(key, [])]
-    out.mkdir(exist_ok=True)
-    torch.save(Ensemble(nets).state_dict(), out / "model.pt")
-    (out / "config.json").write_text(json.dumps(cfg, indent=2) + "\n")
-    return out
 
 
 if __name__ == "__main__":
