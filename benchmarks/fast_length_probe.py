@@ -29,13 +29,14 @@ from rotorfault.datasets import transforms
 
 HERE = Path(__file__).resolve().parent
 OPTIONS = {True: "cut to fast lengths", False: "whole windows"}
+FOLDERS = {True: "fast_length", False: "whole_windows"}  # run folder names inside --work
 
 
 def main(argv=None) -> int:
     import rotorfault as rf
 
-    sys.path.insert(0, str(HERE))  # sim2real's tables, read by _score, and pool_members
-    from pool_members import pool
+    sys.path.insert(0, str(HERE))  # pool_members, and the sim2real tables its score reads
+    from pool_members import pool, score
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--work", required=True, help="an emulated_rig.py work folder (corpus, real, run, reading.json)")
@@ -60,7 +61,7 @@ def main(argv=None) -> int:
             if seed == shipped["seed"] and cut == shipped["transform"].get("fast_length", False):
                 run = work / "run"
             else:
-                run = work / f"run_{'fast_length' if cut else 'whole_windows'}_seed{seed}"
+                run = work / f"run_{FOLDERS[cut]}_seed{seed}"
             # train records its input transform as these defaults (config.json) and hands the pool's
             # workers the transform object itself: setting the default in this process sets the model's input
             transforms.TRANSFORM_DEFAULTS["order_envelope"] = {**base, "fast_length": cut}
@@ -72,41 +73,29 @@ def main(argv=None) -> int:
                 raise SystemExit(f"{run} holds another model (seed {cfg['seed']}, fast_length "
                                  f"{cfg['transform'].get('fast_length', False)}): remove it")
             runs[cut].append(run)
-            rows.append((seed, OPTIONS[cut], cfg.get("train_s"), *_score(run, work, reading)))
-            votes[seed, cut] = rows[-1][-1]
+            rows.append((seed, OPTIONS[cut], cfg.get("train_s"),
+                         score(run, work / "real", reading, work / f"report_{run.name}.json")))
+            votes[seed, cut] = rows[-1][-1]["votes"]
     transforms.TRANSFORM_DEFAULTS["order_envelope"] = base
     if len(seeds) > 1:
         for cut in (True, False):
-            pooled = pool(runs[cut], work / f"run_pooled_{'fast_length' if cut else 'whole_windows'}")
+            pooled = pool(runs[cut], work / f"run_pooled_{FOLDERS[cut]}")
             rows.append(("+".join(map(str, seeds)), OPTIONS[cut] + ", pooled", None,
-                         *_score(pooled, work, reading)))
+                         score(pooled, work / "real", reading, work / f"report_{pooled.name}.json")))
     print(f"{work.name}: {shipped['members']} members, labels {shipped['labels']}")
     print("| seed | input | training (s) | balanced accuracy | on the seen recordings | healthy windows called "
           "faulty: worst / mean | alarm threshold |")
     print("|---|---|---|---|---|---|---|")
-    for seed, how, t, acc, seen, worst, mean, thr, _ in rows:
-        seen = "n/a" if seen is None else f"{seen:.3f}"  # no recording whose fault the reading sees
+    for seed, how, t, r in rows:
+        seen = "n/a" if r["seen"] is None else f"{r['seen']:.3f}"  # no recording whose fault the reading sees
         t = "" if t is None else f"{t:.0f}"  # a pooled ensemble: not trained
-        print(f"| {seed} | {how} | {t} | {acc:.3f} | {seen} | {worst:.1%} / {mean:.1%} | {thr:.3f} |")
+        print(f"| {seed} | {how} | {t} | {r['balanced_accuracy']:.3f} | {seen} | {r['healthy_worst']:.1%} / "
+              f"{r['healthy_mean']:.1%} | {r['threshold']:.3f} |")
     for seed in seeds:
         for rec, called in votes[seed, True].items():
             if votes[seed, False].get(rec) != called:
                 print(f"  seed {seed}, {rec}: whole windows {votes[seed, False].get(rec)}, cut {called}")
     return 0
-
-
-def _score(run: Path, work: Path, reading: dict) -> tuple:
-    """(balanced accuracy, that on the recordings the reading sees, worst and mean share of a healthy
-    recording's windows called faulty, the alarm threshold, {recording: windows per class}) of ``run``."""
-    import rotorfault as rf
-    from sim2real import _window_tables
-
-    rep = rf.evaluate(run, work / "real", work / f"report_{run.name}.json")
-    tab = _window_tables(rep, reading, work / "real")
-    alarms = [h["called_faulty"] for h in tab["false_alarms"]]
-    return (rep["balanced_accuracy"], tab["balanced_accuracy_where_reading_sees"], max(alarms),
-            sum(alarms) / len(alarms), rep["fault_threshold"],
-            {v["recording"]: v["predicted"] for v in rep["per_recording"]["votes"]})
 
 
 if __name__ == "__main__":

@@ -58,7 +58,8 @@ def score(run: Path, real: Path, reading: dict, report: Path) -> dict:
     accuracy, on the recordings the reading sees, per speed, healthy windows called faulty, votes."""
     import rotorfault as rf
 
-    sys.path.insert(0, str(HERE))
+    if str(HERE) not in sys.path:  # sim2real.py lies beside this file
+        sys.path.insert(0, str(HERE))
     from sim2real import _window_tables
 
     rep = rf.evaluate(run, real, report)
