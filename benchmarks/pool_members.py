@@ -23,10 +23,9 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-def pool(runs: list[Path], out: Path) -> Path:
-    """The members of the ensembles ``runs`` (one input transform) as one ensemble in ``out``: a
-    run folder as train writes it (model.pt, config.json), their class probabilities averaged."""
-    import torch
+def members(runs: list[Path]) -> tuple[list, list[int], list[dict]]:
+    """The member networks of the finished runs ``runs`` (ensembles or single models), each member's
+    training seed, and the runs' configs; refuses runs of different input transforms or classes."""
     from rotorfault.datasets.transforms import make_transform
     from rotorfault.models.cnn import Ensemble
     from rotorfault.models.train import load_model
@@ -35,13 +34,24 @@ def pool(runs: list[Path], out: Path) -> Path:
         t = make_transform(cfg["input"], cfg["transform"])
         return cfg["input"], cfg["classes"], {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in vars(t).items()}
 
-    nets, cfgs = [], []
+    nets, seeds, cfgs = [], [], []
     for run in runs:
         model, cfg = load_model(run)
         nets += list(model.members) if isinstance(model, Ensemble) else [model]
+        seeds += cfg.get("member_seeds") or [cfg["seed"]]
         cfgs.append(cfg)
     if any(fed(c) != fed(cfgs[0]) for c in cfgs):
         raise SystemExit(f"{', '.join(map(str, runs))}: not one input transform and class list, cannot be pooled")
+    return nets, seeds, cfgs
+
+
+def pool(runs: list[Path], out: Path) -> Path:
+    """The members of the ensembles ``runs`` (one input transform) as one ensemble in ``out``: a
+    run folder as train writes it (model.pt, config.json), their class probabilities averaged."""
+    import torch
+    from rotorfault.models.cnn import Ensemble
+
+    nets, _, cfgs = members(runs)
     cfg = {**cfgs[0], "members": len(nets)}
     # a one-member run keeps its seed, score and history unprefixed (what train writes for members=1)
     for key, single in (("member_seeds", "seed"), ("member_heldout_balanced_accuracy", "heldout_balanced_accuracy"),

@@ -145,12 +145,23 @@ def null_threshold(model, cfg: dict, shapes: list, false_alarm_rate: float, seed
     faulty: a constant-false-alarm-rate detector. White Gaussian noise (the order-envelope input
     pre-whitens, so a coloured floor reads alike), NULL_WINDOWS windows shaped as ``shapes`` (per
     recording: its window length in samples and its metadata, rate and speed), through the model."""
+    return threshold_at_rate(predict_proba(model, null_inputs(cfg, shapes, seed)), cfg["classes"], false_alarm_rate)
+
+
+def null_inputs(cfg: dict, shapes: list, seed: int = 0) -> np.ndarray:
+    """NULL_WINDOWS featureless windows (white Gaussian noise) shaped as ``shapes``, as the model of
+    ``cfg`` reads them: what ``null_threshold`` feeds the model."""
     rng = np.random.default_rng(seed)
     noise = [(rng.standard_normal((1, n)).astype(np.float32), meta)
              for n, meta in (shapes[i % len(shapes)] for i in range(NULL_WINDOWS))]
-    p = predict_proba(model, transform_windows(noise, len(noise), cfg["input"], cfg["transform"], workers=1))
-    pred = most_probable(p)
-    faulty = np.where(pred != cfg["classes"].index(NORMAL), p[np.arange(len(pred)), pred], 0.0)
+    return transform_windows(noise, len(noise), cfg["input"], cfg["transform"], workers=1)
+
+
+def threshold_at_rate(proba: np.ndarray, classes: list[str], false_alarm_rate: float) -> float:
+    """The alarm threshold at which at most ``false_alarm_rate`` of the featureless windows whose class
+    probabilities are ``proba`` are called faulty (``alarm_calls``)."""
+    pred = most_probable(proba)
+    faulty = np.where(pred != classes.index(NORMAL), proba[np.arange(len(pred)), pred], 0.0)
     t = float(np.quantile(faulty, 1 - false_alarm_rate, method="higher"))
     # called faulty at >= the threshold: just above the quantile, so at most the rate of the noise is
     return float(np.nextafter(t, np.inf)) if t > 0 else 0.0

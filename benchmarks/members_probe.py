@@ -1,0 +1,168 @@
+"""How steady a rig's calls are against the number of ensemble members, from finished runs' members.
+
+An ensemble's calls are its members' mean class probabilities, and its alarm threshold is taken from
+that mean on featureless windows (``evaluate``'s default), so the scores of every ensemble that can be
+drawn from a set of trained members follow from each member's probabilities on the rig's windows and
+on the noise, computed once. This pools the members of finished runs (``train``, ``sim2real.py`` or
+``emulated_rig.py`` run folders, one input transform, one corpus) and scores every subset of each size
+(or a seeded sample of ``--subsets`` of them where there are more): balanced accuracy, that on the
+recordings the envelope reading sees, and the worst healthy recording's share of windows called faulty,
+as mean and range over the subsets, with the share of subsets that meet the must-show (seen >= 0.95,
+every healthy recording <= 5 %). Ensembles that ``train --members K --seed S`` would write (seeds S to
+S + K - 1, where all are among the members) are listed apart. Before any of it, the first run is scored
+by ``evaluate`` and from the cached members, and the two must agree.
+
+Usage: python benchmarks/members_probe.py --real DIR --reading FILE [--subsets N] [--seed S] RUN [RUN ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+SEEN_TARGET, HEALTHY_TARGET = 0.95, 0.05  # issue 13's must-show
+
+
+def member_probabilities(runs: list[Path], real: Path) -> dict:
+    """Each member's class probabilities on the windows of ``real`` and on evaluate's featureless
+    windows, with what scoring needs (labels, recordings, classes, seeds)."""
+    from pool_members import members
+    from rotorfault.datasets.labels import get_mapping
+    from rotorfault.models.evaluate import _window_shapes, model_corpus, model_inputs, null_inputs
+    from rotorfault.models.train import predict_proba
+
+    nets, seeds, cfgs = members(runs)
+    cfg = cfgs[0]
+    ds = model_corpus(cfg, real, in_memory=True)
+    X, stored, groups, _, _ = model_inputs(cfg, ds)
+    noise = null_inputs(cfg, _window_shapes(cfg, ds))
+    mapping = get_mapping(cfg["labels"])
+    true = np.array([mapping(x) for x in stored])
+    return {"classes": cfg["classes"], "seeds": seeds, "true": true, "groups": groups,
+            "real": np.stack([predict_proba(n, X) for n in nets]),
+            "noise": np.stack([predict_proba(n, noise) for n in nets])}
+
+
+def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
+    """Scores of the ensemble of members ``subset`` (indices into ``m``'s members) as evaluate reads
+    it by default: the mean probabilities, the alarm threshold from the noise at FALSE_ALARM_RATE."""
+    from rotorfault.models.evaluate import _majority_vote, alarm_calls, threshold_at_rate
+    from rotorfault.models.metrics import FALSE_ALARM_RATE, confusion_matrix, summary
+
+    classes, true = m["classes"], m["true"]
+    sel = list(subset)
+    p = m["real"][sel].mean(axis=0)
+    t = threshold_at_rate(m["noise"][sel].mean(axis=0), classes, FALSE_ALARM_RATE)
+    pred = alarm_calls(p, classes, t)
+    lookup = {c: i for i, c in enumerate(classes)}
+    known = np.array([x in lookup for x in true], dtype=bool)
+    y = np.array([lookup.get(x, -1) for x in true])
+    rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
+    rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
+    tab = tables(rep, reading, real)
+    alarms = [h["called_faulty"] for h in tab["false_alarms"]]
+    return {"balanced_accuracy": rep["balanced_accuracy"], "seen": tab["balanced_accuracy_where_reading_sees"],
+            "healthy_worst": max(alarms) if alarms else float("nan"), "threshold": t,
+            "seeds": [m["seeds"][i] for i in sel]}
+
+
+def subsets_of(n: int, k: int, limit: int, rng: np.random.Generator) -> list[tuple]:
+    """Every k-subset of range(n), or ``limit`` of them drawn without repetition where there are more."""
+    if math.comb(n, k) <= limit:
+        return list(itertools.combinations(range(n), k))
+    picked: set = set()
+    while len(picked) < limit:
+        picked.add(tuple(sorted(rng.choice(n, size=k, replace=False).tolist())))
+    return sorted(picked)
+
+
+def consecutive(seeds: list[int], k: int) -> list[tuple]:
+    """The member subsets that ``train --members k --seed s`` writes (seeds s..s+k-1, all present)."""
+    at = {s: i for i, s in enumerate(seeds)}
+    return [tuple(at[s + j] for j in range(k)) for s in sorted(at) if all(s + j in at for j in range(k))]
+
+
+def _range(vals: list[float], fmt: str = ".3f") -> str:
+    vals = [v for v in vals if not math.isnan(v)]
+    if not vals:
+        return "n/a"
+    return f"{np.mean(vals):{fmt}} [{min(vals):{fmt}}, {max(vals):{fmt}}]"
+
+
+def _share(vals: list[float], ok) -> str:
+    vals = [v for v in vals if not math.isnan(v)]
+    return f"{sum(map(ok, vals))}/{len(vals)}" if vals else "n/a"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--real", required=True, help="the imported recordings (an import-rig corpus)")
+    ap.add_argument("--reading", required=True, help="the envelope reading's JSON beside them")
+    ap.add_argument("--subsets", type=int, default=126, help="most subsets scored per size (default 126)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the subsets drawn where there are more")
+    ap.add_argument("runs", nargs="+", help="finished run folders (config.json, model.pt) of one corpus")
+    args = ap.parse_args(argv)
+    real, runs = Path(args.real), [Path(r) for r in args.runs]
+    for p in (real, Path(args.reading), *runs):
+        if not p.exists():
+            raise SystemExit(f"{p} does not exist")
+    if args.subsets < 1:
+        raise SystemExit(f"--subsets must be >= 1, got {args.subsets}")
+    corpora = {json.loads((r / "config.json").read_text()).get("corpus") for r in runs}
+    if len(corpora) > 1:
+        raise SystemExit(f"the runs were trained on different corpora ({', '.join(map(str, corpora))})")
+    if str(HERE) not in sys.path:  # sim2real.py and pool_members.py lie beside this file
+        sys.path.insert(0, str(HERE))
+    from pool_members import score
+    from sim2real import _window_tables
+
+    reading = json.loads(Path(args.reading).read_text())
+    m = member_probabilities(runs, real)
+    n = len(m["seeds"])
+    if len(set(m["seeds"])) < n:
+        raise SystemExit(f"members of one training seed appear twice ({m['seeds']}): pool runs of distinct seeds")
+    # the cached members must score the first run as evaluate does
+    cfg0 = json.loads((runs[0] / "config.json").read_text())
+    first = len(cfg0.get("member_seeds") or [cfg0["seed"]])
+    check = score_subset(m, range(first), reading, real, _window_tables)
+    ref = score(runs[0], real, reading, real.parent / f"report_members_probe_{runs[0].name}.json")
+    print(f"check, {runs[0].name}: evaluate {ref['balanced_accuracy']:.4f} / seen {ref['seen']:.4f} / healthy "
+          f"worst {ref['healthy_worst']:.4f}; from the cached members {check['balanced_accuracy']:.4f} / "
+          f"{check['seen']:.4f} / {check['healthy_worst']:.4f}", flush=True)
+    if not (abs(ref["balanced_accuracy"] - check["balanced_accuracy"]) < 1e-9
+            and abs(ref["healthy_worst"] - check["healthy_worst"]) < 1e-9):
+        raise SystemExit("the cached members do not score the first run as evaluate does")
+    rng = np.random.default_rng(args.seed)
+    print(f"\n{real.name}: {n} members (seeds {', '.join(map(str, m['seeds']))}), every subset of each size "
+          f"(at most {args.subsets}, drawn with seed {args.seed})\n")
+    print(f"| members | subsets | balanced accuracy: mean [min, max] | seen: mean [min, max] | seen >= {SEEN_TARGET} "
+          f"| worst healthy recording called faulty: mean [min, max] | every healthy <= {HEALTHY_TARGET:.0%} |")
+    print("|---|---|---|---|---|---|---|")
+    named = []
+    for k in range(1, n + 1):
+        rows = [score_subset(m, s, reading, real, _window_tables) for s in subsets_of(n, k, args.subsets, rng)]
+        seen, worst = [r["seen"] for r in rows], [r["healthy_worst"] for r in rows]
+        print(f"| {k} | {len(rows)} | {_range([r['balanced_accuracy'] for r in rows])} | {_range(seen)} | "
+              f"{_share(seen, lambda v: v >= SEEN_TARGET)} | {_range(worst, '.1%')} | "
+              f"{_share(worst, lambda v: v <= HEALTHY_TARGET)} |", flush=True)
+        named += [(k, score_subset(m, s, reading, real, _window_tables)) for s in consecutive(m["seeds"], k)
+                  if k > 1]
+    print("\nWhat `train --members K --seed S` writes, where its seeds are all among the members:\n")
+    print("| members | seeds | balanced accuracy | seen | worst healthy recording called faulty | threshold |")
+    print("|---|---|---|---|---|---|")
+    for k, r in named:
+        seen = "n/a" if math.isnan(r["seen"]) else f"{r['seen']:.3f}"
+        print(f"| {k} | {', '.join(map(str, r['seeds']))} | {r['balanced_accuracy']:.3f} | {seen} | "
+              f"{r['healthy_worst']:.1%} | {r['threshold']:.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
