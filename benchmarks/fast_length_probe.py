@@ -25,8 +25,6 @@ import json
 import sys
 from pathlib import Path
 
-from rotorfault.datasets import transforms
-
 HERE = Path(__file__).resolve().parent
 OPTIONS = {True: "cut to fast lengths", False: "whole windows"}
 FOLDERS = {True: "fast_length", False: "whole_windows"}  # run folder names inside --work
@@ -54,7 +52,6 @@ def main(argv=None) -> int:
             raise SystemExit(f"{work / need} is missing: run benchmarks/emulated_rig.py --work {work} first")
     shipped = json.loads((work / "run" / "config.json").read_text())
     reading = json.loads((work / "reading.json").read_text())
-    base = dict(transforms.TRANSFORM_DEFAULTS["order_envelope"])
     rows, votes, runs = [], {}, {True: [], False: []}
     for seed in seeds:
         for cut in (True, False):
@@ -62,12 +59,9 @@ def main(argv=None) -> int:
                 run = work / "run"
             else:
                 run = work / f"run_{FOLDERS[cut]}_seed{seed}"
-            # train records its input transform as these defaults (config.json) and hands the pool's
-            # workers the transform object itself: setting the default in this process sets the model's input
-            transforms.TRANSFORM_DEFAULTS["order_envelope"] = {**base, "fast_length": cut}
             if not (run / "config.json").is_file():
                 rf.train(work / "corpus", run, labels=shipped["labels"], seed=seed, members=shipped["members"],
-                         overwrite=True, log=None)
+                         overwrite=True, log=None, transform={"fast_length": cut})
             cfg = json.loads((run / "config.json").read_text())
             if cfg["transform"].get("fast_length", False) != cut or cfg["seed"] != seed:
                 raise SystemExit(f"{run} holds another model (seed {cfg['seed']}, fast_length "
@@ -76,7 +70,6 @@ def main(argv=None) -> int:
             rows.append((seed, OPTIONS[cut], cfg.get("train_s"),
                          score(run, work / "real", reading, work / f"report_{run.name}.json")))
             votes[seed, cut] = rows[-1][-1]["votes"]
-    transforms.TRANSFORM_DEFAULTS["order_envelope"] = base
     if len(seeds) > 1:
         for cut in (True, False):
             pooled = pool(runs[cut], work / f"run_pooled_{FOLDERS[cut]}")

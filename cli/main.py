@@ -194,6 +194,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="train N models (seeds SEED..SEED+N-1) saved as one ensemble that averages their class "
                         "probabilities: steadier calls on healthy recordings, N times the training time (default 3; "
                         "1: one model)")
+    t.add_argument("--transform", type=_option, action="append", default=[], metavar="KEY=VALUE",
+                   help="an option of the input transform over its default, saved with the model (repeatable; "
+                        "VALUE read as JSON: true, 3, [500, 8000]), e.g. fast_length=true")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)
@@ -283,6 +286,17 @@ def _fraction(text: str) -> float:
     if not 0 <= v <= 1:
         raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
     return v
+
+
+def _option(text: str) -> tuple[str, object]:
+    """argparse type: KEY=VALUE, the value read as JSON (true, 3, [500, 8000]) or else kept as text."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key.strip(), json.loads(value)
+    except json.JSONDecodeError:
+        return key.strip(), value
 
 
 def _positive_int(text: str) -> int:
@@ -390,7 +404,8 @@ def _train(args) -> int:
     train(args.corpus, args.out, input_kind=args.input, labels=args.labels, channel=args.channel,
           epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify, overwrite=args.overwrite,
           **({} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}),
-          **({} if args.members is None else {"members": args.members}))
+          **({} if args.members is None else {"members": args.members}),
+          **({"transform": dict(args.transform)} if args.transform else {}))
     return 0
 
 

@@ -7,6 +7,8 @@ grid, so that BPFO of a 6205 sits at order 3.58 whatever the speed or sampling r
 
 from __future__ import annotations
 
+import inspect
+import json
 from functools import lru_cache
 
 import numpy as np
@@ -186,6 +188,36 @@ def make_transform(name: str, params: dict | None = None):
     if name not in _CLASSES:
         raise ValueError(f"unknown input {name!r} (accepted: {', '.join(_CLASSES)})")
     return _CLASSES[name](**(TRANSFORM_DEFAULTS[name] if params is None else params))
+
+
+def transform_params(name: str, options: dict | None = None) -> dict:
+    """The parameters a model of input ``name`` is trained with (saved in its config.json): the
+    kind's defaults with ``options`` over them, any of its transform's parameters (e.g.
+    ``{"fast_length": True}``). A key that is no parameter of it is refused with the accepted ones,
+    a bad value with the transform's own message, before anything is read or written."""
+    if name not in _CLASSES:
+        raise ValueError(f"unknown input {name!r} (accepted: {', '.join(_CLASSES)})")
+    params = dict(TRANSFORM_DEFAULTS[name])
+    if options:
+        if not isinstance(options, dict):
+            raise TypeError(f"transform options must be a dict of parameter: value, got {options!r}")
+        accepted = list(inspect.signature(_CLASSES[name]).parameters)
+        unknown = sorted(set(options) - set(accepted))
+        if unknown:
+            raise ValueError(f"transform option{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
+                             f"{'are' if len(unknown) > 1 else 'is'} not a parameter of the {name} input "
+                             f"(accepted: {', '.join(accepted)})")
+        params.update(options)
+        try:
+            json.dumps(params)
+        except TypeError:
+            raise ValueError(f"transform options must be numbers, booleans, strings or lists (they are saved "
+                             f"with the model), got {options!r}") from None
+    try:
+        make_transform(name, params)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"transform options {options!r} of the {name} input: {e}") from None
+    return params
 
 
 def apply_to_chunk(transform, chunk: list) -> np.ndarray:

@@ -27,7 +27,7 @@ from rotorfault.datasets.augment import SNAPSHOT_S, join_snapshots
 from rotorfault.datasets.corpus import CorpusDataset
 from rotorfault.datasets.labels import mapping_pairs
 from rotorfault.datasets.splits import group_split
-from rotorfault.datasets.transforms import TRANSFORM_DEFAULTS, apply_to_chunk, make_transform
+from rotorfault.datasets.transforms import apply_to_chunk, make_transform, transform_params
 from rotorfault.generator.limits import is_number, is_whole
 from rotorfault.generator.output import replaced_folder
 from rotorfault.generator.processes import main_hidden, usable_cores, workers_born_ignoring_sigint
@@ -148,7 +148,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
           channel: str | None = None, epochs: int = 15, seed: int = 0, batch_size: int = 64,
           lr: float = 2e-3, val_fraction: float = 0.2, val_corpus: str | Path | None = None,
           log=print, verify: bool = True, speed_jitter: float = SPEED_JITTER,
-          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = MEMBERS, overwrite: bool = False) -> dict:
+          snapshot_fraction: float = SNAPSHOT_FRACTION, members: int = MEMBERS, overwrite: bool = False,
+          transform: dict | None = None) -> dict:
     """Train and write ``out/model.pt``, ``config.json``, ``curves.png``, ``train.log``.
 
     Model selection uses the held-out runs of ``corpus``, or, when given, the whole of
@@ -167,6 +168,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     ``seed + i`` (its own split, draws and initialisation), saved as one ensemble that averages
     their class probabilities: steadier calls on healthy recordings than any one seed
     (docs/SIM2REAL.md, round 12), for ``members`` times the training time; 1: one model.
+    ``transform``: options of the input transform over its defaults (``transform_params``, e.g.
+    ``{"fast_length": True}``), saved with the model, which is then always fed that input.
     """
     if input_kind not in INPUTS:
         raise ValueError(f"input_kind (--input) must be one of {', '.join(INPUTS)}, got {input_kind!r}")
@@ -179,6 +182,7 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
     if not 0 <= snapshot_fraction <= 1:
         raise ValueError(f"snapshot_fraction (--snapshot-fraction) must be in [0, 1], got {snapshot_fraction}")
     _check_members(members, "members (--members)")
+    params = transform_params(input_kind, transform)
     if not is_whole(batch_size) or batch_size < 1:
         raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
     if not is_number(lr) or not 0 < lr < math.inf:
@@ -193,7 +197,8 @@ def train(corpus: str | Path, out: str | Path, input_kind: str = "order_envelope
             torch.random.fork_rng(devices=[]), \
             _file_logger(tmp / "train.log") as logger:
         return _train_into(corpus, tmp, out, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                           val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members)
+                           val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members,
+                           params)
 
 
 RUN_FILES = ("model.pt", "config.json", "curves.png", "train.log")
@@ -209,7 +214,8 @@ def _run_owned(folder: Path, names: list[str]) -> set[str] | None:
 
 
 def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epochs, seed, batch_size, lr,
-                val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members) -> dict:
+                val_fraction, val_corpus, log, verify, logger, speed_jitter, snapshot_fraction, members,
+                transform: dict) -> dict:
 
     def say(msg):
         logger.info(msg)
@@ -242,7 +248,7 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
                              "ones trained on; give a corpus of another seed (generate --seed N), or leave --val "
                              "out to select on held-out runs")
         keep = vds.targets >= 0
-        val = (prepare_inputs(vds, input_kind)[keep], vds.targets[keep])
+        val = (prepare_inputs(vds, input_kind, transform)[keep], vds.targets[keep])
         other = _other_bearing(ds, vds) if input_kind == "order_envelope" else None
         if other:
             say(f"warning: {val_corpus} is of another bearing ({other}): an order-envelope model reads lines "
@@ -264,14 +270,14 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     fits = []
     for i in range(members):
         tag = f"member {i + 1}/{members} (seed {seed + i}): " if members > 1 else ""
-        fits.append(_fit(ds, corpus, input_kind, classes, ch, epochs, seed + i, batch_size, lr, val_fraction, val,
-                         speed_jitter, snapshot_fraction, lambda msg, tag=tag: say(tag + msg)))
+        fits.append(_fit(ds, corpus, input_kind, transform, classes, ch, epochs, seed + i, batch_size, lr,
+                         val_fraction, val, speed_jitter, snapshot_fraction, lambda msg, tag=tag: say(tag + msg)))
     nets = [f["model"] for f in fits]
     model = nets[0] if members == 1 else Ensemble(nets)
     torch.save(model.state_dict(), out / "model.pt")
     bests = [f["best"] for f in fits]
     X_shape = fits[0]["input_shape"]
-    config = {"architecture": ARCHITECTURE, "input": input_kind, "transform": TRANSFORM_DEFAULTS[input_kind],
+    config = {"architecture": ARCHITECTURE, "input": input_kind, "transform": transform,
               "labels": labels, "classes": classes, "channel": ch,
               "in_channels": int(X_shape[0]), "input_shape": list(X_shape),
               "window_length": ds.manifest["window_length"], "fs_hz": ds.manifest["fs_hz"],
@@ -298,8 +304,8 @@ def _train_into(corpus, out: Path, final: Path, input_kind, labels, channel, epo
     return config
 
 
-def _fit(ds: CorpusDataset, corpus, input_kind, classes, ch, epochs, seed, batch_size, lr, val_fraction, val,
-         speed_jitter, snapshot_fraction, say) -> dict:
+def _fit(ds: CorpusDataset, corpus, input_kind, transform, classes, ch, epochs, seed, batch_size, lr, val_fraction,
+         val, speed_jitter, snapshot_fraction, say) -> dict:
     """One model trained with ``seed`` (split, input draws, initialisation, batches), the state with
     the best held-out balanced accuracy kept: ``{"model", "best", "history", "input_shape"}``.
     ``val``: ``(inputs, targets)`` of a validation corpus, else the held-out runs of ``ds``."""
@@ -310,7 +316,7 @@ def _fit(ds: CorpusDataset, corpus, input_kind, classes, ch, epochs, seed, batch
         tr_idx, va_idx = group_split(ds.mapped_labels, ds.groups(), (1 - val_fraction, val_fraction), seed)
     else:
         tr_idx = np.arange(len(ds))
-    X = _training_inputs(ds, input_kind, tr_idx, seed, speed_jitter, snapshot_fraction)
+    X = _training_inputs(ds, input_kind, transform, tr_idx, seed, speed_jitter, snapshot_fraction)
     bad = ~np.isfinite(X).reshape(len(X), -1).all(axis=1)
     if bad.any():
         raise ValueError(f"{corpus}: {int(bad.sum())} windows hold non-finite values (first: window "
@@ -397,15 +403,15 @@ def _other_bearing(ds: CorpusDataset, vds: CorpusDataset, tolerance: float = 0.0
     return None if a is None or b is None else other_orders(a, b, tolerance)
 
 
-def _training_inputs(ds: CorpusDataset, input_kind: str, tr_idx: np.ndarray, seed: int, speed_jitter: float,
-                     snapshot_fraction: float) -> np.ndarray:
+def _training_inputs(ds: CorpusDataset, input_kind: str, transform: dict, tr_idx: np.ndarray, seed: int,
+                     speed_jitter: float, snapshot_fraction: float) -> np.ndarray:
     """The corpus's inputs: the speed told off by up to ``speed_jitter``, and a share
     ``snapshot_fraction`` of the training windows ``tr_idx`` joined from snapshots (the held-out
     windows stay as simulated, so model selection sees what the simulator made)."""
     join_rng = np.random.default_rng([seed, 0x5A95])
     joined = np.zeros(len(ds), dtype=bool)
     joined[tr_idx] = join_rng.random(len(tr_idx)) < snapshot_fraction
-    return prepare_inputs(ds, input_kind, speed_jitter=speed_jitter, rng=np.random.default_rng([seed, 0x5EED]),
+    return prepare_inputs(ds, input_kind, transform, speed_jitter=speed_jitter, rng=np.random.default_rng([seed, 0x5EED]),
                           joined=joined, join_rng=join_rng)
 
 

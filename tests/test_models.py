@@ -337,6 +337,33 @@ def test_a_mapping_that_names_no_label_of_the_corpus_is_said_and_bad_arguments_r
         assert not (tmp_path / "run2").exists()
 
 
+def test_transform_options_are_trained_with_saved_and_fed_to_evaluate_and_bad_ones_refused(trained, tmp_path):
+    from rotorfault.datasets.transforms import make_transform
+    from rotorfault.models.evaluate import model_inputs
+    from rotorfault.models.train import load_model
+
+    ds = CorpusDataset(trained / "train", labels="full", in_memory=True)
+    cfg = train(trained / "train", tmp_path / "run", input_kind="order_envelope", labels="full", epochs=1, members=1,
+                transform={"fast_length": True}, log=None)
+    saved = json.loads((tmp_path / "run" / "config.json").read_text())["transform"]
+    assert saved["fast_length"] is True and cfg["transform"] == saved
+    assert saved["tapers"] == 3 and saved["whiten"] is True  # the other defaults kept
+    # evaluate feeds the model what it was trained on (the fixture's 2048-sample windows are already
+    # of a fast length, so the cut itself is tested on prime lengths in test_datasets)
+    _, loaded = load_model(tmp_path / "run")
+    assert make_transform(loaded["input"], loaded["transform"]).fast_length
+    fed, *_ = model_inputs(loaded, ds)
+    np.testing.assert_array_equal(fed, prepare_inputs(ds, "order_envelope", saved))
+    for bad, why in (({"fast_lenght": True}, (r"'fast_lenght' is not a parameter of the order_envelope input "
+                                             r"\(accepted: max_order, .*fast_length\)")),
+                     ({"fast_length": 1}, "fast_length must be true or false, got 1"),
+                     ({"tapers": 12}, "tapers must be a whole number in 1-8")):
+        with pytest.raises(ValueError, match=why):
+            train(trained / "train", tmp_path / "run2", input_kind="order_envelope", epochs=1, members=1, log=None,
+                  transform=bad)
+        assert not (tmp_path / "run2").exists()
+
+
 def test_a_validation_corpus_of_another_bearing_is_named_as_one(trained, tmp_path):
     # order-envelope models read lines at their bearing's fault orders: a validation corpus of
     # another bearing (UER204: BPFO 3.08, BPFI 4.92 orders against the 6205's 3.58, 5.42) cannot rank epochs
