@@ -4,12 +4,14 @@ An ensemble's calls are its members' mean class probabilities, and its alarm thr
 that mean on featureless windows (``evaluate``'s default), so the scores of every ensemble that can be
 drawn from a set of trained members follow from each member's probabilities on the rig's windows and
 on the noise, computed once. This pools the members of finished runs (``train``, ``sim2real.py`` or
-``emulated_rig.py`` run folders, one input transform, one corpus) and scores every subset of each size
+``emulated_rig.py`` run folders, one input transform) and scores every subset of each size
 (or a seeded sample of ``--subsets`` of them where there are more): balanced accuracy, that on the
 recordings the envelope reading sees, and the worst healthy recording's share of windows called faulty,
 as mean and range over the subsets, with the share of subsets that meet the must-show (seen >= 0.95,
 every healthy recording <= 5 %). Ensembles that ``train --members K --seed S`` would write (seeds S to
-S + K - 1, where all are among the members) are listed apart. Before any of it, the first run is scored
+S + K - 1 of one corpus, where all are among the members) are listed apart. Runs trained on different
+corpora (another ``generate --seed``) may be pooled: each size is then scored apart for the subsets
+whose members share one corpus and for those that span several. Before any of it, the first run is scored
 by ``evaluate`` and from the cached members, and the two must agree.
 
 Usage: python benchmarks/members_probe.py --real DIR --reading FILE [--subsets N] [--seed S] RUN [RUN ...]
@@ -40,12 +42,13 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
 
     nets, seeds, cfgs = members(runs)
     cfg = cfgs[0]
+    corpus_of = [c["corpus"] for c in cfgs for _ in range(len(c.get("member_seeds") or [c["seed"]]))]
     ds = model_corpus(cfg, real, in_memory=True)
     X, stored, groups, _, _ = model_inputs(cfg, ds)
     noise = null_inputs(cfg, _window_shapes(cfg, ds))
     mapping = get_mapping(cfg["labels"])
     true = np.array([mapping(x) for x in stored])
-    return {"classes": cfg["classes"], "seeds": seeds, "true": true, "groups": groups,
+    return {"classes": cfg["classes"], "seeds": seeds, "corpus": corpus_of, "true": true, "groups": groups,
             "real": np.stack([predict_proba(n, X) for n in nets]),
             "noise": np.stack([predict_proba(n, noise) for n in nets])}
 
@@ -70,7 +73,7 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     alarms = [h["called_faulty"] for h in tab["false_alarms"]]
     return {"balanced_accuracy": rep["balanced_accuracy"], "seen": tab["balanced_accuracy_where_reading_sees"],
             "healthy_worst": max(alarms) if alarms else float("nan"), "threshold": t,
-            "seeds": [m["seeds"][i] for i in sel]}
+            "seeds": [m["seeds"][i] for i in sel], "corpus": [m["corpus"][i] for i in sel]}
 
 
 def subsets_of(n: int, k: int, limit: int, rng: np.random.Generator) -> list[tuple]:
@@ -83,10 +86,11 @@ def subsets_of(n: int, k: int, limit: int, rng: np.random.Generator) -> list[tup
     return sorted(picked)
 
 
-def consecutive(seeds: list[int], k: int) -> list[tuple]:
-    """The member subsets that ``train --members k --seed s`` writes (seeds s..s+k-1, all present)."""
-    at = {s: i for i, s in enumerate(seeds)}
-    return [tuple(at[s + j] for j in range(k)) for s in sorted(at) if all(s + j in at for j in range(k))]
+def consecutive(seeds: list[int], corpus: list[str], k: int) -> list[tuple]:
+    """The member subsets that ``train --members k --seed s`` writes (seeds s..s+k-1 of one corpus, all
+    present)."""
+    at = {(c, s): i for i, (c, s) in enumerate(zip(corpus, seeds))}
+    return [tuple(at[c, s + j] for j in range(k)) for c, s in sorted(at) if all((c, s + j) in at for j in range(k))]
 
 
 def _range(vals: list[float], fmt: str = ".3f") -> str:
@@ -115,9 +119,6 @@ def main(argv=None) -> int:
             raise SystemExit(f"{p} does not exist")
     if args.subsets < 1:
         raise SystemExit(f"--subsets must be >= 1, got {args.subsets}")
-    corpora = {json.loads((r / "config.json").read_text()).get("corpus") for r in runs}
-    if len(corpora) > 1:
-        raise SystemExit(f"the runs were trained on different corpora ({', '.join(map(str, corpora))})")
     if str(HERE) not in sys.path:  # sim2real.py and pool_members.py lie beside this file
         sys.path.insert(0, str(HERE))
     from pool_members import score
@@ -126,8 +127,10 @@ def main(argv=None) -> int:
     reading = json.loads(Path(args.reading).read_text())
     m = member_probabilities(runs, real)
     n = len(m["seeds"])
-    if len(set(m["seeds"])) < n:
-        raise SystemExit(f"members of one training seed appear twice ({m['seeds']}): pool runs of distinct seeds")
+    if len(set(zip(m["corpus"], m["seeds"]))) < n:
+        raise SystemExit(f"members of one training seed and corpus appear twice ({m['seeds']}): pool runs of "
+                         "distinct seeds")
+    corpora = list(dict.fromkeys(m["corpus"]))
     # the cached members must score the first run as evaluate does
     cfg0 = json.loads((runs[0] / "config.json").read_text())
     first = len(cfg0.get("member_seeds") or [cfg0["seed"]])
@@ -140,26 +143,40 @@ def main(argv=None) -> int:
             and abs(ref["healthy_worst"] - check["healthy_worst"]) < 1e-9):
         raise SystemExit("the cached members do not score the first run as evaluate does")
     rng = np.random.default_rng(args.seed)
-    print(f"\n{real.name}: {n} members (seeds {', '.join(map(str, m['seeds']))}), every subset of each size "
-          f"(at most {args.subsets}, drawn with seed {args.seed})\n")
-    print(f"| members | subsets | balanced accuracy: mean [min, max] | seen: mean [min, max] | seen >= {SEEN_TARGET} "
-          f"| worst healthy recording called faulty: mean [min, max] | every healthy <= {HEALTHY_TARGET:.0%} |")
-    print("|---|---|---|---|---|---|---|")
+    tag = {c: chr(ord("A") + i) for i, c in enumerate(corpora)}
+    print(f"\n{real.name}: {n} members (seeds {', '.join(f'{tag[c]}{s}' for c, s in zip(m['corpus'], m['seeds']))}"
+          f"), every subset of each size (at most {args.subsets}, drawn with seed {args.seed})")
+    for c in corpora:
+        print(f"  corpus {tag[c]}: {c}")
+    print()
+    split = len(corpora) > 1
+    print(f"| members |{' corpora |' if split else ''} subsets | balanced accuracy: mean [min, max] | seen: mean [min, "
+          f"max] | seen >= {SEEN_TARGET} | worst healthy recording called faulty: mean [min, max] | every healthy "
+          f"<= {HEALTHY_TARGET:.0%} |")
+    print("|---|" + ("---|" if split else "") + "---|---|---|---|---|---|")
     named = []
     for k in range(1, n + 1):
-        rows = [score_subset(m, s, reading, real, _window_tables) for s in subsets_of(n, k, args.subsets, rng)]
-        seen, worst = [r["seen"] for r in rows], [r["healthy_worst"] for r in rows]
-        print(f"| {k} | {len(rows)} | {_range([r['balanced_accuracy'] for r in rows])} | {_range(seen)} | "
-              f"{_share(seen, lambda v: v >= SEEN_TARGET)} | {_range(worst, '.1%')} | "
-              f"{_share(worst, lambda v: v <= HEALTHY_TARGET)} |", flush=True)
-        named += [(k, score_subset(m, s, reading, real, _window_tables)) for s in consecutive(m["seeds"], k)
-                  if k > 1]
+        drawn = subsets_of(n, k, args.subsets, rng)
+        kinds = {"": drawn} if not split else {
+            "one": [s for s in drawn if len({m["corpus"][i] for i in s}) == 1],
+            "several": [s for s in drawn if len({m["corpus"][i] for i in s}) > 1]}
+        for kind, subsets in kinds.items():
+            if not subsets:
+                continue
+            rows = [score_subset(m, s, reading, real, _window_tables) for s in subsets]
+            seen, worst = [r["seen"] for r in rows], [r["healthy_worst"] for r in rows]
+            print(f"| {k} |{f' {kind} |' if split else ''} {len(rows)} | {_range([r['balanced_accuracy'] for r in rows])} "
+                  f"| {_range(seen)} | {_share(seen, lambda v: v >= SEEN_TARGET)} | {_range(worst, '.1%')} | "
+                  f"{_share(worst, lambda v: v <= HEALTHY_TARGET)} |", flush=True)
+        named += [(k, score_subset(m, s, reading, real, _window_tables))
+                  for s in consecutive(m["seeds"], m["corpus"], k) if k > 1]
     print("\nWhat `train --members K --seed S` writes, where its seeds are all among the members:\n")
     print("| members | seeds | balanced accuracy | seen | worst healthy recording called faulty | threshold |")
     print("|---|---|---|---|---|---|")
     for k, r in named:
         seen = "n/a" if math.isnan(r["seen"]) else f"{r['seen']:.3f}"
-        print(f"| {k} | {', '.join(map(str, r['seeds']))} | {r['balanced_accuracy']:.3f} | {seen} | "
+        print(f"| {k} | {', '.join(f'{tag[c]}{s}' for c, s in zip(r['corpus'], r['seeds']))} | "
+              f"{r['balanced_accuracy']:.3f} | {seen} | "
               f"{r['healthy_worst']:.1%} | {r['threshold']:.3f} |")
     return 0
 
