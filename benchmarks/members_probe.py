@@ -42,6 +42,13 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
 
     nets, seeds, cfgs = members(runs)
     cfg = cfgs[0]
+    # the windows are cut once, as the first run's model reads them: every run must read them alike
+    shape = {(c.get("window_revolutions"), c["window_length"], c["fs_hz"]) for c in cfgs}
+    if len(shape) > 1:
+        raise SystemExit(f"the runs were trained on windows of different lengths ({sorted(map(str, shape))}): "
+                         "their members cannot be scored on one cut of the recordings")
+    if "normal" not in cfg["classes"]:
+        raise SystemExit(f"the models have no normal class ({cfg['classes']}): no alarm threshold to take")
     corpus_of = [c["corpus"] for c in cfgs for _ in range(len(c.get("member_seeds") or [c["seed"]]))]
     ds = model_corpus(cfg, real, in_memory=True)
     X, stored, groups, _, _ = model_inputs(cfg, ds)
