@@ -124,6 +124,41 @@ def test_the_default_threshold_calls_its_false_alarm_rate_of_unseen_noise_faulty
     assert r["false_alarm_rate"] == 0.02 and r["fault_threshold"] is not None  # the default
 
 
+def test_an_ensembles_calls_and_threshold_follow_from_its_members_probabilities():
+    """What benchmarks/members_probe.py scores every subset of members from: an ensemble's class
+    probabilities are its members' mean, and its null threshold is ``threshold_at_rate`` of their mean
+    on the featureless windows (``null_inputs``), so the members' outputs, computed once, give both."""
+    import torch
+    from rotorfault.models.cnn import Ensemble
+    from rotorfault.models.evaluate import null_inputs, null_threshold, threshold_at_rate
+    from rotorfault.models.train import predict_proba
+
+    class Stub(torch.nn.Module):  # fault probability: the logistic of a scaled first sample
+        def __init__(self, gain, shift):
+            super().__init__()
+            self.gain, self.shift = gain, shift
+
+        def forward(self, x):
+            z = self.gain * x[:, 0, 0] + self.shift
+            return torch.log_softmax(torch.stack([z, -z], dim=1), dim=1)
+
+    members = [Stub(2.0, 0.0), Stub(0.7, 0.3), Stub(3.0, -0.2)]
+    cfg = {"classes": ["inner", "normal"], "input": "time", "transform": None}
+    shapes = [(4096, {"fs_hz": 25600.0, "shaft_hz": 25.0}), (4096, {"fs_hz": 25600.0, "shaft_hz": 30.0})]
+    noise = null_inputs(cfg, shapes)
+    each = np.stack([predict_proba(m, noise) for m in members])
+    ens = Ensemble(members)
+    np.testing.assert_allclose(predict_proba(ens, noise), each.mean(axis=0), rtol=1e-6, atol=1e-7)
+    for rate in (0.2, 0.05, 0.02):
+        t = null_threshold(ens, cfg, shapes, rate)
+        assert 0.5 < t < 1
+        assert abs(threshold_at_rate(each.mean(axis=0), cfg["classes"], rate) - t) < 1e-6
+    # a subset's threshold is its own (the members differ), not the whole ensemble's
+    sub = threshold_at_rate(each[[1]].mean(axis=0), cfg["classes"], 0.05)
+    assert abs(sub - null_threshold(members[1], cfg, shapes, 0.05)) < 1e-6
+    assert abs(sub - null_threshold(ens, cfg, shapes, 0.05)) > 1e-3
+
+
 def test_checkpoint_loads_in_a_fresh_process_and_evaluation_is_deterministic(trained):
     here = evaluate(trained / "run", trained / "test")
     code = ("import json, sys; from rotorfault.models.evaluate import evaluate; "
