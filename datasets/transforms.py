@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import inspect
 import json
+import math
 from functools import lru_cache
 
 import numpy as np
 import scipy.ndimage
 import scipy.signal
-from rotorfault.generator.limits import is_whole
+from rotorfault.generator.limits import is_number, is_whole
 
 
 def prewhiten(x: np.ndarray, fs: float | None = None, smooth_hz: float = 0.0) -> np.ndarray:
@@ -46,11 +47,25 @@ class Compose:
         return x
 
 
+def _check_flag(name: str, value) -> None:
+    """A transform's on/off parameter must be a bool (``1`` or ``"yes"`` would read as on silently)."""
+    if not isinstance(value, bool):
+        raise TypeError(f"{name} must be true or false, got {value!r}")
+
+
+def _check_smooth(smooth_hz) -> None:
+    """The pre-whitening's smoothing width (Hz): a number >= 0 (0: the cepstral default)."""
+    if not is_number(smooth_hz) or not 0 <= smooth_hz < math.inf:
+        raise ValueError(f"smooth_hz must be a number of Hz >= 0, got {smooth_hz!r}")
+
+
 class Standardize:
     """Per-window, per-channel zero mean and unit variance, optionally pre-whitened
     (``smooth_hz`` as in ``prewhiten``; needs ``fs_hz`` in the metadata when > 0)."""
 
     def __init__(self, whiten: bool = False, smooth_hz: float = 0.0):
+        _check_flag("whiten", whiten)
+        _check_smooth(smooth_hz)
         self.whiten = whiten
         self.smooth_hz = smooth_hz
 
@@ -66,6 +81,7 @@ class MagnitudeSpectrum:
     """Single-sided magnitude spectrum (Hann window), optionally log-compressed."""
 
     def __init__(self, log: bool = True):
+        _check_flag("log", log)
         self.log = log
 
     def __call__(self, x, meta):
@@ -99,6 +115,15 @@ class OrderEnvelope:
             raise ValueError(f"tapers must be a whole number in 1-8, got {tapers!r}")
         if not isinstance(fast_length, bool):
             raise TypeError(f"fast_length must be true or false, got {fast_length!r}")
+        if not is_number(max_order) or not 0 < max_order < math.inf:
+            raise ValueError(f"max_order must be a number of shaft orders > 0, got {max_order!r}")
+        if not is_whole(n_orders) or n_orders < 2:
+            raise ValueError(f"n_orders must be a whole number >= 2, got {n_orders!r}")
+        if (not isinstance(band_hz, (list, tuple)) or len(band_hz) != 2 or not all(map(is_number, band_hz))
+                or not 0 <= band_hz[0] < band_hz[1] < math.inf):
+            raise ValueError(f"band_hz must be two frequencies in Hz, 0 <= low < high, got {band_hz!r}")
+        _check_flag("whiten", whiten)
+        _check_smooth(smooth_hz)
         self.orders = np.linspace(max_order / n_orders, max_order, n_orders)
         self.band_hz = band_hz
         self.whiten = whiten

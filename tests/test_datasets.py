@@ -374,6 +374,31 @@ def test_sine_multitaper_scatters_noise_bins_k_times_less_and_keeps_a_line_at_it
         OrderEnvelope(tapers=0)
 
 
+def test_input_transforms_refuse_bad_parameters_naming_them():
+    """train --transform hands a user's values to these constructors: each bad one is refused by name
+    (a list band of one frequency had been an IndexError mid-training, n_orders 0 a ZeroDivisionError,
+    whiten "yes" silently on)."""
+    from rotorfault.datasets.transforms import MagnitudeSpectrum, Standardize, make_transform
+
+    for kwargs, why in (({"max_order": -1}, "max_order must be a number of shaft orders > 0"),
+                        ({"n_orders": 0}, "n_orders must be a whole number >= 2"),
+                        ({"band_hz": [1000]}, "band_hz must be two frequencies"),
+                        ({"band_hz": (8000, 1000)}, r"0 <= low < high, got \(8000, 1000\)"),
+                        ({"smooth_hz": "abc"}, "smooth_hz must be a number of Hz >= 0"),
+                        ({"whiten": "yes"}, "whiten must be true or false")):
+        with pytest.raises((ValueError, TypeError), match=why):
+            OrderEnvelope(**kwargs)
+    with pytest.raises(ValueError, match="smooth_hz must be a number of Hz >= 0, got -5"):
+        Standardize(whiten=True, smooth_hz=-5)
+    with pytest.raises(TypeError, match="whiten must be true or false, got 0"):
+        Standardize(whiten=0)
+    with pytest.raises(TypeError, match="log must be true or false"):
+        MagnitudeSpectrum(log=1)
+    # what models saved before these checks hold (a JSON list for the band) still builds
+    saved = make_transform("order_envelope", {"whiten": True, "smooth_hz": 500.0, "tapers": 3, "band_hz": [500, 10000]})
+    assert list(saved.band_hz) == [500, 10000]
+
+
 def test_prewhitening_recovers_impacts_behind_a_resonance():
     # impacts every 1/107 s through a 3 kHz resonance, under a strong 50 Hz tone and noise:
     # after full pre-whitening the magnitude spectrum is flat, the RMS kept and the tone no
