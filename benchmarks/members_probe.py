@@ -35,7 +35,7 @@ SEEN_TARGET, HEALTHY_TARGET = 0.95, 0.05  # issue 13's must-show
 def member_probabilities(runs: list[Path], real: Path) -> dict:
     """Each member's class probabilities on the windows of ``real`` and on evaluate's featureless
     windows, with what scoring needs (labels, recordings, classes, seeds)."""
-    from pool_members import members
+    from pool_members import members, run_seeds
     from rotorfault.datasets.labels import get_mapping
     from rotorfault.models.evaluate import _window_shapes, model_corpus, model_inputs, null_inputs
     from rotorfault.models.train import predict_proba
@@ -49,13 +49,16 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
                          "their members cannot be scored on one cut of the recordings")
     if "normal" not in cfg["classes"]:
         raise SystemExit(f"the models have no normal class ({cfg['classes']}): no alarm threshold to take")
-    corpus_of = [c["corpus"] for c in cfgs for _ in range(len(c.get("member_seeds") or [c["seed"]]))]
+    run_of = [i for i, c in enumerate(cfgs) for _ in run_seeds(c)]  # each member's run (index into runs)
     ds = model_corpus(cfg, real, in_memory=True)
     X, stored, groups, _, _ = model_inputs(cfg, ds)
     noise = null_inputs(cfg, _window_shapes(cfg, ds))
     mapping = get_mapping(cfg["labels"])
     true = np.array([mapping(x) for x in stored])
-    return {"classes": cfg["classes"], "seeds": seeds, "corpus": corpus_of, "true": true, "groups": groups,
+    lookup = {c: i for i, c in enumerate(cfg["classes"])}
+    return {"classes": cfg["classes"], "seeds": seeds, "run": run_of, "corpus": [cfgs[i]["corpus"] for i in run_of],
+            "true": true, "known": np.array([x in lookup for x in true], dtype=bool),
+            "target": np.array([lookup.get(x, -1) for x in true]), "groups": groups,
             "real": np.stack([predict_proba(n, X) for n in nets]),
             "noise": np.stack([predict_proba(n, noise) for n in nets])}
 
@@ -66,14 +69,11 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     from rotorfault.models.evaluate import _majority_vote, alarm_calls, threshold_at_rate
     from rotorfault.models.metrics import FALSE_ALARM_RATE, confusion_matrix, summary
 
-    classes, true = m["classes"], m["true"]
+    classes, true, known, y = m["classes"], m["true"], m["known"], m["target"]
     sel = list(subset)
     p = m["real"][sel].mean(axis=0)
     t = threshold_at_rate(m["noise"][sel].mean(axis=0), classes, FALSE_ALARM_RATE)
     pred = alarm_calls(p, classes, t)
-    lookup = {c: i for i, c in enumerate(classes)}
-    known = np.array([x in lookup for x in true], dtype=bool)
-    y = np.array([lookup.get(x, -1) for x in true])
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
     rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
     tab = tables(rep, reading, real)
@@ -139,9 +139,8 @@ def main(argv=None) -> int:
                          "distinct seeds")
     corpora = list(dict.fromkeys(m["corpus"]))
     # the cached members must score the first run as evaluate does
-    cfg0 = json.loads((runs[0] / "config.json").read_text())
-    first = len(cfg0.get("member_seeds") or [cfg0["seed"]])
-    check = score_subset(m, range(first), reading, real, _window_tables)
+    first = [i for i, r in enumerate(m["run"]) if r == 0]
+    check = score_subset(m, first, reading, real, _window_tables)
     ref = score(runs[0], real, reading, real.parent / f"report_members_probe_{runs[0].name}.json")
     print(f"check, {runs[0].name}: evaluate {ref['balanced_accuracy']:.4f} / seen {ref['seen']:.4f} / healthy "
           f"worst {ref['healthy_worst']:.4f}; from the cached members {check['balanced_accuracy']:.4f} / "

@@ -23,6 +23,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
+def run_seeds(cfg: dict) -> list[int]:
+    """The training seed of each member of the run whose config.json is ``cfg`` (one model: its seed)."""
+    return cfg.get("member_seeds") or [cfg["seed"]]
+
+
 def members(runs: list[Path]) -> tuple[list, list[int], list[dict]]:
     """The member networks of the finished runs ``runs`` (ensembles or single models), each member's
     training seed, and the runs' configs; refuses runs of different input transforms or classes."""
@@ -38,7 +43,7 @@ def members(runs: list[Path]) -> tuple[list, list[int], list[dict]]:
     for run in runs:
         model, cfg = load_model(run)
         nets += list(model.members) if isinstance(model, Ensemble) else [model]
-        seeds += cfg.get("member_seeds") or [cfg["seed"]]
+        seeds += run_seeds(cfg)
         cfgs.append(cfg)
     if any(fed(c) != fed(cfgs[0]) for c in cfgs):
         raise SystemExit(f"{', '.join(map(str, runs))}: not one input transform and class list, cannot be pooled")
@@ -105,7 +110,7 @@ def main(argv=None) -> int:
     for run in [*runs, pooled]:
         cfg = json.loads((run / "config.json").read_text())
         r = score(run, real, reading, out.parent / f"report_{out.name}_{run.name}.json")
-        seeds = cfg.get("member_seeds") or [cfg.get("seed")]
+        seeds = run_seeds(cfg)
         seen = "n/a" if r["seen"] is None else f"{r['seen']:.3f}"
         speeds = ", ".join(f"{k} rpm {v:.3f}" for k, v in r["per_speed"].items())
         print(f"| {run.name} | {cfg.get('members', 1)} ({', '.join(map(str, seeds))}) | {r['balanced_accuracy']:.3f} | "

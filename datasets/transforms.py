@@ -113,8 +113,7 @@ class OrderEnvelope:
                  smooth_hz: float = 0.0, tapers: int = 1, fast_length: bool = False):
         if not is_whole(tapers) or not 1 <= tapers <= 8:
             raise ValueError(f"tapers must be a whole number in 1-8, got {tapers!r}")
-        if not isinstance(fast_length, bool):
-            raise TypeError(f"fast_length must be true or false, got {fast_length!r}")
+        _check_flag("fast_length", fast_length)
         if not is_number(max_order) or not 0 < max_order < math.inf:
             raise ValueError(f"max_order must be a number of shaft orders > 0, got {max_order!r}")
         if not is_whole(n_orders) or n_orders < 2:
