@@ -19,8 +19,8 @@ import json
 import multiprocessing as mp
 import shutil
 import time
-from collections import Counter, deque
-from concurrent.futures import ProcessPoolExecutor
+from collections import Counter
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import partial
@@ -206,11 +206,13 @@ def _generate_into(store: Store, plan: CorpusPlan, workers, resume, overwrite, p
                         retried.append(res["retried"])
                     timings.update(res.get("timings", {}))
                     j = plan_run.index // k
-                    pending.setdefault(j, []).append(res)
+                    pending.setdefault(j, []).append((plan_run.index, res))
                     if len(pending[j]) == len(shards[j]):
                         name = shard_name(j)
                         tw = time.perf_counter()
-                        hashes[name] = _write_shard(store, j, pending.pop(j), keys, in_revolutions(plan))
+                        # in plan order whatever order the runs finished in: the same shard bytes
+                        results = [res_ for _, res_ in sorted(pending.pop(j), key=lambda p: p[0])]
+                        hashes[name] = _write_shard(store, j, results, keys, in_revolutions(plan))
                         _write_plan(store, plan, hashes)  # the checksum --resume verifies against
                         timings["write_s"] += time.perf_counter() - tw
                     windows_done += plan_run.n_windows
@@ -246,33 +248,40 @@ class GenerationInterrupted(KeyboardInterrupt):
     """Ctrl-C during ``generate``: workers stopped, complete shards kept; the message says how to go on."""
 
 
+IN_FLIGHT = 4  # runs submitted per worker (each result is a few MB at most: 8 windows of 16384 float32)
+
+
 def _run_local(todo, workers, scheduler, tag, say, pool=None):
-    """Runs in order from a pool of spawned processes on this machine, at most two per worker in
-    flight. A worker that dies ends the pool at once (``BrokenProcessPool``), never a hang; on any
-    exit other than completion (error, Ctrl-C) the workers are killed, not waited for."""
+    """Runs from a pool of spawned processes on this machine, yielded as they finish, with at most
+    ``IN_FLIGHT`` per worker submitted: enough queued that a worker finding its next run waits on no
+    shard the client is writing meanwhile (issue 15: at two per worker the workers of the shipped
+    config stood idle 2 % of their time). A worker that dies ends the pool at once (``BrokenProcessPool``),
+    never a hang; on any exit other than completion (error, Ctrl-C) the workers are killed, not waited for."""
     ctx = mp.get_context("spawn")
     if pool is None:
         ex = ProcessPoolExecutor(workers, mp_context=ctx, initializer=boot_corpus_worker)
     else:  # started while the caller planned (its workers already import what a run needs)
         ex = pool.take()
-    it, inflight, finished = iter(todo), deque(), False
+    it, inflight, finished = iter(todo), {}, False
 
     def fill():
-        while len(inflight) < 2 * workers:
+        while len(inflight) < IN_FLIGHT * workers:
             r = next(it, None)
             if r is None:
                 return
             with main_hidden(), workers_born_ignoring_sigint():  # processes start inside submit
-                inflight.append((r, ex.submit(simulate_run, r)))
+                inflight[ex.submit(simulate_run, r)] = r
 
     r = todo[0]
     try:
         try:
             fill()
             while inflight:
-                r, fut = inflight.popleft()
-                res = fut.result()
-                yield r, res
+                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                for fut in sorted(done, key=lambda f: inflight[f].index):
+                    r = inflight.pop(fut)
+                    res = fut.result()
+                    yield r, res
                 fill()
         except BrokenProcessPool:  # from result() or from submit() once the pool is broken
             raise WorkerDied(f"a worker process died (killed, or out of memory) while simulating "

@@ -91,25 +91,52 @@ def window_table(scalars: dict[str, list], channels: dict, ragged: bool = False)
     cols, names = [], []
     for name, values in scalars.items():
         if name == "window_index":
-            cols.append(pa.array(values, type=pa.int32()))
+            cols.append(_arrow(np.asarray(values, dtype=np.int32)))
         elif name == "seed":
-            cols.append(pa.array(values, type=pa.int64()))
+            cols.append(_arrow(np.asarray(values, dtype=np.int64)))
         else:
-            cols.append(pa.array(values))
+            cols.append(_arrow(values))
         names.append(name)
     for name, x in channels.items():
         if ragged:
             offsets = np.concatenate([[0], np.cumsum([len(w) for w in x])]).astype(np.int32)
-            flat = pa.array(np.concatenate(x).astype(np.float32, copy=False), type=pa.float32())
-            cols.append(pa.ListArray.from_arrays(pa.array(offsets, type=pa.int32()), flat))
+            flat = _arrow(np.concatenate(x).astype(np.float32, copy=False))
+            cols.append(pa.ListArray.from_arrays(_arrow(offsets), flat))
             names.append(name)
             continue
         x = np.ascontiguousarray(x, dtype=np.float32)
-        flat = pa.array(x.reshape(-1), type=pa.float32())
-        cols.append(pa.FixedSizeListArray.from_arrays(flat, x.shape[1]))
+        cols.append(pa.FixedSizeListArray.from_arrays(_arrow(x.reshape(-1)), x.shape[1]))
         names.append(name)
     return pa.Table.from_arrays(cols, names=names).replace_schema_metadata(
         {"rotorfault.schema_version": SCHEMA_VERSION})
+
+
+_ARROW_TYPES = {np.dtype(t): a for t, a in ((np.float64, pa.float64()), (np.float32, pa.float32()),
+                                            (np.int64, pa.int64()), (np.int32, pa.int32()))}
+
+
+def _arrow(values) -> pa.Array:
+    """``pa.array(values)`` for the columns a corpus writes (numbers, strings), built on their
+    buffers: ``pa.array`` imports pandas on its first call (0.3-0.6 s of the client's CPU while two
+    workers hold a 2-core machine's cores, issue 15). Anything else (None, mixed, bool) takes
+    ``pa.array``."""
+    if isinstance(values, np.ndarray):
+        arr = values
+    elif values and all(type(v) is str for v in values):
+        data = [v.encode() for v in values]
+        offsets = np.zeros(len(data) + 1, dtype=np.int32)
+        np.cumsum([len(b) for b in data], out=offsets[1:])
+        return pa.Array.from_buffers(pa.string(), len(data), [None, pa.py_buffer(offsets),
+                                                              pa.py_buffer(b"".join(data))])
+    elif values and all(type(v) in (int, float) for v in values):
+        arr = np.asarray(values)  # ints alone int64, with any float float64: as pa.array infers them
+    else:
+        return pa.array(values)
+    kind = _ARROW_TYPES.get(arr.dtype)
+    if kind is None or arr.ndim != 1:
+        return pa.array(arr)
+    arr = np.ascontiguousarray(arr)
+    return pa.Array.from_buffers(kind, len(arr), [None, pa.py_buffer(arr)])
 
 
 def sha256_file(path: str | Path) -> str:

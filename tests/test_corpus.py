@@ -1,6 +1,7 @@
 """Corpus generation: determinism, crash safety, storage contract, config validation."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -36,6 +37,23 @@ def test_same_config_and_seed_is_bit_identical_for_any_worker_count(reference, t
     other = tmp_path / "other_seed"
     generate(plan_corpus(apply_cli_overrides(load_toml(TINY), seed=8)), other, workers=2, progress=False)
     assert _files(other)["part-00000.parquet"] != _files(reference)["part-00000.parquet"]
+
+
+def test_shards_are_the_same_bytes_whatever_order_the_runs_finish_in(reference, tmp_path, monkeypatch):
+    """The local pool yields runs as they finish (a long run must not idle the other workers,
+    issue 15): a shard's rows are still in plan order, whichever run came back first."""
+    from rotorfault.generator import corpus
+
+    real = corpus._run_local
+
+    def last_first(todo, *args, **kwargs):
+        done = list(real(todo, *args, **kwargs))
+        assert len(done) > 2
+        yield from reversed(done)
+
+    monkeypatch.setattr(corpus, "_run_local", last_first)
+    generate(plan_corpus(load_toml(TINY)), tmp_path / "reversed", workers=2, progress=False)
+    assert _files(tmp_path / "reversed") == _files(reference)
 
 
 def test_a_pool_started_before_the_plan_gives_the_same_bytes_and_is_killed_when_unused(reference, tmp_path):
@@ -416,6 +434,15 @@ def test_a_corpus_client_imports_no_numba_and_a_worker_no_pyarrow():
             "if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
+    # nor while it writes the shards: pyarrow's pa.array imports pandas on its first call (0.3-0.6 s of
+    # the client's CPU taken from the workers), so the writer builds its columns on their buffers
+    code = ("import sys, tempfile, rotorfault as rf\n"
+            f"plan = rf.plan({str(TINY)!r})\n"
+            "with tempfile.TemporaryDirectory() as d:\n"
+            "    rf.generate(plan, d + '/c', workers=1, progress=False)\n"
+            "print(sorted(m for m in ('torch', 'scipy.signal', 'scipy.linalg', 'pandas', 'numba') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]", r.stdout + r.stderr
     # and a worker (what it imports at its start and for a run) needs neither torch nor the client's
     # Parquet writing: pyarrow's import (0.2 s) stays out of every worker's start
     code = ("import sys, rotorfault as rf\n"
@@ -469,3 +496,21 @@ def test_another_parts_line_is_drawn_last_and_leaves_every_other_draw_as_it_was(
     off = plan_corpus(cfg)
     assert json.dumps([r.params for r in off.runs]) == json.dumps([r.params for r in base.runs])
     assert [r.measurement for r in off.runs] == [r.measurement for r in base.runs]
+
+
+def test_the_writers_columns_are_what_pyarrow_would_infer():
+    """The shard writer builds its columns on their buffers (no pandas import); every kind of value a
+    corpus holds comes out as ``pa.array`` makes it (type and values), and the rest goes to ``pa.array``."""
+    import pyarrow as pa
+    from rotorfault.generator.storage import _arrow
+
+    cases = [["run-0", "run-1", "ünï"], [1, 2, 3], [1, 2.5, float("nan")], [0.1, -3.0],
+             [True, False], ["a", None], [1, None], [], [2 ** 40, -1], [np.float32(1.5)],
+             np.arange(4, dtype=np.int32), np.linspace(0, 1, 5, dtype=np.float32), np.arange(3, dtype=np.int16)]
+    def plain(a):  # NaN as a marker (NaN != NaN), nulls as None
+        return [("nan" if isinstance(v, float) and math.isnan(v) else v) for v in a.to_pylist()]
+
+    for values in cases:
+        got, want = _arrow(values), pa.array(values)
+        assert got.type == want.type and got.null_count == want.null_count, (values, got.type, want.type)
+        assert plain(got) == plain(want), values
