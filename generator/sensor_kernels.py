@@ -11,42 +11,68 @@ import math
 import numpy as np
 from numba import njit
 
+RESTART = 256  # samples between a recurrence's exact restarts
+
 
 @njit(cache=True)
 def sine_sum(n, w, a, phase):
-    """The sines of ``_sines`` (w rad per sample), each phasor turned one sample at a time and
-    restarted exactly every 256 samples (round-off below 1e-12 of a): one sine and cosine per
-    256 samples instead of per sample, a third of the measurement chain's time. Four lines turn
-    side by side (four independent recurrences instead of one waiting on itself), each added to
-    ``out[i]`` in the lines' order, so the sums are those of one line after another."""
+    """The sines of ``_sines`` (w rad per sample) by the three-term recurrence of a sinusoid,
+    s[i + 1] = 2 cos(w) s[i] - s[i - 1] with the amplitude folded into s (one multiply-add a sample
+    instead of a complex turn's four multiplies), restarted exactly every RESTART samples (round-off
+    below 1e-10 of a even at w = 1e-4). Four recurrences run side by side, since each waits on
+    itself: four lines at once, and each line left over in four stretches of RESTART samples. Each
+    line is added to ``out[i]`` in the lines' order, so the sums are those of one line after another."""
     out = np.zeros(n)
     nl = len(w)
-    for j0 in range(0, nl, 4):
-        g = min(4, nl - j0)
-        cw, sw, zr, zi, aa = np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4)
-        for q in range(g):
-            cw[q], sw[q], aa[q] = math.cos(w[j0 + q]), math.sin(w[j0 + q]), a[j0 + q]
-        for start in range(0, n, 256):
-            for q in range(g):
-                zr[q] = math.cos(w[j0 + q] * start + phase[j0 + q])
-                zi[q] = math.sin(w[j0 + q] * start + phase[j0 + q])
-            stop = min(start + 256, n)
-            if g == 4:
-                r0, r1, r2, r3 = zr[0], zr[1], zr[2], zr[3]
-                i0, i1, i2, i3 = zi[0], zi[1], zi[2], zi[3]
-                for i in range(start, stop):
-                    out[i] = (((out[i] + aa[0] * i0) + aa[1] * i1) + aa[2] * i2) + aa[3] * i3
-                    r0, i0 = r0 * cw[0] - i0 * sw[0], r0 * sw[0] + i0 * cw[0]
-                    r1, i1 = r1 * cw[1] - i1 * sw[1], r1 * sw[1] + i1 * cw[1]
-                    r2, i2 = r2 * cw[2] - i2 * sw[2], r2 * sw[2] + i2 * cw[2]
-                    r3, i3 = r3 * cw[3] - i3 * sw[3], r3 * sw[3] + i3 * cw[3]
-            else:
-                for q in range(g):
-                    r, z = zr[q], zi[q]
-                    for i in range(start, stop):
-                        out[i] += aa[q] * z
-                        r, z = r * cw[q] - z * sw[q], r * sw[q] + z * cw[q]
+    grouped = nl - nl % 4
+    for j0 in range(0, grouped, 4):
+        k0, k1, k2, k3 = (2.0 * math.cos(w[j0]), 2.0 * math.cos(w[j0 + 1]), 2.0 * math.cos(w[j0 + 2]),
+                          2.0 * math.cos(w[j0 + 3]))
+        for start in range(0, n, RESTART):
+            p0, s0 = _two_samples(a[j0], w[j0], phase[j0], start)
+            p1, s1 = _two_samples(a[j0 + 1], w[j0 + 1], phase[j0 + 1], start)
+            p2, s2 = _two_samples(a[j0 + 2], w[j0 + 2], phase[j0 + 2], start)
+            p3, s3 = _two_samples(a[j0 + 3], w[j0 + 3], phase[j0 + 3], start)
+            for i in range(start, min(start + RESTART, n)):
+                out[i] = (((out[i] + s0) + s1) + s2) + s3
+                p0, s0 = s0, k0 * s0 - p0
+                p1, s1 = s1, k1 * s1 - p1
+                p2, s2 = s2, k2 * s2 - p2
+                p3, s3 = s3, k3 * s3 - p3
+    for j in range(grouped, nl):
+        k, aj, wj, pj = 2.0 * math.cos(w[j]), a[j], w[j], phase[j]
+        whole = n - n % (4 * RESTART)  # stretches of four restarts, side by side
+        for start in range(0, whole, 4 * RESTART):
+            p0, s0 = _two_samples(aj, wj, pj, start)
+            p1, s1 = _two_samples(aj, wj, pj, start + RESTART)
+            p2, s2 = _two_samples(aj, wj, pj, start + 2 * RESTART)
+            p3, s3 = _two_samples(aj, wj, pj, start + 3 * RESTART)
+            for i in range(start, start + RESTART):
+                out[i] += s0
+                out[i + RESTART] += s1
+                out[i + 2 * RESTART] += s2
+                out[i + 3 * RESTART] += s3
+                p0, s0 = s0, k * s0 - p0
+                p1, s1 = s1, k * s1 - p1
+                p2, s2 = s2, k * s2 - p2
+                p3, s3 = s3, k * s3 - p3
+        for start in range(whole, n, RESTART):
+            p0, s0 = _two_samples(aj, wj, pj, start)
+            for i in range(start, min(start + RESTART, n)):
+                out[i] += s0
+                p0, s0 = s0, k * s0 - p0
     return out
+
+
+@njit(cache=True, inline="always")
+def _two_samples(a, w, phase, i):
+    """a sin(w (i - 1) + phase) and a sin(w i + phase): a recurrence's exact start at sample i. The
+    earlier one is turned back from the later by w exactly (not from its own rounded argument): the
+    recurrence amplifies a difference of their phases by 1 / sin(w), up to 40 x near the Nyquist
+    frequency, where w i rounds at 1e-11 rad a few seconds in; a phase error both share it does not."""
+    theta = w * i + phase
+    s, c = math.sin(theta), math.cos(theta)
+    return a * (s * math.cos(w) - c * math.sin(w)), a * s
 
 
 @njit(cache=True)

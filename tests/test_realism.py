@@ -129,8 +129,8 @@ def test_rotating_load_ratio_draws_an_unbalance_force_in_proportion_to_the_load(
 
 
 def test_the_chain_sums_its_sinusoids_as_the_sines_themselves():
-    """Lines, tones and shaft harmonics are summed by turning each phasor sample by sample
-    (restarted every 256 samples): against numpy's sines over 5000 samples, to round-off."""
+    """Lines, tones and shaft harmonics are summed by each sinusoid's three-term recurrence, sample by
+    sample (restarted every 256 samples): against numpy's sines over 5000 samples, to round-off."""
     from rotorfault.generator.sensors import _sines
     fs, n = 25600.0, 5000
     lines = [(29.7, 0.3, 1.1), (50.0, 0.1, 4.0), (1234.5, 0.02, 0.3), (12700.0, 0.5, 5.9)]
@@ -138,6 +138,24 @@ def test_the_chain_sums_its_sinusoids_as_the_sines_themselves():
     want = sum(a * np.sin(2 * np.pi * f * t + p) for f, a, p in lines)
     np.testing.assert_allclose(_sines(n, fs, lines), want, rtol=0, atol=1e-11)  # the phases themselves round at 1e-12
     assert not _sines(7, fs, []).any()
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 5, 9])
+def test_the_sinusoids_hold_for_any_count_of_lines_from_near_0_hz_to_near_nyquist(count):
+    """The recurrence runs four lines side by side, and leftover lines in four stretches: every
+    count of lines, at 0.5 Hz and within 0.1 % of the Nyquist frequency (where the recurrence
+    amplifies any phase difference of its two start samples 300 x), over 2 s and a partial block,
+    against sines in extended precision: to 3e-11 of each line's amplitude, where their arguments
+    (up to 1.6e5 rad) round at 3e-11 rad."""
+    from rotorfault.generator.sensors import _sines
+    fs, n = 25600.0, 51203
+    rng = np.random.default_rng(count)
+    f = rng.uniform(0.5, 0.4995 * fs, count)
+    f[0], f[-1] = 0.5, 0.4995 * fs
+    lines = [(fi, rng.uniform(0.1, 1.0), rng.uniform(0, 2 * np.pi)) for fi in f]
+    i = np.arange(n, dtype=np.longdouble)
+    want = sum(np.longdouble(a) * np.sin(np.longdouble(2 * np.pi * fi / fs) * i + np.longdouble(p)) for fi, a, p in lines)
+    assert np.max(np.abs(_sines(n, fs, lines) - want.astype(float))) < 3e-11 * sum(a for _, a, _ in lines)
 
 
 def test_the_noise_floor_has_its_rms_and_the_spectral_shape_asked_for():
