@@ -69,15 +69,18 @@ class SpeedEstimate:
 
 def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: float = DEFAULT_TOLERANCE,
                       harmonics: int = HARMONICS, max_seconds: float = MAX_SECONDS,
-                      segment: int | None = None, cage_order: float | None = None) -> SpeedEstimate:
+                      segment: int | None = None, cage_order: float | None = None,
+                 resolve_harmonic: int = 1) -> SpeedEstimate:
     """Shaft frequency (Hz) of the vibration ``x`` sampled at ``fs`` Hz, within ``tolerance``
     (a fraction) of ``nominal_hz``; falls back to the nominal value, flagged unsure, when no
     harmonic comb stands out (``MIN_CONFIDENCE``).
 
     ``segment``: ``x`` is snapshots of this many samples joined end to end (a run-to-failure
     set's 0.1 s records, stitched): their spectra are averaged instead of read as one record,
-    whose joins would smear every line. Each snapshot must resolve the tolerance band by itself
-    (FEMTO's 0.1 s records do not: 10 Hz cells; the estimate is then unsure).
+    whose joins would smear every line. Each snapshot must resolve the tolerance band by itself at
+    harmonic ``resolve_harmonic`` (1: at the 1x line; FEMTO's 0.1 s records do not, 10 Hz cells, so the
+    estimate is then unsure). Higher values let the upper harmonics of a long comb place the shaft
+    (``benchmarks/snapshot_speed_probe.py``: on FEMTO they read sure and 3-6 % wrong, hence 1).
 
     ``cage_order``: the bearing's FTF as a multiple of the shaft frequency (``characteristic_orders``),
     where it is known: a best comb that is a cage family of another sure comb with a stronger 1x line
@@ -88,6 +91,9 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
         raise ValueError(f"speed tolerance must be in (0, 0.5), got {tolerance}")
     if cage_order is not None and not 0 < cage_order < 1:
         raise ValueError(f"cage order (FTF / shaft frequency) must be in (0, 1), got {cage_order}")
+    if isinstance(resolve_harmonic, bool) or not (isinstance(resolve_harmonic, (int, np.integer))
+                                                   and 1 <= resolve_harmonic <= harmonics):
+        raise ValueError(f"resolve_harmonic must be a whole number in 1..harmonics ({harmonics}), got {resolve_harmonic!r}")
     x = np.asarray(x, dtype=np.float64).ravel()
     n = min(len(x), int(max_seconds * fs))
     top = (1 + tolerance) * nominal_hz * harmonics
@@ -95,7 +101,7 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
         if segment < 16:
             raise ValueError(f"segment must be >= 16 samples, got {segment}")
         count = len(x) // segment  # every snapshot: averaging is what makes short ones usable
-        if fs / segment > 0.5 * tolerance * nominal_hz or count < 2:  # each snapshot must tell candidates apart
+        if fs / segment > 0.5 * tolerance * nominal_hz * resolve_harmonic or count < 2:  # each snapshot must tell candidates apart
             return SpeedEstimate(float(nominal_hz), float(nominal_hz), 0.0, True)
         segs = x[:count * segment].reshape(count, segment)
         segs = segs - segs.mean(axis=1, keepdims=True)

@@ -138,3 +138,21 @@ def test_stitched_snapshots_are_averaged_not_read_as_one_record():
     short = [_machine(29.0, fs=fs, seconds=0.1, seed=s)[0] for s in range(20)]
     e = estimate_shaft_hz(np.concatenate(short), fs, 30.0, segment=len(short[0]))
     assert e.unsure and e.shaft_hz == 30.0
+
+
+def test_a_long_comb_places_the_shaft_in_snapshots_too_short_for_its_first_line():
+    """Harmonic k of the shaft spans k times the tolerance band: 0.1 s snapshots (10 Hz cells) cannot
+    place a 29 Hz 1x line within +-15 %, but a comb of 40 clear harmonics can, when it is asked to
+    resolve the band at its last one (``resolve_harmonic``); by default the estimate stays unsure."""
+    fs, true_hz = 25600, 29.0
+    rng = np.random.default_rng(3)
+    t = np.arange(2560) / fs
+    snaps = [sum(0.3 * np.sin(2 * np.pi * k * true_hz * t + rng.uniform(0, 6)) for k in range(1, 41))
+             + rng.normal(0, 1, len(t)) for _ in range(20)]
+    x = np.concatenate(snaps)
+    assert estimate_shaft_hz(x, fs, 30.0, segment=2560).unsure
+    e = estimate_shaft_hz(x, fs, 30.0, harmonics=40, segment=2560, resolve_harmonic=40)
+    assert not e.unsure and abs(e.shaft_hz / true_hz - 1) < 0.005
+    for bad in (0, 41, 2.5, True):
+        with pytest.raises(ValueError, match="resolve_harmonic"):
+            estimate_shaft_hz(x, fs, 30.0, harmonics=40, segment=2560, resolve_harmonic=bad)
