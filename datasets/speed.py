@@ -70,7 +70,7 @@ class SpeedEstimate:
 def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: float = DEFAULT_TOLERANCE,
                       harmonics: int = HARMONICS, max_seconds: float = MAX_SECONDS,
                       segment: int | None = None, cage_order: float | None = None,
-                 resolve_harmonic: int = 1) -> SpeedEstimate:
+                      resolve_harmonic: int = 1) -> SpeedEstimate:
     """Shaft frequency (Hz) of the vibration ``x`` sampled at ``fs`` Hz, within ``tolerance``
     (a fraction) of ``nominal_hz``; falls back to the nominal value, flagged unsure, when no
     harmonic comb stands out (``MIN_CONFIDENCE``).

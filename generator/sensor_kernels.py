@@ -18,8 +18,9 @@ RESTART = 256  # samples between a recurrence's exact restarts
 def sine_sum(n, w, a, phase):
     """The sines of ``_sines`` (w rad per sample) by the three-term recurrence of a sinusoid,
     s[i + 1] = 2 cos(w) s[i] - s[i - 1] with the amplitude folded into s (one multiply-add a sample
-    instead of a complex turn's four multiplies), restarted exactly every RESTART samples (round-off
-    below 1e-10 of a even at w = 1e-4). Four recurrences run side by side, since each waits on
+    instead of a complex turn's four multiplies), restarted exactly every RESTART samples: as accurate
+    as the turned phasor it replaced (4e-11 of a over 1e5 samples from 0.5 Hz to the Nyquist frequency,
+    the arguments' own rounding; ``_two_samples``). Four recurrences run side by side, since each waits on
     itself: four lines at once, and each line left over in four stretches of RESTART samples. Each
     line is added to ``out[i]`` in the lines' order, so the sums are those of one line after another."""
     out = np.zeros(n)
@@ -68,8 +69,8 @@ def sine_sum(n, w, a, phase):
 def _two_samples(a, w, phase, i):
     """a sin(w (i - 1) + phase) and a sin(w i + phase): a recurrence's exact start at sample i. The
     earlier one is turned back from the later by w exactly (not from its own rounded argument): the
-    recurrence amplifies a difference of their phases by 1 / sin(w), up to 40 x near the Nyquist
-    frequency, where w i rounds at 1e-11 rad a few seconds in; a phase error both share it does not."""
+    recurrence amplifies a difference of their phases by 1 / sin(w) (40 x at 0.496 of the rate, where
+    w i rounds at 1e-11 rad a few seconds in); a phase error both share it does not."""
     theta = w * i + phase
     s, c = math.sin(theta), math.cos(theta)
     return a * (s * math.cos(w) - c * math.sin(w)), a * s

@@ -124,8 +124,10 @@ def _arrow(values) -> pa.Array:
         arr = values
     elif values and all(type(v) is str for v in values):
         data = [v.encode() for v in values]
-        offsets = np.zeros(len(data) + 1, dtype=np.int32)
-        np.cumsum([len(b) for b in data], out=offsets[1:])
+        ends = np.cumsum([len(b) for b in data])
+        if ends[-1] > np.iinfo(np.int32).max:  # beyond a string array's 32-bit offsets: pa.array's own handling
+            return pa.array(values)
+        offsets = np.concatenate([[0], ends]).astype(np.int32)
         return pa.Array.from_buffers(pa.string(), len(data), [None, pa.py_buffer(offsets),
                                                               pa.py_buffer(b"".join(data))])
     elif values and all(type(v) in (int, float) for v in values):
