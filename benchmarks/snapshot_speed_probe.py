@@ -23,6 +23,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
+from speed_estimate import starts_arg
+
 HERE = Path(__file__).resolve().parent
 STARTS = (0.9, 0.94, 0.97, 1.0, 1.03, 1.06, 1.1)
 
@@ -46,19 +48,24 @@ def groups(rigdata: Path) -> list:
     return out
 
 
+def _combs(text: str) -> tuple[int, ...]:
+    """``--harmonics``: comma-separated comb lengths, whole numbers >= 1 (an argparse type)."""
+    try:
+        combs = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, got {text!r}") from None
+    if any(h < 1 for h in combs):
+        raise argparse.ArgumentTypeError(f"comb lengths must be >= 1, got {text!r}")
+    return combs
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--harmonics", default="10,30,60", help="comb lengths to read (comma-separated)")
-    ap.add_argument("--starts", default=",".join(map(str, STARTS)), help="true shaft / nominal ratios")
+    ap.add_argument("--harmonics", type=_combs, default=(10, 30, 60), help="comb lengths to read (comma-separated)")
+    ap.add_argument("--starts", type=starts_arg, default=STARTS, help="true shaft / nominal ratios")
     ap.add_argument("--results", default="snapshot_speed_probe", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
-    try:
-        combs = [int(v) for v in args.harmonics.split(",")]
-        starts = [float(v) for v in args.starts.split(",")]
-    except ValueError:
-        ap.error("--harmonics takes comma-separated whole numbers and --starts numbers")
-    if any(h < 1 for h in combs) or any(not 0.5 < s < 2 for s in starts):
-        ap.error("--harmonics must be >= 1 and --starts ratios in (0.5, 2)")
+    starts, combs = args.starts, args.harmonics
     from rotorfault.datasets.rigdata import rigdata_root
     from rotorfault.datasets.speed import estimate_shaft_hz
 
@@ -92,10 +99,10 @@ def main(argv=None) -> int:
     lines += ["", "Each reading (found / true - 1, or unsure), per start:", "",
               "| harmonics | group | " + " | ".join(f"{s:g}" for s in starts) + " |",
               "|---|---|" + "---|" * len(starts), *detail]
-    text = "\n".join(lines) + "\n"
-    (HERE / "results").mkdir(exist_ok=True)
-    (HERE / "results" / f"{args.results}.md").write_text(text)
-    print(text + f"wrong_and_sure={wrong}")
+    out = HERE / "results" / f"{args.results}.md"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text("\n".join(lines) + "\n")
+    print(f"{out}: {len(detail)} rows of readings\nwrong_and_sure={wrong}")
     return 0
 
 

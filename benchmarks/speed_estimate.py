@@ -64,19 +64,30 @@ def probe(recs: list, seconds: float, starts: tuple[float, ...]) -> tuple[Counte
     return counts, np.abs(np.asarray(errors))
 
 
+def starts_arg(text: str) -> tuple[float, ...]:
+    """``--starts``: comma-separated true shaft / nominal ratios, each in (0.5, 2) (an argparse type)."""
+    try:
+        starts = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if any(not 0.5 < s < 2 for s in starts):
+        raise argparse.ArgumentTypeError(f"ratios must lie in (0.5, 2), got {text!r}")
+    return starts
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", default="0,4,2", help="record lengths to read (s; 0: the whole record)")
-    ap.add_argument("--starts", default=",".join(map(str, STARTS)), help="true shaft / nominal ratios")
+    ap.add_argument("--starts", type=starts_arg, default=STARTS, help="true shaft / nominal ratios")
     ap.add_argument("--results", default="speed_estimate", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
+    starts = args.starts
     try:
         lengths = [float(v) for v in args.seconds.split(",")]
-        starts = tuple(float(v) for v in args.starts.split(","))
     except ValueError:
-        ap.error("--seconds and --starts take comma-separated numbers")
-    if any(v < 0 for v in lengths) or any(not 0.5 < s < 2 for s in starts):
-        ap.error("--seconds must be >= 0 and --starts ratios in (0.5, 2)")
+        ap.error("--seconds takes comma-separated numbers")
+    if any(v < 0 for v in lengths):
+        ap.error("--seconds must be >= 0")
     from rotorfault.datasets.rigdata import rigdata_root
 
     rigdata = Path(rigdata_root())
