@@ -79,10 +79,8 @@ def _simulate_finite(spec, plan: RunPlan):
 
 def worker_init() -> None:
     """A worker's start: it leaves Ctrl-C to the client, which stops them (no tracebacks from every
-    worker), and loads scipy.fft and numba's cache machinery (its typing registries, a third of a
-    second) on a compiled function of three samples, before the first run rather than inside it."""
-    import scipy.fft  # noqa: F401 (the noise floor's; the plan's client does without it)
-
+    worker), and loads numba's cache machinery (its typing registries, a third of a second) on a
+    compiled function of three samples, before the first run rather than inside it."""
     from .sensors import Measurement, measure
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -242,8 +242,6 @@ def _noise(n, fs, rms, pink_fraction, rng, floor_f_hz=(), floor_amplitude=()):
     if pink_fraction == 0 and not floor_f_hz:
         white = rng.standard_normal(n)
         return rms * white / white.std()
-    import scipy.fft  # here, not at the top: the client plans with this module and never draws noise
-
     n_fft = fast_length(n)
     f = np.arange(n_fft // 2 + 1) * (fs / n_fft)  # Hz, the rfft bins
     bins = rng.standard_normal(2 * len(f)).view(np.complex128)  # real and imaginary parts
@@ -259,5 +257,7 @@ def _noise(n, fs, rms, pink_fraction, rng, floor_f_hz=(), floor_amplitude=()):
     if floor_f_hz:
         power *= np.interp(f, np.asarray(floor_f_hz, float), np.asarray(floor_amplitude, float)) ** 2
     bins *= np.sqrt(power)
-    x = scipy.fft.irfft(bins, n_fft)[:n]
+    # numpy's FFT, the same pocketfft as scipy.fft's (the same samples), without scipy.fft's 0.2 s import
+    # in every worker's start (issue 15)
+    x = np.fft.irfft(bins, n_fft)[:n]
     return rms * x / (x.std() + 1e-300)

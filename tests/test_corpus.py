@@ -444,13 +444,14 @@ def test_a_corpus_client_imports_no_numba_and_a_worker_no_pyarrow():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
     # and a worker (what it imports at its start and for a run) needs neither torch nor the client's
-    # Parquet writing: pyarrow's import (0.2 s) stays out of every worker's start
+    # Parquet writing: pyarrow's import (0.2 s) stays out of every worker's start, and scipy.fft's
+    # (0.2 s: the noise floor's inverse FFT is numpy's, the same pocketfft)
     code = ("import sys, rotorfault as rf\n"
             "from rotorfault.generator.run import simulate_run, worker_init\n"
             "worker_init()\n"
             "res = simulate_run(rf.plan('rig_25k6', windows=16, window_length=1024).runs[0])\n"
             "assert 'channels' in res, res\n"
-            "print(sorted(m for m in ('torch', 'pyarrow', 'pandas', 'scipy.signal') if m in sys.modules))")
+            "print(sorted(m for m in ('torch', 'pyarrow', 'pandas', 'scipy.signal', 'scipy.fft') if m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "[]", r.stdout + r.stderr
 
