@@ -36,8 +36,13 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
     """Each member's class probabilities on the windows of ``real`` and on evaluate's featureless
     windows, with what scoring needs (labels, recordings, classes, seeds)."""
     from pool_members import members, run_seeds
-    from rotorfault.datasets.labels import get_mapping
-    from rotorfault.models.evaluate import _window_shapes, model_corpus, model_inputs, null_inputs
+    from rotorfault.models.evaluate import (
+        _window_shapes,
+        label_targets,
+        model_corpus,
+        model_inputs,
+        null_inputs,
+    )
     from rotorfault.models.train import predict_proba
 
     nets, seeds, cfgs = members(runs)
@@ -53,12 +58,9 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
     ds = model_corpus(cfg, real, in_memory=True)
     X, stored, groups, _, _ = model_inputs(cfg, ds)
     noise = null_inputs(cfg, _window_shapes(cfg, ds))
-    mapping = get_mapping(cfg["labels"])
-    true = np.array([mapping(x) for x in stored])
-    lookup = {c: i for i, c in enumerate(cfg["classes"])}
+    true, known, target = label_targets(stored, cfg["labels"], cfg["classes"])
     return {"classes": cfg["classes"], "seeds": seeds, "run": run_of, "corpus": [cfgs[i]["corpus"] for i in run_of],
-            "true": true, "known": np.array([x in lookup for x in true], dtype=bool),
-            "target": np.array([lookup.get(x, -1) for x in true]), "groups": groups,
+            "true": true, "known": known, "target": target, "groups": groups,
             "real": np.stack([predict_proba(n, X) for n in nets]),
             "noise": np.stack([predict_proba(n, noise) for n in nets])}
 

@@ -31,17 +31,14 @@ STARTS = (0.9, 0.94, 0.97, 1.0, 1.03, 1.06, 1.1)
 
 def groups(rigdata: Path) -> list:
     """(group name, joined snapshots, rate Hz, snapshot length, true shaft Hz, cage order) per FEMTO group."""
-    from rotorfault.datasets.importers import _load_group, read_rig_manifest
+    from rotorfault.datasets.importers import _groups, _load_group, read_rig_manifest
     from rotorfault.datasets.recipes import make_manifest
 
     with tempfile.TemporaryDirectory() as tmp:
         manifest = Path(tmp) / "femto.toml"
         manifest.write_text(make_manifest("femto", rigdata / "FEMTO"))
-        by_group = {}
-        for r in read_rig_manifest(manifest)[0]:
-            by_group.setdefault(r.group, []).append(r)
         out = []
-        for name, members in sorted(by_group.items()):
+        for name, members in sorted(_groups(read_rig_manifest(manifest)[0]), key=lambda g: g[0]):  # as import-rig groups them
             x, rate, segment = _load_group(members, None)
             out.append((name, x, rate, segment, members[0].rpm / 60.0,
                         members[0].bearing.characteristic_orders()["ftf"]))

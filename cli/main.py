@@ -196,7 +196,7 @@ def _parser() -> argparse.ArgumentParser:
                         "1: one model)")
     t.add_argument("--transform", type=_option, action="append", default=[], metavar="KEY=VALUE",
                    help="an option of the input transform over its default, saved with the model (repeatable; "
-                        "VALUE read as JSON: true, 3, [500, 8000]), e.g. fast_length=true")
+                        "VALUE read as --set reads it: true, 3, [500, 8000]), e.g. fast_length=true")
     t.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
     t.set_defaults(func=_train)
@@ -289,14 +289,14 @@ def _fraction(text: str) -> float:
 
 
 def _option(text: str) -> tuple[str, object]:
-    """argparse type: KEY=VALUE, the value read as JSON (true, 3, [500, 8000]) or else kept as text."""
+    """argparse type: KEY=VALUE, the value read as ``--set`` reads its values (a TOML literal: true, 3,
+    [500, 8000]; else the text)."""
+    from rotorfault.generator.config import literal
+
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    try:
-        return key.strip(), json.loads(value)
-    except json.JSONDecodeError:
-        return key.strip(), value
+    return key.strip(), literal(value)
 
 
 def _positive_int(text: str) -> int:

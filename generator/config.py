@@ -129,6 +129,14 @@ def resolve_rig(value: Any, base_dir: Path | None = None) -> dict:
     raise ConfigError(f"rig {value!r} is neither a preset ({', '.join(rig_presets())}) nor a rig TOML file")
 
 
+def literal(raw: str):
+    """A value given on the command line: a TOML literal (true, 3, [500, 8000], "text"), else the text."""
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
     """Apply ``dotted.key=value`` overrides (value parsed as a TOML literal, else string)."""
     data = copy.deepcopy(data)
@@ -136,10 +144,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         if "=" not in item:
             raise ConfigError(f"--set expects dotted.key=value, got {item!r}")
         key, raw = item.split("=", 1)
-        try:
-            value = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = raw
+        value = literal(raw)
         node = data
         parts = key.strip().split(".")
         for p in parts[:-1]:

@@ -111,10 +111,6 @@ def window_table(scalars: dict[str, list], channels: dict, ragged: bool = False)
         {"rotorfault.schema_version": SCHEMA_VERSION})
 
 
-_ARROW_TYPES = {np.dtype(t): a for t, a in ((np.float64, pa.float64()), (np.float32, pa.float32()),
-                                            (np.int64, pa.int64()), (np.int32, pa.int32()))}
-
-
 def _arrow(values) -> pa.Array:
     """``pa.array(values)`` for the columns a corpus writes (numbers, strings), built on their
     buffers: ``pa.array`` imports pandas on its first call (0.3-0.6 s of the client's CPU while two
@@ -134,11 +130,10 @@ def _arrow(values) -> pa.Array:
         arr = np.asarray(values)  # ints alone int64, with any float float64: as pa.array infers them
     else:
         return pa.array(values)
-    kind = _ARROW_TYPES.get(arr.dtype)
-    if kind is None or arr.ndim != 1:
+    if arr.dtype.kind not in "fiu" or not arr.dtype.isnative or arr.ndim != 1:  # Arrow's bools are bits
         return pa.array(arr)
     arr = np.ascontiguousarray(arr)
-    return pa.Array.from_buffers(kind, len(arr), [None, pa.py_buffer(arr)])
+    return pa.Array.from_buffers(pa.from_numpy_dtype(arr.dtype), len(arr), [None, pa.py_buffer(arr)])
 
 
 def sha256_file(path: str | Path) -> str:

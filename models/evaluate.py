@@ -93,11 +93,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
     pred = alarm_calls(proba, cfg["classes"], fault_threshold)
     classes = cfg["classes"]
-    mapping = get_mapping(cfg["labels"])
-    true = np.array([mapping(x) for x in stored])
-    lookup = {c: i for i, c in enumerate(classes)}
-    known = np.array([t in lookup for t in true], dtype=bool)
-    y = np.array([lookup.get(t, -1) for t in true])
+    true, known, y = label_targets(stored, cfg["labels"], classes)
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ds.channels[0], "input": cfg["input"],
               "members": cfg.get("members", 1), "fault_threshold": fault_threshold,
@@ -118,6 +114,15 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
             write_json_atomic(report, out)
     return report
+
+
+def label_targets(stored, labels: str, classes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The windows' stored labels under the model's mapping ``labels``, whether each is one of the
+    model's ``classes`` (scored), and its class index (-1 where not)."""
+    mapping = get_mapping(labels)
+    true = np.array([mapping(x) for x in stored])
+    lookup = {c: i for i, c in enumerate(classes)}
+    return true, np.array([t in lookup for t in true], dtype=bool), np.array([lookup.get(t, -1) for t in true])
 
 
 def alarm_calls(proba: np.ndarray, classes: list[str], fault_threshold: float | None = None) -> np.ndarray:

@@ -507,7 +507,8 @@ def test_the_writers_columns_are_what_pyarrow_would_infer():
 
     cases = [["run-0", "run-1", "ünï"], [1, 2, 3], [1, 2.5, float("nan")], [0.1, -3.0],
              [True, False], ["a", None], [1, None], [], [2 ** 40, -1], [np.float32(1.5)],
-             np.arange(4, dtype=np.int32), np.linspace(0, 1, 5, dtype=np.float32), np.arange(3, dtype=np.int16)]
+             np.arange(4, dtype=np.int32), np.linspace(0, 1, 5, dtype=np.float32), np.arange(3, dtype=np.int16),
+             np.array([True, False])]
     def plain(a):  # NaN as a marker (NaN != NaN), nulls as None
         return [("nan" if isinstance(v, float) and math.isnan(v) else v) for v in a.to_pylist()]
 
