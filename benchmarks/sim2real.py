@@ -107,6 +107,9 @@ def main() -> None:
                     help="train's members (default: train's own, 3): each model an ensemble of N seeds "
                          "(SEED..SEED+N-1), scored beside its members alone, its run folders named ..._membersN; "
                          "give --seeds N apart (0,3) for ensembles without a shared member")
+    ap.add_argument("--speed-jitter", type=float, default=None,
+                    help="train's speed_jitter (default: train's own, 0.02): the speed the model is told is off by up "
+                         "to this fraction; its run folders named ..._jitterP (P in %%)")
     args = ap.parse_args()
     try:
         seeds = [int(x) for x in args.seeds.split(",")]
@@ -125,6 +128,10 @@ def main() -> None:
     train_kw = {} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}
     if args.members is not None:
         train_kw["members"] = args.members
+    if args.speed_jitter is not None:
+        if not 0 <= args.speed_jitter < 0.5:
+            raise SystemExit(f"--speed-jitter must be in [0, 0.5), got {args.speed_jitter}")
+        train_kw["speed_jitter"] = args.speed_jitter
     root = rigdata_root()
     if not (root / "MANIFEST.json").is_file():
         raise SystemExit(f"real rig data not found at {root}; set ROTORFAULT_RIGDATA")
@@ -269,6 +276,8 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
     members = (train_kw or {}).get("members", MEMBERS)
     if members > 1:
         tag += f"_members{members}"
+    if "speed_jitter" in (train_kw or {}):
+        tag += f"_jitter{100 * train_kw['speed_jitter']:g}"
     done = d / f"run_{tag}" / "config.json"
     if keep and done.is_file():
         cfg = json.loads(done.read_text())

@@ -188,6 +188,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="share of the training windows cut into short snapshots (0.05-0.5 s) joined in a random "
                         "order, as run-to-failure recordings are imported (order_envelope input; default 0.5, "
                         "which also helped on continuous recordings at 10 000 windows; 0: off)")
+    t.add_argument("--speed-jitter", type=_jitter, default=None, metavar="FRACTION",
+                   help="the order_envelope model is told a shaft speed off by up to this fraction, drawn per window "
+                        "(default 0.02: a tacholess estimate's residual). Where the recordings to diagnose carry no "
+                        "speed of their own (0.1 s snapshots: the estimate is unsure and the nominal is kept) and the "
+                        "nominal may be off, 0.1 holds FEMTO at 0.90-0.92 from 0 to 10 %% of speed error, against "
+                        "0.97 -> 0.64 at 0.02, and costs its weakest fault (docs/SIM2REAL.md, round 30)")
     t.add_argument("--overwrite", action="store_true",
                    help="replace an earlier training run in OUT (only once the new one is complete)")
     t.add_argument("--members", type=_positive_int, default=None,
@@ -285,6 +291,17 @@ def _fraction(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
     if not 0 <= v <= 1:
         raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
+    return v
+
+
+def _jitter(text: str) -> float:
+    """argparse type: a speed jitter, a fraction in [0, 0.5) (``train``'s own check, said as a flag's)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 0.5), got {text!r}") from None
+    if not 0 <= v < 0.5:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 0.5), got {text}")
     return v
 
 
@@ -405,6 +422,7 @@ def _train(args) -> int:
           epochs=args.epochs, seed=args.seed, val_corpus=args.val, verify=not args.no_verify, overwrite=args.overwrite,
           **({} if args.snapshot_fraction is None else {"snapshot_fraction": args.snapshot_fraction}),
           **({} if args.members is None else {"members": args.members}),
+          **({} if args.speed_jitter is None else {"speed_jitter": args.speed_jitter}),
           **({"transform": dict(args.transform)} if args.transform else {}))
     return 0
 

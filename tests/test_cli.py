@@ -79,6 +79,26 @@ def test_a_snapshot_fraction_outside_0_1_is_refused_before_any_work(tmp_path, va
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("value", ["0.5", "-0.01", "nan", "fast"])
+def test_a_speed_jitter_outside_0_to_half_is_refused_before_any_work(tmp_path, value):
+    r = _run("train", str(tmp_path / "no_corpus"), "--out", str(tmp_path / "run"), "--speed-jitter", value)
+    assert r.returncode == 2
+    assert "--speed-jitter" in r.stderr and "expected a fraction in [0, 0.5)" in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_train_passes_its_speed_jitter_on_and_leaves_the_default_to_train(monkeypatch):
+    """--speed-jitter reaches train as speed_jitter; without it train's own default (SPEED_JITTER) holds."""
+    import rotorfault.api
+    from rotorfault.main import main
+
+    calls = []
+    monkeypatch.setattr(rotorfault.api, "train", lambda corpus, out, **kw: calls.append(kw) or {})
+    assert main(["train", "c", "--out", "r", "--speed-jitter", "0.1"]) == 0
+    assert main(["train", "c", "--out", "r"]) == 0
+    assert calls[0]["speed_jitter"] == 0.1 and "speed_jitter" not in calls[1]
+
+
 @pytest.mark.parametrize("value", ["1", "0", "nan", "high"])
 def test_a_fault_threshold_that_is_no_probability_is_refused_before_any_work(tmp_path, value):
     r = _run("evaluate", str(tmp_path / "no_run"), str(tmp_path / "no_data"), "--fault-threshold", value)
