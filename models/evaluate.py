@@ -87,7 +87,11 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             f"{len(unsure)} of {len(speeds)} recordings are scored at their nominal speed, the estimate from "
             f"the vibration being unsure ({', '.join(map(str, unsure[:3]))}{', ...' if len(unsure) > 3 else ''}): "
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
-            "(speed_exact = true, or import-rig --speed exact)")
+            "(speed_exact = true, or import-rig --speed exact)"
+            + (f", or, where the nominal may be several per cent off, train with --speed-jitter 0.1 (this model "
+               f"was told speeds within +-{100 * jitter:g} %: docs/SIM2REAL.md, round 30)"
+               if (jitter := float(cfg.get("speed_jitter") or 0.0)) < 0.05 and cfg.get("input") == "order_envelope"
+               else ""))
     proba = predict_proba(model, X)  # no label has been looked at so far
     if false_alarm_rate is not None:
         fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)

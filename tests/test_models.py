@@ -317,6 +317,7 @@ def test_order_envelope_training_warns_when_windows_cannot_resolve_fault_lines(t
     assert r["speed_sources"] == {"nominal (estimate unsure)": 1}
     assert len(r["warnings"]) == 1 and r["warnings"][0].startswith("1 of 1 recordings are scored at their nominal")
     assert "rec.npy" in r["warnings"][0] and "speed_exact" in r["warnings"][0]
+    assert "--speed-jitter 0.1" in r["warnings"][0] and "+-2 %" in r["warnings"][0]  # the model's own jitter
     import_rig(tmp_path / "m.toml", tmp_path / "real_exact", window=512, speed="exact")
     r = evaluate(tmp_path / "run", tmp_path / "real_exact")
     assert r["speed_sources"] == {"exact": 1} and r["warnings"] == []
