@@ -192,8 +192,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="the order_envelope model is told a shaft speed off by up to this fraction, drawn per window "
                         "(default 0.02: a tacholess estimate's residual). Where the recordings to diagnose carry no "
                         "speed of their own (0.1 s snapshots: the estimate is unsure and the nominal is kept) and the "
-                        "nominal may be off, 0.1 holds FEMTO at 0.90-0.92 from 0 to 10 %% of speed error, against "
-                        "0.97 -> 0.64 at 0.02, and costs its weakest fault (docs/SIM2REAL.md, round 30)")
+                        "nominal may be off, 0.1 held FEMTO at 0.88-0.92 from 0 to 10 %% of speed error on two corpora, "
+                        "where 0.02 fell from 0.94-0.97 to 0.64-0.72; it costs the weakest fault at the right speed "
+                        "(docs/SIM2REAL.md, round 30)")
     t.add_argument("--overwrite", action="store_true",
                    help="replace an earlier training run in OUT (only once the new one is complete)")
     t.add_argument("--members", type=_positive_int, default=None,
