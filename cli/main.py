@@ -192,9 +192,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="the order_envelope model is told a shaft speed off by up to this fraction, drawn per window "
                         "(default 0.02: a tacholess estimate's residual). Where the recordings to diagnose carry no "
                         "speed of their own (0.1 s snapshots: the estimate is unsure and the nominal is kept) and the "
-                        "nominal may be off, 0.1 held FEMTO at 0.88-0.92 from 0 to 10 %% of speed error on two corpora, "
-                        "where 0.02 fell from 0.94-0.97 to 0.64-0.72; it costs the weakest fault at the right speed "
-                        "(docs/SIM2REAL.md, round 30)")
+                        "nominal may be off, 0.1 held FEMTO at 0.925-1.000 from 3 to 10 %% of speed error and 0.972 at the "
+                        "speed told, where 0.02 fell from 0.972 to 0.67-0.86 (docs/SIM2REAL.md, rounds 30-31)")
     t.add_argument("--overwrite", action="store_true",
                    help="replace an earlier training run in OUT (only once the new one is complete)")
     t.add_argument("--members", type=_positive_int, default=None,
@@ -216,11 +215,13 @@ def _parser() -> argparse.ArgumentParser:
     from rotorfault.models.metrics import FALSE_ALARM_RATE
 
     e.add_argument("--false-alarm-rate", type=_probability, metavar="A", default=FALSE_ALARM_RATE,
-                   help="the alarm threshold: a window's most probable fault is called only at a probability that "
-                        "calls at most this share of featureless windows (white noise shaped as the data's) faulty, "
-                        f"else normal (default {FALSE_ALARM_RATE}; lower: fewer false alarms, weak faults missed)")
+                   help="the alarm threshold: a window's most probable fault is called at the probability that "
+                        "calls this share of featureless windows (white noise shaped as the data's) faulty, "
+                        f"else normal (default {FALSE_ALARM_RATE}; lower: fewer false alarms, weak faults missed; "
+                        "a two-class model surer of noise than that gets one below 0.5)")
     e.add_argument("--fault-threshold", type=_probability, metavar="P",
-                   help="a fixed alarm threshold instead: a fault called only at probability >= P")
+                   help="a fixed alarm threshold instead: a fault called only at probability >= P (a two-class "
+                        "model's fault at >= P also below 0.5)")
     e.add_argument("--most-probable", action="store_true",
                    help="no alarm threshold: each window its most probable class, fault or not")
     e.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
@@ -446,11 +447,15 @@ def _report_text(r: dict) -> str:
     for c, rec in r["per_class_recall"].items():
         lines.append(f"  recall {c:28s} {rec:.3f}  ({r['windows_per_class'][c]} windows)")
     rate, threshold = r.get("false_alarm_rate"), r.get("fault_threshold")
-    if rate is not None and not threshold:
-        lines.append(f"  alarm threshold: none needed, the model calls under {rate:g} of featureless windows faulty")
-    elif threshold is not None:
+    if threshold is not None:
         why = f" (calls {rate:g} of featureless windows faulty)" if rate is not None else ""
-        lines.append(f"  alarm threshold: a fault called only at probability >= {threshold:.3f}{why}, else normal")
+        if not threshold:
+            lines.append(f"  alarm threshold: none needed, the model calls under {rate:g} of featureless windows faulty")
+        elif threshold < 0.5 and len(r["classes"]) == 2:
+            lines.append(f"  alarm threshold: the fault called at probability >= {threshold:.3f}{why}, also where "
+                         "normal is a little more probable")
+        else:
+            lines.append(f"  alarm threshold: a fault called only at probability >= {threshold:.3f}{why}, else normal")
     if r.get("reframed_to_samples"):
         n = r["reframed_to_samples"]
         n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n

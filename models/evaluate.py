@@ -42,7 +42,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
     (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours.
     Each window is called its most probable class, except that a fault below the alarm threshold is
-    called normal (``alarm_calls``): by default the threshold at which ``false_alarm_rate`` of
+    called normal (``alarm_calls``; a two-class model's fault is called at the threshold also below 0.5):
+    by default the threshold at which ``false_alarm_rate`` of
     featureless windows shaped as the data's are called faulty (``null_threshold``), or a fixed
     ``fault_threshold`` (which then wins). Both None: the most probable class. A model without a
     normal class calls its most probable class."""
@@ -131,18 +132,28 @@ def label_targets(stored, labels: str, classes: list[str]) -> tuple[np.ndarray, 
 
 def alarm_calls(proba: np.ndarray, classes: list[str], fault_threshold: float | None = None) -> np.ndarray:
     """The class index of each row of ``proba``: the most probable class, except that with
-    ``fault_threshold`` a most probable fault below the threshold is called normal instead.
+    ``fault_threshold`` a most probable fault below the threshold is called normal instead; and for a
+    two-class model (normal and one fault) the fault is called wherever its probability reaches the
+    threshold, also below 0.5.
 
     The most probable class among four can be a fault at 0.35: a window without evidence (a
     featureless floor, whose chance lines reach a weak fault's height in one window in five at 16
     revolutions) is then called faulty. A threshold cuts those false alarms and costs windows of
     recordings that show no line of their label (docs/SIM2REAL.md, round 25). A fixed one depends on
     how sure the model is (a soft one, from a small corpus, calls every window normal at 0.5), so the
-    default takes it from the model's own calls on noise (``null_threshold``)."""
+    default takes it from the model's own calls on noise (``null_threshold``). A two-class model is a
+    detector of one statistic, p(fault), and its rate holds both ways: one surer of noise than the rate
+    asks for gets a threshold below 0.5 (0.44-0.49 for FEMTO's binary ensembles, which call 0.75 % of
+    noise faulty; round 31). With several faults a threshold below the most probable class's would call a
+    fault at a small share of the probability (0.11 on the quickstart's five classes), so there it only
+    turns fault calls into normal ones."""
     pred = most_probable(proba)
-    if fault_threshold is None or not len(proba):
+    if fault_threshold is None or not len(proba) or fault_threshold <= 0:  # 0: noise never called faulty
         return pred
     k = classes.index(NORMAL)
+    if len(classes) == 2:
+        fault = 1 - k
+        return np.where(proba[:, fault] >= fault_threshold, fault, k)
     return np.where(proba[np.arange(len(pred)), pred] >= fault_threshold, pred, k)
 
 
@@ -169,8 +180,12 @@ def null_inputs(cfg: dict, shapes: list, seed: int = 0) -> np.ndarray:
 def threshold_at_rate(proba: np.ndarray, classes: list[str], false_alarm_rate: float) -> float:
     """The alarm threshold at which at most ``false_alarm_rate`` of the featureless windows whose class
     probabilities are ``proba`` are called faulty (``alarm_calls``)."""
-    pred = most_probable(proba)
-    faulty = np.where(pred != classes.index(NORMAL), proba[np.arange(len(pred)), pred], 0.0)
+    k = classes.index(NORMAL)
+    if len(classes) == 2:  # p(fault) of every window: the threshold may fall below 0.5 (alarm_calls)
+        faulty = proba[:, 1 - k]
+    else:  # the most probable class's probability where it is a fault: the threshold only rises
+        pred = most_probable(proba)
+        faulty = np.where(pred != k, proba[np.arange(len(pred)), pred], 0.0)
     t = float(np.quantile(faulty, 1 - false_alarm_rate, method="higher"))
     # called faulty at >= the threshold: just above the quantile, so at most the rate of the noise is
     return float(np.nextafter(t, np.inf)) if t > 0 else 0.0

@@ -78,7 +78,13 @@ def test_an_alarm_threshold_calls_a_fault_only_at_its_probability(trained):
                   [0.05, 0.05, 0.90]])
     assert alarm_calls(p, classes).tolist() == [0, 1, 2]            # the most probable class
     assert alarm_calls(p, classes, 0.6).tolist() == [1, 1, 2]       # inner at 0.5 < 0.6: normal
-    assert alarm_calls(p, classes, 0.3).tolist() == [0, 1, 2]       # a threshold never adds a fault call
+    assert alarm_calls(p, classes, 0.3).tolist() == [0, 1, 2]       # with several faults it adds no fault call
+    # a two-class model's fault is called at the threshold, also below 0.5, where normal is more probable
+    two = np.array([[0.45, 0.55], [0.40, 0.60], [0.70, 0.30]])      # p(fault), p(normal)
+    assert alarm_calls(two, ["fault", "normal"]).tolist() == [1, 1, 0]
+    assert alarm_calls(two, ["fault", "normal"], 0.44).tolist() == [0, 1, 0]
+    assert alarm_calls(two, ["fault", "normal"], 0.75).tolist() == [1, 1, 1]
+    assert alarm_calls(two[:, ::-1], ["normal", "fault"], 0.44).tolist() == [1, 0, 1]  # whatever the order
     base = evaluate(trained / "run", trained / "test", false_alarm_rate=None)  # the most probable class
     strict = evaluate(trained / "run", trained / "test", fault_threshold=0.95)
     assert strict["fault_threshold"] == 0.95 and base["fault_threshold"] is None
@@ -92,6 +98,32 @@ def test_an_alarm_threshold_calls_a_fault_only_at_its_probability(trained):
             evaluate(trained / "run", trained / "test", fault_threshold=bad)
         with pytest.raises(ValueError, match="false_alarm_rate must be a fraction"):
             evaluate(trained / "run", trained / "test", false_alarm_rate=bad)
+
+
+def test_the_default_threshold_is_lowered_for_a_model_surer_of_noise_than_the_rate():
+    """A two-class model's constant false-alarm rate holds both ways: a stub whose fault probability on noise is the
+    logistic of 2 x - 3 (x the window's first standardised sample) calls about 7 % of white noise faulty by
+    its most probable class; asked for 20 %, its threshold falls below 0.5 and fresh noise is called
+    faulty at about 20 %, some of it where normal was the more probable."""
+    import torch
+    from rotorfault.models.evaluate import alarm_calls, null_threshold
+    from rotorfault.models.train import predict_proba, transform_windows
+
+    class Stub(torch.nn.Module):
+        def forward(self, x):
+            z = 2 * x[:, 0, 0] - 3
+            return torch.log_softmax(torch.stack([z / 2, -z / 2], dim=1), dim=1)
+
+    model, cfg = Stub(), {"classes": ["inner", "normal"], "input": "time", "transform": None}
+    shapes = [(4096, {"fs_hz": 25600.0, "shaft_hz": 25.0})]
+    rng = np.random.default_rng(54321)
+    fresh = [(rng.standard_normal((1, 4096)).astype(np.float32), shapes[0][1]) for _ in range(4000)]
+    p = predict_proba(model, transform_windows(fresh, len(fresh), "time", None, workers=1))
+    assert 0.04 < np.mean(alarm_calls(p, cfg["classes"]) == 0) < 0.10  # most probable: about 7 %
+    threshold = null_threshold(model, cfg, shapes, 0.2)
+    assert threshold < 0.5
+    called = np.mean(alarm_calls(p, cfg["classes"], threshold) == 0)
+    assert abs(called - 0.2) < 3 * np.sqrt(0.2 * 0.8 / 400) + 0.005
 
 
 def test_the_default_threshold_calls_its_false_alarm_rate_of_unseen_noise_faulty(trained):
