@@ -71,19 +71,13 @@ def test_bad_output_path_is_refused(tmp_path):
     assert r.returncode == 2 and "not found" in r.stderr
 
 
-@pytest.mark.parametrize("value", ["1.5", "-0.1", "nan", "half"])
-def test_a_snapshot_fraction_outside_0_1_is_refused_before_any_work(tmp_path, value):
-    r = _run("train", str(tmp_path / "no_corpus"), "--out", str(tmp_path / "run"), "--snapshot-fraction", value)
+@pytest.mark.parametrize("flag, value, expected", [
+    *(("--snapshot-fraction", v, "expected a number in [0, 1]") for v in ("1.5", "-0.1", "nan", "half")),
+    *(("--speed-jitter", v, "expected a fraction in [0, 0.5)") for v in ("0.5", "-0.01", "nan", "fast"))])
+def test_a_training_fraction_out_of_its_range_is_refused_before_any_work(tmp_path, flag, value, expected):
+    r = _run("train", str(tmp_path / "no_corpus"), "--out", str(tmp_path / "run"), flag, value)
     assert r.returncode == 2
-    assert "--snapshot-fraction" in r.stderr and "expected a number in [0, 1]" in r.stderr
-    assert list(tmp_path.iterdir()) == []
-
-
-@pytest.mark.parametrize("value", ["0.5", "-0.01", "nan", "fast"])
-def test_a_speed_jitter_outside_0_to_half_is_refused_before_any_work(tmp_path, value):
-    r = _run("train", str(tmp_path / "no_corpus"), "--out", str(tmp_path / "run"), "--speed-jitter", value)
-    assert r.returncode == 2
-    assert "--speed-jitter" in r.stderr and "expected a fraction in [0, 0.5)" in r.stderr
+    assert flag in r.stderr and expected in r.stderr
     assert list(tmp_path.iterdir()) == []
 
 
