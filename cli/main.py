@@ -285,26 +285,28 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def _fraction(text: str) -> float:
-    """argparse type: a number in [0, 1]."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
-    if not 0 <= v <= 1:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text}")
-    return v
+def _number_in(noun: str, low: float, high: float, closed: str = "[]"):
+    """argparse type: a number between ``low`` and ``high``, each end included where ``closed`` has its
+    bracket ("[]", "[)", "()"); NaN is refused with the rest."""
+    interval = f"{'[' if closed[0] == '[' else '('}{low:g}, {high:g}{']' if closed[1] == ']' else ')'}"
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {noun} in {interval}, got {text!r}") from None
+        above = low <= v if closed[0] == "[" else low < v
+        below = v <= high if closed[1] == "]" else v < high
+        if not (above and below):
+            raise argparse.ArgumentTypeError(f"expected a {noun} in {interval}, got {text}")
+        return v
+
+    return parse
 
 
-def _jitter(text: str) -> float:
-    """argparse type: a speed jitter, a fraction in [0, 0.5) (``train``'s own check, said as a flag's)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 0.5), got {text!r}") from None
-    if not 0 <= v < 0.5:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 0.5), got {text}")
-    return v
+_fraction = _number_in("number", 0, 1)
+_jitter = _number_in("fraction", 0, 0.5, "[)")  # train's own check on speed_jitter, said as a flag's
+_probability = _number_in("probability", 0, 1, "()")
 
 
 def _option(text: str) -> tuple[str, object]:
@@ -325,16 +327,6 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
-
-
-def _probability(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a probability in (0, 1), got {text!r}") from None
-    if not 0 < v < 1:  # NaN too
-        raise argparse.ArgumentTypeError(f"expected a probability in (0, 1), got {v}")
     return v
 
 
@@ -440,6 +432,8 @@ def _evaluate(args) -> int:
 
 
 def _report_text(r: dict) -> str:
+    from rotorfault.models.evaluate import lone_fault
+
     lines = [f"{r['data']} ({r['origin']}, {r['windows']} windows, channel {r['channel']}, input {r['input']}):",
              (f"  balanced accuracy {r['balanced_accuracy']:.3f}   macro-F1 {r['macro_f1']:.3f}   "
              f"per-recording majority vote: accuracy {r['per_recording'].get('accuracy', float('nan')):.3f} "
@@ -451,7 +445,7 @@ def _report_text(r: dict) -> str:
         why = f" (calls {rate:g} of featureless windows faulty)" if rate is not None else ""
         if not threshold:
             lines.append(f"  alarm threshold: none needed, the model calls under {rate:g} of featureless windows faulty")
-        elif threshold < 0.5 and len(r["classes"]) == 2:
+        elif threshold < 0.5 and lone_fault(r["classes"]) is not None:
             lines.append(f"  alarm threshold: the fault called at probability >= {threshold:.3f}{why}, also where "
                          "normal is a little more probable")
         else:

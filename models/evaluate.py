@@ -88,11 +88,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             f"{len(unsure)} of {len(speeds)} recordings are scored at their nominal speed, the estimate from "
             f"the vibration being unsure ({', '.join(map(str, unsure[:3]))}{', ...' if len(unsure) > 3 else ''}): "
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
-            "(speed_exact = true, or import-rig --speed exact)"
-            + (f", or, where the nominal may be several per cent off, train with --speed-jitter 0.1 (this model "
-               f"was told speeds within +-{100 * jitter:g} %: docs/SIM2REAL.md, round 30)"
-               if (jitter := float(cfg.get("speed_jitter") or 0.0)) < 0.05 and cfg.get("input") == "order_envelope"
-               else ""))
+            "(speed_exact = true, or import-rig --speed exact)" + _jitter_advice(cfg))
     proba = predict_proba(model, X)  # no label has been looked at so far
     if false_alarm_rate is not None:
         fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
@@ -119,6 +115,16 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
             write_json_atomic(report, out)
     return report
+
+
+def _jitter_advice(cfg: dict) -> str:
+    """What the nominal-speed warning adds for an order-envelope model told speeds within a few per cent:
+    the wider training jitter that holds where the nominal may be off (docs/SIM2REAL.md, rounds 30-31)."""
+    jitter = float(cfg.get("speed_jitter") or 0.0)
+    if cfg.get("input") != "order_envelope" or jitter >= 0.05:
+        return ""
+    return (f", or, where the nominal may be several per cent off, train with --speed-jitter 0.1 (this model "
+            f"was told speeds within +-{100 * jitter:g} %: docs/SIM2REAL.md, round 30)")
 
 
 def label_targets(stored, labels: str, classes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -150,11 +156,16 @@ def alarm_calls(proba: np.ndarray, classes: list[str], fault_threshold: float | 
     pred = most_probable(proba)
     if fault_threshold is None or not len(proba) or fault_threshold <= 0:  # 0: noise never called faulty
         return pred
-    k = classes.index(NORMAL)
-    if len(classes) == 2:
-        fault = 1 - k
+    k, fault = classes.index(NORMAL), lone_fault(classes)
+    if fault is not None:
         return np.where(proba[:, fault] >= fault_threshold, fault, k)
     return np.where(proba[np.arange(len(pred)), pred] >= fault_threshold, pred, k)
+
+
+def lone_fault(classes: list[str]) -> int | None:
+    """The fault's index where ``classes`` are normal and one fault (a detector of p(fault), whose alarm
+    threshold may fall below 0.5), else None."""
+    return 1 - classes.index(NORMAL) if len(classes) == 2 and NORMAL in classes else None
 
 
 NULL_WINDOWS = 400  # featureless windows behind a false-alarm-rate threshold (null_threshold)
@@ -180,12 +191,12 @@ def null_inputs(cfg: dict, shapes: list, seed: int = 0) -> np.ndarray:
 def threshold_at_rate(proba: np.ndarray, classes: list[str], false_alarm_rate: float) -> float:
     """The alarm threshold at which at most ``false_alarm_rate`` of the featureless windows whose class
     probabilities are ``proba`` are called faulty (``alarm_calls``)."""
-    k = classes.index(NORMAL)
-    if len(classes) == 2:  # p(fault) of every window: the threshold may fall below 0.5 (alarm_calls)
-        faulty = proba[:, 1 - k]
+    fault = lone_fault(classes)
+    if fault is not None:  # p(fault) of every window: the threshold may fall below 0.5 (alarm_calls)
+        faulty = proba[:, fault]
     else:  # the most probable class's probability where it is a fault: the threshold only rises
         pred = most_probable(proba)
-        faulty = np.where(pred != k, proba[np.arange(len(pred)), pred], 0.0)
+        faulty = np.where(pred != classes.index(NORMAL), proba[np.arange(len(pred)), pred], 0.0)
     t = float(np.quantile(faulty, 1 - false_alarm_rate, method="higher"))
     # called faulty at >= the threshold: just above the quantile, so at most the rate of the noise is
     return float(np.nextafter(t, np.inf)) if t > 0 else 0.0
