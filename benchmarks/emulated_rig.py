@@ -24,7 +24,10 @@ and end (an inner, outer or ball fault under a floor raised 1-3 x by wear) as 20
 every 10 s, stitched as ``recipes.femto`` imports PRONOSTIA; six runs per speed; its user route is the
 shipped ``femto_25k6.toml`` as is and ``train --labels binary``. ``6205_low``: the 6205 rig's bearing
 and rates at 300, 600 and 900 rpm (the issue's low speeds; 10 s is 50 revolutions at 300 rpm, three
-windows of 16). Impact amplitude
+windows of 16). ``6203_fast``: a bearing of no preset (a 6203: 8 balls of 6.747 mm on 28.5 mm), which
+the user gives as its geometry (``generate --bearing n_balls=8,...`` on the config's own rig), at
+nominal 1800, 2700 and 3600 rpm (induction motors: the shaft 0-4 % slow), recorded, generated and
+imported at 12.8 kHz. Impact amplitude
 scales with the shaft speed (an impact's momentum, hence its ringing, goes with the rolling
 velocity), the background with its square root, the shaft harmonics with its square. The model's
 ranges were fixed before the first score was seen (commit order) and are not tuned to it.
@@ -36,7 +39,7 @@ balanced accuracy per window on all recordings and on those whose fault the enve
 (``signatures``) sees, per speed and per class, and the share of healthy windows called faulty per
 recording; writes ``benchmarks/results/<--results>.md``.
 
-Usage: python benchmarks/emulated_rig.py [--rig 6205|6205_low|uer204|pronostia] [--work out/emulated_rig_<rig>]
+Usage: python benchmarks/emulated_rig.py [--rig 6205|6205_low|uer204|pronostia|6203_fast] [--work out/emulated_rig_<rig>]
        [--windows 10000] [--keep] [--seed 0] [--results emulated_rig_<rig>]
 """
 
@@ -67,13 +70,14 @@ BALL_PASS_DEPTH = (0.0, 0.05)
 
 @dataclass(frozen=True)
 class EmulatedRig:
-    """An emulated rig: its bearing (geometry in m, contact angle 0; ``bearing`` the preset a user
-    names), recording rate (Hz) and the rate it is imported at (None: as recorded), nominal speeds
-    (rpm) and how far the shaft runs from them (fractions, uniform: a motor set-point's slip or a
-    belt ratio)."""
+    """An emulated rig: its bearing (geometry in m, contact angle 0; ``bearing`` the rig preset a user
+    names, or None: a bearing of no preset, which the user gives as its geometry, ``generate
+    --bearing``, on the config's own rig), recording rate (Hz) and the rate it is imported at (None:
+    as recorded), nominal speeds (rpm) and how far the shaft runs from them (fractions, uniform: a
+    motor set-point's slip or a belt ratio)."""
 
     name: str
-    bearing: str
+    bearing: str | None
     balls: int
     ball_d_m: float
     pitch_d_m: float
@@ -87,6 +91,21 @@ class EmulatedRig:
     config: str = "rig_25k6"  # the corpus config a user of this rig takes
     labels: str = "location"  # train's label scheme
     told: bool = True  # the user tells generate the rig's bearing, speed range and classes
+    generate_fs_hz: float | None = None  # the rate the user generates at (None: the config's)
+
+    def bearing_table(self) -> dict:
+        """The bearing as a user writes it (``[rig.bearing]`` keys, mm)."""
+        return {"n_balls": self.balls, "ball_diameter_mm": round(self.ball_d_m * 1e3, 4),
+                "pitch_diameter_mm": round(self.pitch_d_m * 1e3, 4)}
+
+    def told_route(self) -> dict:
+        """``generate``'s overrides a user of this rig gives: the bearing (a preset's rig, or the
+        geometry on the config's rig), the nominal speed range, the classes, the rate."""
+        if not self.told:
+            return {}
+        over = {"rig": self.bearing} if self.bearing else {"bearing": self.bearing_table()}
+        over |= {"rpm": f"{min(self.speeds_rpm)}:{max(self.speeds_rpm)}", "classes": ",".join(CLASSES)}
+        return over | ({"fs": self.generate_fs_hz} if self.generate_fs_hz else {})
 
 
 RIGS = {
@@ -103,6 +122,11 @@ RIGS = {
     # PRONOSTIA's bearing and speeds, the shipped femto_25k6.toml as is, train --labels binary
     "pronostia": EmulatedRig("pronostia", "femto", 13, 3.5e-3, 25.6e-3, 25600.0, None, (1500, 1650, 1800),
                              (-0.01, 0.01), snapshot_s=0.1, config="femto_25k6", labels="binary", told=False),
+    # a bearing of no preset at high speed on a cheaper logger: a 6203 (8 balls of 6.747 mm on a
+    # 28.5 mm pitch), two- and four-pole induction motors (nominal 1800-3600 rpm, the shaft 0-4 %
+    # slow: motor slip), 12.8 kHz recorded, imported and generated at that rate
+    "6203_fast": EmulatedRig("6203_fast", None, 8, 6.747e-3, 28.5e-3, 12800.0, None, (1800, 2700, 3600),
+                             (-0.04, 0.0), generate_fs_hz=12800.0),
 }
 # the run-to-failure rig: per speed RUNS_PER_SPEED runs (each fault kind twice), each with a start
 # segment (normal) and an end segment (fault) of SNAPSHOTS snapshots, as recipes.femto imports them
@@ -245,7 +269,9 @@ def write_rig(rig: EmulatedRig, folder: Path, seed: int) -> Path:
     shaft rate, which the manifest does not tell) in ``folder``; returns the manifest."""
     folder.mkdir(parents=True, exist_ok=True)
     lines = [f"# an emulated {rig.name} rig (benchmarks/emulated_rig.py): not our simulator's model", "[defaults]",
-             'format = "npy"', f"fs_hz = {rig.fs_hz:g}", 'units = "m/s2"', f'bearing = "{rig.bearing}"']
+             'format = "npy"', f"fs_hz = {rig.fs_hz:g}", 'units = "m/s2"',
+             f'bearing = "{rig.bearing}"' if rig.bearing else
+             "bearing = { " + ", ".join(f"{k} = {v}" for k, v in rig.bearing_table().items()) + " }"]
     base = seed * 1000 + 100 * list(RIGS).index(rig.name)
     if rig.snapshot_s is not None:
         return _write_runs(rig, folder, base, lines)
@@ -316,8 +342,7 @@ def main(argv=None) -> None:
     reading = _reading(real, rig.labels, work)
     config = args.config or rig.config
     # what a user gives: the bearing, the nominal speed range, the classes (or a config aimed at the rig)
-    over = {"rig": rig.bearing, "rpm": f"{min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}",
-            "classes": ",".join(CLASSES)} if rig.told else {}
+    over = rig.told_route()
     if args.windows is not None:
         over["windows"] = args.windows
     if not (args.keep and manifest_path(corpus).exists()):
@@ -357,7 +382,11 @@ def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
         what = (f"run segments (start: normal, end: fault) of {SNAPSHOTS} snapshots of {rig.snapshot_s:g} s "
                 f"every {INTERVAL_S:g} s, stitched,")
         kinds = ("normal", *(f"fault-{k}" for k in FAULT_KINDS))
-    told = f" --rig {rig.bearing} --rpm {min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}" if rig.told else " as shipped"
+    told = " as shipped"
+    if rig.told:
+        told = (f" --rig {rig.bearing}" if rig.bearing else " --bearing " + ",".join(
+            f"{k}={v}" for k, v in rig.bearing_table().items())) + f" --rpm {min(rig.speeds_rpm)}:{max(rig.speeds_rpm)}"
+        told += f" --fs {rig.generate_fs_hz:g}" if rig.generate_fs_hz else ""
     head = (f"Emulated {rig.name} rig (benchmarks/emulated_rig.py), {len(votes)} {what} at "
             f"{rig.fs_hz / 1000:g} kHz {at}, the shaft at {1 + rig.shaft_off[0]:.2f}-{1 + rig.shaft_off[1]:.2f} x "
             f"the nominal; user route: {Path(config).stem}{told}, train --labels {rig.labels}, "

@@ -94,7 +94,7 @@ def plan(config: str | Path | dict, *, calibrate: Any = None, **overrides):
     return plan_corpus(cfg, base)
 
 
-OVERRIDES = ("rig", "rpm", "load_n", "fs", "classes", "windows", "window_length", "window_revolutions", "seed")
+OVERRIDES = ("rig", "bearing", "rpm", "load_n", "fs", "classes", "windows", "window_length", "window_revolutions", "seed")
 
 
 def _python_overrides(overrides: dict) -> dict:
@@ -104,6 +104,10 @@ def _python_overrides(overrides: dict) -> dict:
     if unknown:
         raise TypeError(f"unknown override {', '.join(map(repr, unknown))} (accepted: {', '.join(OVERRIDES)})")
     out = dict(overrides)
+    if isinstance(out.get("bearing"), str):
+        from rotorfault.generator.config import bearing_option
+
+        out["bearing"] = bearing_option(out["bearing"])
     for key in ("rpm", "load_n"):
         v = out.get(key)
         if isinstance(v, (list, tuple)):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -102,6 +103,10 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--resume", action="store_true", help="finish an interrupted corpus of the same config")
     g.add_argument("--overwrite", action="store_true", help="replace an existing corpus in --out")
     g.add_argument("--rig", help="rig preset name or RIG.toml (overrides rig)")
+    g.add_argument("--bearing", metavar="PRESET|KEY=VALUE,...",
+                   help="your bearing on the rig's structure: a rig preset's bearing, or its geometry as "
+                        "[rig.bearing] keys, e.g. n_balls=8,ball_diameter_mm=6.75,pitch_diameter_mm=28.5 "
+                        "(generate --dry-run prints its fault orders)")
     g.add_argument("--rpm", metavar="MIN:MAX", help="speed range in rpm")
     g.add_argument("--load-n", metavar="MIN:MAX", help="radial load range in N")
     g.add_argument("--fs", type=float, metavar="HZ", help="output sampling rate")
@@ -368,7 +373,7 @@ def _generate_with(args, pool) -> int:
               f"{cal.rms_ms2:.3g} m/s2 RMS, resonances {res}, 1x {cal.shaft_1x_ms2:.3g} m/s2, "
               + (f"{cal.line_hz:g} Hz line {cal.line_ms2:.3g} m/s2" if cal.line_hz else "no electrical line"))
     # validates everything before any output
-    plan = api.plan(args.config, calibrate=cal, rig=args.rig, rpm=args.rpm, load_n=args.load_n, fs=args.fs,
+    plan = api.plan(args.config, calibrate=cal, rig=args.rig, bearing=args.bearing, rpm=args.rpm, load_n=args.load_n, fs=args.fs,
                     classes=args.classes, windows=args.windows, window_length=args.window_length,
                     window_revolutions=args.window_revolutions, seed=args.seed)
     for w in plan.warnings:
@@ -404,9 +409,18 @@ def _plan_text(plan) -> str:
             f"{estimated_corpus_bytes(plan) / 1e6:.0f} MB on disk; up to "
             f"{max(worker_memory_bytes(r) for r in runs) / 2**30:.2f} GiB per worker")
     lines = [f"plan: {plan.n_windows} windows from {len(runs)} runs in {plan.n_shards} shards, nothing written",
-             windows, cost]
+             windows, cost, _bearing_text(runs[0].spec.rig.bearings[0])]
     lines += [f"  {lab:32s} {n:8d} windows" for lab, n in sorted(labels.items())]
     return "\n".join(lines)
+
+
+def _bearing_text(g) -> str:
+    """A bearing's geometry and its fault orders, to check against the maker's data sheet."""
+    o = g.characteristic_orders()
+    return (f"  bearing {g.n_balls} {'rollers' if g.hertz_exponent < 1.4 else 'balls'} of "
+            f"{g.ball_diameter * 1e3:.3g} mm on a {g.pitch_diameter * 1e3:.4g} mm pitch, contact "
+            f"{math.degrees(g.contact_angle):.3g} deg: BPFO {o['bpfo']:.3f}, BPFI {o['bpfi']:.3f}, "
+            f"BSF {o['bsf']:.3f}, FTF {o['ftf']:.4f} x shaft")
 
 
 def _train(args) -> int:

@@ -57,8 +57,9 @@ def rig_presets() -> list[str]:
 
 
 # keys a config that names a ``base`` replaces whole rather than merging into the base's: a rig
-# is one preset or table, the classes one set, and a window one form (samples or revolutions)
-REPLACED_WHOLE = ("rig", "classes", "window")
+# is one preset or table, a bearing one geometry, the classes one set, and a window one form
+# (samples or revolutions)
+REPLACED_WHOLE = ("rig", "bearing", "classes", "window")
 
 
 def load_toml(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict:
@@ -127,6 +128,57 @@ def resolve_rig(value: Any, base_dir: Path | None = None) -> dict:
     if path.suffix == ".toml" and path.is_file():
         return load_toml(path)
     raise ConfigError(f"rig {value!r} is neither a preset ({', '.join(rig_presets())}) nor a rig TOML file")
+
+
+# the keys of a bearing table that make its geometry: another bearing's geometry replaces them as a
+# group (a ball count, diameters or raceway radii, contact angle, conformities, element and a Hertz
+# constant are one bearing's; none of the rig's own is kept beside another's)
+BEARING_GEOMETRY_KEYS = ("n_balls", "ball_diameter_mm", "pitch_diameter_mm", "inner_raceway_radius_mm",
+                         "outer_raceway_radius_mm", "contact_angle_deg", "inner_conformity", "outer_conformity",
+                         "element", "hertz_constant")
+
+
+def with_bearing(rig: dict, bearing: Any) -> dict:
+    """The resolved rig table ``rig`` with ``bearing`` at every bearing node instead of its own: a rig
+    preset's name (that preset's bearing, whole) or a table of ``[rig.bearing]`` keys (user units).
+    A table that gives any geometry key (``BEARING_GEOMETRY_KEYS``) replaces the rig's geometry as
+    a group; the rest of the rig's bearing (clearance, width, material, roughness) stays where the
+    table does not give it. Validated here, so that an error names ``bearing``, not the rig."""
+    if isinstance(bearing, str):
+        if bearing not in rig_presets():
+            raise ConfigError(f"bearing {bearing!r} is not a rig preset ({', '.join(rig_presets())}); give the "
+                              "bearing as a table of its keys instead, e.g. n_balls=8,ball_diameter_mm=6.75,"
+                              "pitch_diameter_mm=28.5")
+        table = copy.deepcopy(resolve_rig(bearing)["bearing"])
+    elif isinstance(bearing, dict):
+        if not bearing:
+            raise ConfigError("bearing: an empty table (give n_balls, ball_diameter_mm, pitch_diameter_mm, ...)")
+        own = rig.get("bearing", {}) if isinstance(rig.get("bearing"), dict) else {}
+        if any(k in bearing for k in BEARING_GEOMETRY_KEYS):
+            own = {k: v for k, v in own.items() if k not in BEARING_GEOMETRY_KEYS}
+        table = {**copy.deepcopy(own), **copy.deepcopy(bearing)}
+    else:
+        raise ConfigError(f"bearing must be a rig preset's name or a table of bearing keys, got {bearing!r}")
+    bearing_from(table, "bearing")
+    out = copy.deepcopy(rig)
+    out["bearing"] = table
+    return out
+
+
+def bearing_option(text: str) -> str | dict:
+    """A bearing as given on the command line: ``KEY=VALUE,KEY=VALUE...`` (``[rig.bearing]`` keys,
+    values as TOML literals) -> a table; anything else is a rig preset's name."""
+    if "=" not in text:
+        return text.strip()
+    table = {}
+    for item in text.split(","):
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip() or not raw.strip():
+            raise ConfigError(f"--bearing: expected KEY=VALUE pairs separated by commas, got {item.strip()!r} in {text!r}")
+        if key.strip() in table:
+            raise ConfigError(f"--bearing: {key.strip()} given twice")
+        table[key.strip()] = literal(raw.strip())
+    return table
 
 
 def literal(raw: str):

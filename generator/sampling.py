@@ -31,6 +31,7 @@ from .config import (
     parse_simulation,
     reject_non_finite,
     resolve_rig,
+    with_bearing,
 )
 from .limits import config_spec, is_number, is_whole
 from .physics.faults import DEFECT_KINDS
@@ -104,13 +105,15 @@ def config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def apply_cli_overrides(config: dict, *, rig=None, rpm=None, load_n=None, fs=None, classes=None,
+def apply_cli_overrides(config: dict, *, rig=None, bearing=None, rpm=None, load_n=None, fs=None, classes=None,
                         windows=None, window_length=None, window_revolutions=None, seed=None) -> dict:
     """The ``generate`` command-line overrides, written into the config before validation. A
     window length replaces windows in revolutions (and the reverse), hop included."""
     c = copy.deepcopy(config)
     if rig is not None:
         c["rig"] = rig
+    if bearing is not None:  # a preset's name or a table; the rig's own bearing gives way in plan_corpus
+        c["bearing"] = bearing
     if rpm is not None:
         c.setdefault("operating", {})["rpm"] = _parse_range(rpm, "--rpm")
     if load_n is not None:
@@ -141,6 +144,8 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
     if "rig" not in config:
         raise ConfigError("missing key 'rig' (a preset name, a rig TOML path or a table)")
     config["rig"] = resolve_rig(config["rig"], base_dir)
+    if "bearing" in config:  # the user's bearing on the rig's structure (with_bearing)
+        config["rig"] = with_bearing(config["rig"], config.pop("bearing"))
     top = _Section(config, "")
     seed = top.integer("seed", 0, lambda v: v >= 0, ">= 0")
     total = top.integer("windows", check=lambda v: v >= 1, accepted=">= 1")

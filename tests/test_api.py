@@ -90,7 +90,7 @@ def test_overrides_take_python_forms_and_unknown_names_are_refused():
     assert {r.label for r in p.runs} == {"normal", "inner"}
     assert all(1700 <= r.spec.operating.rpm <= 1800 for r in p.runs)
     assert p.runs == rf.plan("rig_25k6", windows=40, rpm="1700:1800", load_n=500, classes="normal,inner").runs
-    with pytest.raises(TypeError, match=r"unknown override 'rpm_range' \(accepted: rig, rpm, "):
+    with pytest.raises(TypeError, match=r"unknown override 'rpm_range' \(accepted: rig, bearing, rpm, "):
         rf.plan("rig_25k6", rpm_range=(1700, 1800))
     with pytest.raises(ValueError, match=r"rpm takes 'MIN:MAX', one number or \(min, max\), got \(1, 2, 3\)"):
         rf.plan("rig_25k6", rpm=(1, 2, 3))
@@ -147,3 +147,81 @@ def test_a_config_can_start_from_another_and_say_only_where_it_differs(tmp_path)
     (tmp_path / "none.toml").write_text('base = "no_such_config"\n')
     with pytest.raises(ConfigError, match="no_such_config.*neither a file beside it nor a bundled config"):
         rf.plan(tmp_path / "none.toml")
+
+
+def _textbook_orders(n_balls: int, ball_mm: float, pitch_mm: float) -> dict:
+    """BPFO, BPFI, FTF per shaft revolution of a radial ball bearing (contact angle 0, outer ring fixed)."""
+    g = ball_mm / pitch_mm
+    return {"bpfo": n_balls / 2 * (1 - g), "bpfi": n_balls / 2 * (1 + g), "ftf": (1 - g) / 2}
+
+
+def test_a_bearing_of_no_preset_is_given_by_its_geometry_and_sets_the_stored_fault_lines(tmp_path):
+    import pandas as pd
+
+    rig_clearance = rf.plan(TINY).runs[0].spec.rig.bearings[0].radial_clearance  # randomised per run
+    p = rf.plan(TINY, bearing="n_balls=8,ball_diameter_mm=6.747,pitch_diameter_mm=28.5")
+    truth = _textbook_orders(8, 6.747, 28.5)
+    for run in p.runs:
+        assert all(b.n_balls == 8 and b.ball_diameter == pytest.approx(6.747e-3) for b in run.spec.rig.bearings)
+        orders = run.spec.rig.bearings[0].characteristic_orders()
+        assert all(orders[k] == pytest.approx(v, rel=1e-12) for k, v in truth.items())
+    assert p.runs[0].spec.rig.bearings[0].radial_clearance == pytest.approx(rig_clearance)  # the rig's own draw
+    rf.generate(TINY, tmp_path / "c", bearing={"n_balls": 8, "ball_diameter_mm": 6.747, "pitch_diameter_mm": 28.5},
+                windows=4, workers=1)
+    meta = pd.DataFrame(rf.load_corpus(tmp_path / "c").meta)
+    assert (meta["bpfo_hz"] / meta["shaft_hz"]).to_numpy() == pytest.approx(truth["bpfo"], rel=1e-9)
+    assert (meta["bpfi_hz"] / meta["shaft_hz"]).to_numpy() == pytest.approx(truth["bpfi"], rel=1e-9)
+
+
+def test_a_bearing_replaces_the_rigs_geometry_whole_and_keeps_the_rest():
+    from rotorfault.generator.config import resolve_rig, rig_from
+
+    cfg, _ = rf.load_config(TINY)
+    rig = rig_from("cwru_6205")
+    # another preset's bearing, whole: the UER204's ball set on the 6205 rig's structure
+    p = rf.plan(cfg, bearing="xjtu_uer204")
+    assert p.runs[0].spec.rig.bearings[0].characteristic_orders() == pytest.approx(
+        rig_from("xjtu_uer204").bearings[0].characteristic_orders())
+    rotor = p.runs[0].spec.rig.rotor  # the structure is the rig's (its housings are randomised per run)
+    assert (rotor.elements, rotor.disks, rotor.bearing_nodes) == (rig.rotor.elements, rig.rotor.disks,
+                                                                  rig.rotor.bearing_nodes)
+    # a rig whose own bearing names a Hertz constant and a contact angle: another geometry drops both
+    own = resolve_rig("cwru_6205")
+    own["bearing"] |= {"hertz_constant": 1e9, "contact_angle_deg": 15.0, "width_mm": 21.0}
+    b = rf.plan(cfg | {"rig": own}, bearing="n_balls=8,ball_diameter_mm=6.747,pitch_diameter_mm=28.5").runs[0].spec.rig.bearings[0]
+    assert b.hertz_constant_override is None and b.contact_angle == 0.0 and b.width == pytest.approx(21e-3)
+    # the same as a corpus config's own key
+    assert [r.spec for r in rf.plan(cfg | {"bearing": "xjtu_uer204"}).runs] == [r.spec for r in p.runs]
+    # a table of no geometry key changes only what it names
+    b = rf.plan(cfg, bearing={"width_mm": 30.0}).runs[0].spec.rig.bearings[0]
+    assert b.width == pytest.approx(30e-3) and b.n_balls == rig.bearings[0].n_balls
+
+
+@pytest.mark.parametrize(("bearing", "message"), [
+    ("6203", "bearing '6203' is not a rig preset"),
+    ("n_balls=8,pitch", "expected KEY=VALUE pairs"),
+    ("n_balls=8,n_balls=9", "n_balls given twice"),
+    ("n_ball=8,ball_diameter_mm=6.7,pitch_diameter_mm=28.5", "missing key bearing.n_balls"),
+    ("n_balls=8,ball_diameter_mm=6.7,pitch_diameter_mm=28.5,widht_mm=9", "unknown key bearing.widht_mm"),
+    ("n_balls=2,ball_diameter_mm=6.7,pitch_diameter_mm=28.5", "bearing.n_balls = 2 is out of range"),
+    ("n_balls=20,ball_diameter_mm=6.7,pitch_diameter_mm=28.5", "do not fit"),
+    ({}, "empty table"),
+    (8, "a rig preset's name or a table"),
+])
+def test_a_bad_bearing_is_refused_naming_it(bearing, message):
+    with pytest.raises(ConfigError, match=message):
+        rf.plan(TINY, bearing=bearing)
+
+
+def test_generate_dry_run_prints_the_bearings_fault_orders(tmp_path, capsys):
+    from rotorfault.main import main
+
+    out = tmp_path / "never"
+    assert main(["generate", str(TINY), "--out", str(out), "--dry-run",
+                 "--bearing", "n_balls=8,ball_diameter_mm=6.747,pitch_diameter_mm=28.5"]) == 0
+    t = _textbook_orders(8, 6.747, 28.5)
+    assert f"BPFO {t['bpfo']:.3f}, BPFI {t['bpfi']:.3f}" in capsys.readouterr().out
+    # a failed generate leaves through os._exit (its worker pool): a process of its own
+    r = subprocess.run([sys.executable, "-m", "rotorfault", "generate", str(TINY), "--out", str(out),
+                        "--bearing", "n_balls=2"], check=False, capture_output=True, text=True)
+    assert r.returncode == 2 and "bearing.n_balls = 2 is out of range" in r.stderr and not out.exists()
