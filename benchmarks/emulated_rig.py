@@ -92,6 +92,11 @@ class EmulatedRig:
     labels: str = "location"  # train's label scheme
     told: bool = True  # the user tells generate the rig's bearing, speed range and classes
     generate_fs_hz: float | None = None  # the rate the user generates at (None: the config's)
+    # the shaft's drift over a recording: its rate ramps linearly by this fraction of its mean from
+    # start to end (uniform in +-drift, its own draw: a recording's other draws are unchanged), as a
+    # motor's speed follows a changing load; 0: constant
+    drift: float = 0.0
+    recordings_of: str | None = None  # another rig whose recordings these are (the same seeds), drifted
 
     def bearing_table(self) -> dict:
         """The bearing as a user writes it (``[rig.bearing]`` keys, mm)."""
@@ -127,6 +132,10 @@ RIGS = {
     # slow: motor slip), 12.8 kHz recorded, imported and generated at that rate
     "6203_fast": EmulatedRig("6203_fast", None, 8, 6.747e-3, 28.5e-3, 12800.0, None, (1800, 2700, 3600),
                              (-0.04, 0.0), generate_fs_hz=12800.0),
+    # the 6205 rig's recordings (the same draws) with the shaft drifting: its rate ramping by up to
+    # +-5 % of its mean from start to end of each 10 s recording (a motor following its load)
+    "6205_drift": EmulatedRig("6205_drift", "cwru_6205", 9, 7.94e-3, 39.04e-3, 51200.0, 25600.0, (600, 900, 1200),
+                              (-0.01, 0.01), drift=0.05, recordings_of="6205"),
 }
 # the run-to-failure rig: per speed RUNS_PER_SPEED runs (each fault kind twice), each with a start
 # segment (normal) and an end segment (fault) of SNAPSHOTS snapshots, as recipes.femto imports them
@@ -182,6 +191,26 @@ def _times(rate_hz: float, slip: float, seconds: float, rng) -> np.ndarray:
     return rng.uniform(0, 1 / rate_hz) + np.cumsum(np.r_[0.0, (1 + slip * rng.standard_normal(n - 1)) / rate_hz])
 
 
+class _Shaft:
+    """The shaft's angle over a recording: a constant rate ``fr`` (Hz), or one ramping linearly by the
+    fraction ``drift`` of it from start to end (mean ``fr``). Angle-locked parts (shaft harmonics, the
+    bearing's impacts, rub, a gear's mesh) follow it; mains lines, noise and random impacts do not."""
+
+    def __init__(self, fr: float, drift: float, t: np.ndarray, seconds: float):
+        self.fr, self.drift, self.t = fr, drift, t
+        # revolutions turned by t: the integral of fr (1 + drift (t / T - 1/2))
+        self.rev = fr * (t + drift * (t * t / (2 * seconds) - t / 2)) if drift else None
+
+    def phase(self, order: float) -> np.ndarray:
+        """2 pi x (revolutions x ``order``) at every sample (rad)."""
+        return 2 * np.pi * order * self.fr * self.t if self.rev is None else 2 * np.pi * order * self.rev
+
+    def at(self, times: np.ndarray) -> np.ndarray:
+        """Event times drawn at the constant rate ``fr`` (s) moved to when the drifting shaft has
+        turned as far (their angles, and so their orders, kept)."""
+        return times if self.rev is None else np.interp(self.fr * times, self.rev, self.t)
+
+
 def _load_zone(angle: np.ndarray, eps: float) -> np.ndarray:
     """Stribeck's load distribution q / q_max at ``angle`` from the load line (load factor ``eps``)."""
     return np.clip(1 - (1 - np.cos(angle)) / (2 * eps), 0.0, None) ** 1.5
@@ -208,6 +237,7 @@ def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: floa
     n = int(fs * seconds)
     t = np.arange(n) / fs
     fr = rpm / 60.0 * (1 + rng.uniform(*rig.shaft_off))
+    shaft = _Shaft(fr, rig.drift * np.random.default_rng([seed, 1]).uniform(-1, 1) if rig.drift else 0.0, t, seconds)
     s = fr / SPEED_REF_HZ
     orders = fault_orders(rig)
     modes = structural_modes(rng, fs)
@@ -215,20 +245,22 @@ def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: floa
     floor = ring(rng.standard_normal(n), modes)
     floor *= floor_gain * sigma_b / floor.std()
     # a sound bearing's ball-pass line: the floor modulated at BPFO (varying compliance)
-    floor *= 1 + on("ball_pass") * rng.uniform(*BALL_PASS_DEPTH) * np.cos(2 * np.pi * orders["bpfo"] * fr * t + rng.uniform(0, 2 * np.pi))
+    floor *= 1 + on("ball_pass") * rng.uniform(*BALL_PASS_DEPTH) * np.cos(shaft.phase(orders["bpfo"]) + rng.uniform(0, 2 * np.pi))
     x = floor + on("sensor") * math.exp(rng.uniform(math.log(0.01), math.log(0.05))) * rng.standard_normal(n)
     a1 = math.exp(rng.uniform(math.log(0.01), math.log(0.2))) * s * s
     for k in range(1, 11):
         ak = a1 if k == 1 else a1 * (rng.uniform(0.2, 1.2) if k == 2 else rng.uniform(0.05, 0.6))
-        x += on("shaft") * ak * np.cos(2 * np.pi * k * fr * t + rng.uniform(0, 2 * np.pi))
+        x += on("shaft") * ak * np.cos(shaft.phase(k) + rng.uniform(0, 2 * np.pi))
     line = rng.choice([50.0, 60.0])
     el = rng.uniform(0.0, 0.1)
-    for f, a in ((2 * line, el), (2 * line - fr, 0.2 * el), (2 * line + fr, 0.2 * el)):
-        x += on("electrical") * a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+    for f, k, a in ((2 * line, 0, el), (2 * line - fr, -1, 0.2 * el), (2 * line + fr, 1, 0.2 * el)):
+        ph = 2 * np.pi * f * t if shaft.rev is None else 2 * np.pi * 2 * line * t + shaft.phase(k)
+        x += on("electrical") * a * np.cos(ph + rng.uniform(0, 2 * np.pi))
     if rng.random() < 0.5:  # a coupling or gear tone with shaft sidebands
         teeth, g = int(rng.integers(15, 41)), rng.uniform(0.0, 0.2)
-        for f, a in ((teeth * fr, g), ((teeth - 1) * fr, 0.3 * g), ((teeth + 1) * fr, 0.3 * g)):
-            x += on("tone") * a * np.cos(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+        for k, a in ((teeth, g), (teeth - 1, 0.3 * g), (teeth + 1, 0.3 * g)):
+            ph = 2 * np.pi * (k * fr) * t if shaft.rev is None else shaft.phase(k)
+            x += on("tone") * a * np.cos(ph + rng.uniform(0, 2 * np.pi))
     rate = rng.uniform(0.0, 3.0)  # impulses at random times (not periodic at any order)
     k = int(rng.poisson(rate * seconds))
     times = rng.uniform(0, seconds, k)
@@ -237,13 +269,13 @@ def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: floa
     if rng.random() < 0.3:  # once-per-revolution rub
         tr = _times(fr, 0.002, seconds, rng)
         peaks = sigma_b * rng.uniform(0.2, 1.0) * (1 + 0.2 * rng.standard_normal(tr.size))
-        x += on("rub") * ring(_train(tr, peaks, n, fs), modes)
+        x += on("rub") * ring(_train(shaft.at(tr), peaks, n, fs), modes)
     if label != "normal":
-        x += _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng)
+        x += _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng, shaft)
     return x.astype(np.float32), fr
 
 
-def _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng) -> np.ndarray:
+def _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng, shaft) -> np.ndarray:
     """The fault's impacts, ringing the modes: first peak PEAK_RANGE x the floor's RMS at 1200 rpm, x speed."""
     peak = sigma_b / math.sqrt(s) * math.exp(rng.uniform(*np.log(PEAK_RANGE))) * s
     slip = rng.uniform(0.005, 0.02)
@@ -261,7 +293,7 @@ def _fault(label, fr, s, sigma_b, orders, modes, n, fs, seconds, rng) -> np.ndar
         race = np.where(np.arange(tk.size) % 2 == 0, 1.0, rng.uniform(0.3, 0.8))
         amp = peak * race * _load_zone(2 * np.pi * orders["ftf"] * creep * fr * tk + rng.uniform(0, 2 * np.pi),
                                        eps) * (1 + 0.3 * rng.standard_normal(tk.size))
-    return ring(_train(tk, amp, n, fs), modes)
+    return ring(_train(shaft.at(tk), amp, n, fs), modes)
 
 
 def write_rig(rig: EmulatedRig, folder: Path, seed: int) -> Path:
@@ -272,7 +304,7 @@ def write_rig(rig: EmulatedRig, folder: Path, seed: int) -> Path:
              'format = "npy"', f"fs_hz = {rig.fs_hz:g}", 'units = "m/s2"',
              f'bearing = "{rig.bearing}"' if rig.bearing else
              "bearing = { " + ", ".join(f"{k} = {v}" for k, v in rig.bearing_table().items()) + " }"]
-    base = seed * 1000 + 100 * list(RIGS).index(rig.name)
+    base = seed * 1000 + 100 * list(RIGS).index(rig.recordings_of or rig.name)
     if rig.snapshot_s is not None:
         return _write_runs(rig, folder, base, lines)
     cells = ((r, c, k) for r in rig.speeds_rpm for c in CLASSES for k in range(PER_CELL))
@@ -368,8 +400,10 @@ def _speeds(real: Path, truth: Path) -> dict:
     from rotorfault.datasets.corpus import CorpusDataset
 
     true_hz = json.loads(truth.read_text())
-    m = pd.DataFrame(CorpusDataset(real, verify=False).meta).drop_duplicates("run_id")
-    return {r.run_id: (r.rpm_nominal, r.rpm, 60 * true_hz[r.run_id], r.speed_source) for r in m.itertuples()}
+    m = pd.DataFrame(CorpusDataset(real, verify=False).meta)
+    mean_rpm = m.groupby("run_id")["rpm"].mean()  # a drifting shaft's windows each carry their own speed
+    m = m.drop_duplicates("run_id")
+    return {r.run_id: (r.rpm_nominal, mean_rpm[r.run_id], 60 * true_hz[r.run_id], r.speed_source) for r in m.itertuples()}
 
 
 def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
