@@ -423,7 +423,7 @@ def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
         told += f" --fs {rig.generate_fs_hz:g}" if rig.generate_fs_hz else ""
     head = (f"Emulated {rig.name} rig (benchmarks/emulated_rig.py), {len(votes)} {what} at "
             f"{rig.fs_hz / 1000:g} kHz {at}, the shaft at {1 + rig.shaft_off[0]:.2f}-{1 + rig.shaft_off[1]:.2f} x "
-            f"the nominal; user route: {Path(config).stem}{told}, train --labels {rig.labels}, "
+            f"the nominal{f', its rate ramping by up to +-{rig.drift:.0%} of it over each recording' if rig.drift else ''}; user route: {Path(config).stem}{told}, train --labels {rig.labels}, "
             f"{cfg.get('members', 1)} members, trained in "
             f"{cfg.get('train_s', float('nan')):.0f} s (corpus {gen_s:.0f} s).\n\n"
             f"- balanced accuracy per window: **{report['balanced_accuracy']:.3f}** "

@@ -47,7 +47,7 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     for j, phase in enumerate(phases):
         # as evaluate cuts them (a recording shorter than a window is one window, or its stored ones)
         cut = healthy.recut(lambda meta: model_window_samples(cfg, meta), offset=phase,
-                            shortest=1 / WINDOW_RATIO, keep_short=True)
+                            shortest=1 / WINDOW_RATIO, keep_short=True, revolutions=cfg.get("window_revolutions"))
         windows, _, runs, _ = cut
         X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
         with torch.no_grad():

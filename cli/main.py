@@ -591,6 +591,10 @@ def _import_rig(args) -> int:
     print(f"  shaft speed: {sp['estimated']} estimated from the vibration, {sp['exact']} taken as exact, "
           f"{len(sp['unsure'])} unsure (nominal kept)"
           + (f": {', '.join(sp['unsure'][:5])}{' ...' if len(sp['unsure']) > 5 else ''}" if sp["unsure"] else ""))
+    tracked = sp.get("tracked") or {}
+    if tracked:
+        print(f"  {len(tracked)} drifting (each window at its own speed): "
+              + ", ".join(f"{g} {c:+.1%}" for g, c in list(tracked.items())[:5]) + (" ..." if len(tracked) > 5 else ""))
     return 0
 
 

@@ -156,7 +156,8 @@ class CorpusDataset(Dataset):
                 start = j
         return out
 
-    def recut(self, length_of, offset: float = 0.0, shortest: float = 1.0, keep_short: bool = False):
+    def recut(self, length_of, offset: float = 0.0, shortest: float = 1.0, keep_short: bool = False,
+              revolutions: float | None = None):
         """Windows of ``length_of(meta)`` samples (no overlap; per recording, so that a length in
         revolutions follows each recording's speed) cut from the continuous signals behind the
         windows (``pieces``), as ``(windows [(signal, meta)], stored labels, run ids, lengths)``.
@@ -166,7 +167,11 @@ class CorpusDataset(Dataset):
         signal (a model's lines a little broader than in training, instead of none). A signal
         shorter still (a snapshot) keeps its stored windows with ``keep_short``; without it, the
         answer is None (``short_pieces`` names them). ``lengths``: the window length in samples, or
-        [shortest, longest] where they differ; None for an empty dataset (no windows)."""
+        [shortest, longest] where they differ; None for an empty dataset (no windows).
+        ``revolutions``: the windows are this many shaft revolutions (``length_of`` their samples at a
+        recording's speed); where a recording's windows carry speeds that differ (a drifting shaft,
+        ``import-rig``'s ``speed_change``), each is cut to that many revolutions of the speed
+        interpolated between its windows' middles, its meta carrying its own mean speed."""
         if not 0 <= offset < 1:
             raise ValueError(f"offset must be a fraction of a window in [0, 1), got {offset}")
         if not 0 < shortest <= 1:
@@ -181,6 +186,8 @@ class CorpusDataset(Dataset):
                 cuts = [(self.window(k), self.row_meta(k)) for k in ks]  # as stored
             elif x.shape[1] < length:
                 cuts = [(x, meta)]  # the whole signal, at every phase
+            elif revolutions is not None and len({float(self.meta["shaft_hz"][k]) for k in ks}) > 1:
+                cuts = self._cut_tracked(ks, x, float(revolutions), offset)
             else:
                 cuts = [(x[:, s0:s0 + length], meta)
                         for s0 in range(int(offset * length), x.shape[1] - length + 1, length)]
@@ -192,6 +199,31 @@ class CorpusDataset(Dataset):
         span = sorted(lengths)
         return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
                 None if not span else span[0] if len(span) == 1 else [span[0], span[-1]])
+
+    def _cut_tracked(self, ks: list, x: np.ndarray, revolutions: float, offset: float) -> list:
+        """Windows of ``revolutions`` shaft revolutions (no overlap, the first ``offset`` of one in) cut
+        from the signal ``x`` behind the windows ``ks`` (``pieces``), whose speeds differ: the shaft
+        rate interpolated between the windows' middles and integrated into revolutions, each window's
+        meta that of the stored window nearest its middle with its own mean speed."""
+        n, last = x.shape[1], self.window(ks[-1]).shape[1]
+        hop = (n - last) / (len(ks) - 1) if len(ks) > 1 else 0.0
+        mids = np.arange(len(ks)) * hop + last / 2
+        rates = np.array([float(self.meta["shaft_hz"][k]) for k in ks])
+        fs = float(self.meta["fs_hz"][ks[0]])
+        turned = np.concatenate([[0.0], np.cumsum(np.interp(np.arange(n) + 0.5, mids, rates) / fs)])  # at sample edges
+        cuts = []
+        start = offset * revolutions
+        while start + revolutions <= turned[-1]:
+            s0, s1 = (int(v) for v in np.searchsorted(turned, [start, start + revolutions]))
+            s1 = min(s1, n)
+            meta = self.row_meta(ks[int(np.argmin(np.abs(mids - (s0 + s1) / 2)))])
+            scale = revolutions * fs / (s1 - s0) / float(meta["shaft_hz"])
+            for col in ("rpm", "shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz"):
+                if col in meta:
+                    meta[col] = float(meta[col]) * scale
+            cuts.append((x[:, s0:s1], meta))
+            start += revolutions
+        return cuts
 
     def short_pieces(self, length_of, shortest: float = 1.0) -> list[str]:
         """The recordings (run ids, in corpus order, once each) with a continuous signal shorter

@@ -47,7 +47,7 @@ from rotorfault.generator.storage import (
     write_shard,
 )
 
-from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz
+from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz, shaft_trend
 from .transforms import WINDOW_RATIO
 
 FORMATS = ("mat", "csv", "npy", "parquet")
@@ -265,15 +265,16 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
         ragged = window_revolutions is not None
         shards, buf, labels = [], [], {}
         sources = {}
-        for gname, members, n, est, source, length, step in bar(plans, len(plans), "write", "recording",
-                                                                 progress):
+        for gname, members, n, est, source, length, step, trend in bar(plans, len(plans), "write", "recording",
+                                                                        progress):
             x, rate, _ = _load_group(members, fs)
             sources[gname if len(members) > 1 else members[0].rel] = source  # per recording (run_id)
             if members[0].units == "g" and units == "m/s2":
                 x = x * G0
             elif members[0].units == "m/s2" and units == "g":
                 x = x / G0
-            buf.append((gname, members, frames(x, n, length, step).astype(np.float32), rate, est, source, step))
+            buf.append((gname, members, frames(x, n, length, step).astype(np.float32), rate, est, source, step,
+                        trend))
             labels[members[0].label] = labels.get(members[0].label, 0) + n
             if sum(len(b[2]) for b in buf) >= ROWS_PER_SHARD:
                 shards.append(_write(store, len(shards), buf, units, ragged))
@@ -290,26 +291,34 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                               speed={"mode": speed, "tolerance": speed_tolerance,
                                      "estimated": sum(v == "estimated" for v in sources.values()),
                                      "exact": sum(v == "exact" for v in sources.values()),
-                                     "unsure": [g for g, v in sources.items() if v.startswith("nominal")]})
+                                     "unsure": [g for g, v in sources.items() if v.startswith("nominal")],
+                                     "tracked": {p[0]: round(float(p[7].change), 4) for p in plans if p[7] is not None}})
         finish_corpus(store, man)
     return man
 
 
 # --- helpers ----------------------------------------------------------------------------
 def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_revolutions, progress=False) -> list:
-    """``(group, members, windows, speed estimate, speed source, window length, hop)`` per
-    group, after reading every recording and finding its speed: a recording shorter than one
+    """``(group, members, windows, speed estimate, speed source, window length, hop, trend)`` per
+    group, after reading every recording and finding its speed (``trend``: its drift, a
+    ``SpeedTrend``, where the shaft's speed ramps over the recording; else None): a recording shorter than one
     window stops the import before anything is written, except that with windows in revolutions
     one down to 1 / WINDOW_RATIO of a window is one window of all of it (as ``evaluate`` cuts)."""
     plans = []
     for gname, members in bar(groups, len(groups), "read", "recording", progress):
         x, rate, segment = _load_group(members, fs)
         nominal = members[0].rpm / 60.0
+        trend = None
         if speed == "exact" or members[0].speed_exact:
             est, source = SpeedEstimate(nominal, nominal, float("nan"), False), "exact"
         else:  # stitched snapshots: their spectra averaged, since the joins would smear the lines
-            est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment,
-                                    cage_order=members[0].bearing.characteristic_orders()["ftf"])
+            cage = members[0].bearing.characteristic_orders()["ftf"]
+            est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment, cage_order=cage)
+            # a drifting shaft (computed order tracking of a ramp); not for stitched snapshots, whose
+            # joins are no continuous angle
+            trend = None if segment is not None else shaft_trend(x, rate, nominal, est, tolerance, cage)
+            if trend is not None:
+                est = SpeedEstimate(trend.mean_hz, nominal, est.confidence, False)
             source = "nominal (estimate unsure)" if est.unsure else "estimated"
         length, step = window, hop
         if revolutions is not None:  # the window follows this recording's (estimated) speed
@@ -330,7 +339,7 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
                              f"{n * length * 4 / 2**30:.1f} GiB of float32, more than the "
                              f"{MAX_RECORDING_WINDOW_BYTES / 2**30:.0f} GiB one recording's windows may take: "
                              "give a larger hop (windows that share all but a few samples add no information)")
-        plans.append((gname, members, n, est, source, length, step))
+        plans.append((gname, members, n, est, source, length, step, trend))
     return plans
 
 
@@ -380,21 +389,29 @@ def _write(store: Store, index: int, buf, units, ragged: bool = False) -> dict:
     """Shard ``index`` of imported windows (``ragged``: windows in revolutions, of varying
     length) through the one corpus writer (``storage.write_shard``); returns its entry."""
     scalars = {k: [] for k in (*CONTRACT_COLUMNS, "source_file", "group", "rpm_nominal", "speed_source",
-                               "speed_confidence", *(("hop_samples",) if ragged else ()))}
+                               "speed_confidence", "speed_change", *(("hop_samples",) if ragged else ()))}
     sigs = []
-    for gname, members, w, rate, est, source, step in buf:
-        n = len(w)
+    for gname, members, w, rate, est, source, step, trend in buf:
+        n, length = len(w), w.shape[1]
         r0 = members[0]
-        rpm = est.shaft_hz * 60.0
-        freqs = characteristic_columns(r0.bearing, rpm)
+        # per window its shaft speed: the recording's, or where it drifts the ramp's at the window's middle
+        rpms = [est.shaft_hz * 60.0] * n if trend is None else list(
+            60.0 * trend.rate_at((np.arange(n) * step + length / 2) / rate))
         files = r0.rel if len(members) == 1 else f"{r0.rel} .. {members[-1].rel} ({len(members)} files)"
         run_id = gname if len(members) > 1 else r0.rel  # one recording (or stitched group) = one run
-        row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate), "rpm": rpm,
-               **freqs, "load_n": r0.load_n, "snr_db": float("nan"), "seed": 0, "units": units,
+        row = {"run_id": run_id, "label": r0.label, "origin": "real", "fs_hz": float(rate),
+               "load_n": r0.load_n, "snr_db": float("nan"), "seed": 0, "units": units,
                "source_file": files, "group": gname, "rpm_nominal": r0.rpm, "speed_source": source,
-               "speed_confidence": est.confidence, "hop_samples": step}
+               "speed_confidence": est.confidence, "speed_change": 0.0 if trend is None else trend.change,
+               "hop_samples": step}
+        per_window = [{"rpm": rpm, **characteristic_columns(r0.bearing, rpm)} for rpm in rpms]
         for k, col in scalars.items():
-            col.extend(range(n) if k == "window_index" else [row[k]] * n)
+            if k == "window_index":
+                col.extend(range(n))
+            elif k in per_window[0]:
+                col.extend(p[k] for p in per_window)
+            else:
+                col.extend([row[k]] * n)
         sigs.append(w)
     channel = buf[0][1][0].channel
     signals = [x for w in sigs for x in w] if ragged else np.concatenate(sigs)

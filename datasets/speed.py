@@ -9,7 +9,9 @@ to a fraction of a bin through the higher harmonics. A comb that stands out only
 second or third harmonic (mains lines, a fault's comb) is not taken for the shaft: the estimate
 is then unsure and the nominal speed kept. Where the bearing is known, a comb at a cage family of
 another comb (2 or 3 cage orders: 0.80 x and 1.20 x a 6205's shaft) is read as the cage's when that
-other comb has the stronger 1x line. No numba: numpy and scipy.
+other comb has the stronger 1x line. A shaft that drifts within a recording is tracked as a linear
+ramp (``shaft_trend``: computed order tracking of trial ramps), so that each window can be read at
+its own speed. No numba: numpy and scipy.
 """
 
 from __future__ import annotations
@@ -164,6 +166,96 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     return SpeedEstimate(best, float(nominal_hz), z, False)
 
 
+# a shaft that drifts over a recording (a motor following its load, a belt warming up): every line
+# of the shaft and the bearing sweeps with it and smears. The recording is resampled at the angle a
+# shaft ramping linearly by a trial fraction of its speed would have turned (computed order tracking
+# of a ramp), and the comb estimated on each: where the speed drifts, one ramp gathers the smeared
+# lines back into sharp ones and its comb stands out more than the steady reading's. Trial ramps of
+# +-TRACK_MAX_CHANGE start to end, coarse (TRACK_COARSE) then fine (TRACK_FINE); one is taken where it
+# changes the speed by MIN_TRACK_CHANGE or more, its comb's robust z-score beats the steady reading's
+# by TRACK_Z_GAIN, and the recording's halves agree (TRACK_HALVES: without that check four of CWRU's
+# 13 steady 48 kHz records read as ramps; with it none of CWRU's or MFPT's, and 14 of the 19 ramps of
+# 1.5 % or more on the emulated drifting 6205 rig: docs/SIM2REAL.md, round 32). Recordings up to
+# MAX_SECONDS only (a straight ramp over minutes is no model of a machine's speed).
+TRACK_MAX_CHANGE = 0.06
+TRACK_COARSE = 0.01
+TRACK_FINE = 0.005
+MIN_TRACK_CHANGE = 0.015  # 1.5 % start to end: less moves a 16-revolution window's lines by < 0.12 of a bin
+TRACK_Z_GAIN = 2.0
+TRACK_HALVES = 0.5  # their ratio's excess over 1 within 50 % of change / 2
+
+
+@dataclass(frozen=True)
+class SpeedTrend:
+    """A shaft rate ramping linearly over a recording of ``seconds`` s: ``mean_hz`` on average (its
+    rate at the middle), changing by the fraction ``change`` of it from start to end."""
+
+    mean_hz: float
+    change: float
+    seconds: float
+
+    def rate_at(self, t_s) -> np.ndarray:
+        """The shaft rate (Hz) at ``t_s`` (s from the recording's start); over a span, the rate at
+        its middle is the mean (the ramp is straight)."""
+        return self.mean_hz * (1.0 + self.change * (np.asarray(t_s, dtype=np.float64) / self.seconds - 0.5))
+
+
+def ramp_resampled(x: np.ndarray, fs: float, change: float) -> np.ndarray:
+    """``x`` resampled (linear interpolation) at equal steps of the angle a shaft turns whose rate
+    ramps by the fraction ``change`` of its mean from start to end: the record a steady shaft at the
+    mean rate would have given (same length)."""
+    n = len(x)
+    t = np.arange(n) / fs
+    turned = t + change * (t * t / (2 * t[-1]) - t / 2) if n > 1 else t  # in seconds of the mean rate
+    return np.interp(np.interp(t, turned, t), t, x)
+
+
+def shaft_trend(x: np.ndarray, fs: float, nominal_hz: float, steady: SpeedEstimate,
+                tolerance: float = DEFAULT_TOLERANCE, cage_order: float | None = None) -> SpeedTrend | None:
+    """The linear drift of the shaft over the recording ``x`` (``fs`` Hz), whose steady estimate
+    (``estimate_shaft_hz`` with the same ``nominal_hz``, ``tolerance``, ``cage_order``) is ``steady``;
+    None where no ramp of MIN_TRACK_CHANGE or more makes its comb stand out by TRACK_Z_GAIN more,
+    or the recording is longer than MAX_SECONDS."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    if len(x) > MAX_SECONDS * fs or len(x) < 32:
+        return None
+    # a ramp is also what each half says: the second half's steady speed over the first's is 1 + change / 2
+    # (to TRACK_HALVES of that), where a sharper comb by chance leaves both halves at one speed. Read first,
+    # since halves that agree rule out every ramp of MIN_TRACK_CHANGE (and the search's cost: a steady
+    # machine's recording costs two half-length estimates, not fourteen)
+    half = len(x) // 2
+    a, b = (estimate_shaft_hz(x[s], fs, nominal_hz, tolerance, cage_order=cage_order)
+            for s in (slice(0, half), slice(half, 2 * half)))
+    if a.unsure or b.unsure or abs(b.shaft_hz / a.shaft_hz - 1) < (1 - TRACK_HALVES) * MIN_TRACK_CHANGE / 2:
+        return None
+    tried = {0.0: steady}
+
+    def read(change: float) -> SpeedEstimate:
+        change = round(change, 6)
+        if change not in tried:
+            tried[change] = estimate_shaft_hz(ramp_resampled(x, fs, change), fs, nominal_hz, tolerance,
+                                              cage_order=cage_order)
+        return tried[change]
+
+    def best() -> float:
+        sure = [c for c, e in tried.items() if not e.unsure]
+        return max(sure, key=lambda c: tried[c].confidence) if sure else 0.0
+
+    for c in np.arange(TRACK_COARSE, TRACK_MAX_CHANGE + 1e-9, TRACK_COARSE):
+        read(c)
+        read(-c)
+    centre = best()
+    for c in (-TRACK_FINE, TRACK_FINE):
+        if abs(centre + c) <= TRACK_MAX_CHANGE + 1e-9:
+            read(centre + c)
+    change = best()
+    found = tried[change]
+    if (found.unsure or abs(change) < MIN_TRACK_CHANGE or found.confidence < steady.confidence + TRACK_Z_GAIN
+            or abs((b.shaft_hz / a.shaft_hz - 1) / (change / 2) - 1) > TRACK_HALVES):
+        return None
+    return SpeedTrend(found.shaft_hz, change, len(x) / fs)
+
+
 def _shaft_behind_cage_comb(i: int, cand: np.ndarray, score: np.ndarray, off_score: np.ndarray,
                             one_x: np.ndarray, cage: float) -> int:
     """The candidate to read for the shaft, given the best one ``i``: another sure comb (a local
@@ -221,4 +313,4 @@ def _envelope(x: np.ndarray, fs: float) -> np.ndarray:
     return env - env.mean()
 
 
-__all__ = ["DEFAULT_TOLERANCE", "SpeedEstimate", "estimate_shaft_hz"]
+__all__ = ["DEFAULT_TOLERANCE", "SpeedEstimate", "SpeedTrend", "estimate_shaft_hz", "ramp_resampled", "shaft_trend"]

@@ -267,7 +267,7 @@ def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
             short = ds.short_pieces(length_of, 1 / WINDOW_RATIO)
             n_recordings = len(dict.fromkeys(ds.meta["run_id"][k] for k in ds.indices))
             if len(short) < n_recordings:
-                cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True)
+                cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True, revolutions=revs)
                 reframed = cut[3]
             if short:
                 some = "" if len(short) == n_recordings else (

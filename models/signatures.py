@@ -218,7 +218,7 @@ def window_audit(data: str | Path, labels: str = "location", threshold: float = 
         def length_of(m):
             return round(revolutions * float(m["fs_hz"]) / float(m["shaft_hz"]))
 
-        cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True)
+        cut = ds.recut(length_of, shortest=1 / WINDOW_RATIO, keep_short=True, revolutions=revolutions)
         kept = ds.short_pieces(length_of, 1 / WINDOW_RATIO)
     if cut is None:
         windows = [(ds.window(k), ds.row_meta(k)) for k in ds.indices]

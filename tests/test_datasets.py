@@ -461,3 +461,48 @@ def test_a_path_that_is_no_corpus_is_told_apart(tmp_path):
                        ("raw", "not a rotorfault corpus"), ("unfinished", "an unfinished corpus.*--resume")]:
         with pytest.raises(ValueError, match=said):
             read_manifest(tmp_path / path)
+
+
+def test_a_drifting_shaft_is_imported_window_by_window_and_recut_in_revolutions(tmp_path):
+    """A machine whose shaft ramps from 0.98 to 1.02 x 15 Hz over 10 s, beside the same machine at a steady
+    15 Hz: the drifting recording's windows carry the ramp's speed at their middles (the independent
+    truth: the rate that built the signal), the steady one's all one speed; re-cut in revolutions, every
+    window spans 16 revolutions of the true shaft and says so in its meta."""
+    from rotorfault.datasets.corpus import CorpusDataset
+
+    fs, seconds, mean, change = 25600, 10.0, 15.0, 0.04
+    t = np.arange(int(seconds * fs)) / fs
+    rng = np.random.default_rng(4)
+
+    def turned(c):  # revolutions of a shaft ramping by the fraction c of its mean over the recording
+        return mean * (t + c * (t * t / (2 * seconds) - t / 2))
+
+    for name, c in (("drift", change), ("steady", 0.0)):
+        x = sum(rng.uniform(0.05, 0.2) * np.sin(2 * np.pi * k * turned(c) + rng.uniform(0, 6)) for k in range(1, 9))
+        np.save(tmp_path / f"{name}.npy", (x + rng.normal(0, 1, len(t))).astype(np.float32))
+    (tmp_path / "rig.toml").write_text('[defaults]\nfs_hz = 25600\nrpm = 930\nbearing = "cwru_6205"\nunits = "m/s2"\n'
+                                       + "".join(f'[[recording]]\npath = "{n}.npy"\nlabel = "normal"\n'
+                                                 for n in ("drift", "steady")))
+    man = import_rig(tmp_path / "rig.toml", tmp_path / "real")
+    assert list(man["speed"]["tracked"]) == ["drift.npy"]
+    assert abs(man["speed"]["tracked"]["drift.npy"] - change) <= 0.01
+    ds = CorpusDataset(tmp_path / "real", in_memory=True)
+    runs, shaft = np.asarray(ds.meta["run_id"]), np.asarray(ds.meta["shaft_hz"], dtype=float)
+    mids = (np.asarray(ds.meta["window_index"])[runs == "drift.npy"] * 4096 + 2048) / fs
+    true_rate = mean * (1 + change * (mids / seconds - 0.5))
+    assert np.max(np.abs(shaft[runs == "drift.npy"] / true_rate - 1)) < 0.005
+    assert len(set(shaft[runs == "steady.npy"])) == 1 and abs(shaft[runs == "steady.npy"][0] / mean - 1) < 0.003
+    assert set(np.asarray(ds.meta["speed_change"])[runs == "steady.npy"]) == {0.0}
+    bpfo = np.asarray(ds.meta["bpfo_hz"], dtype=float)
+    assert bpfo / shaft == pytest.approx(np.full(len(shaft), bpfo[0] / shaft[0]))  # the fault lines follow
+    windows, _, cut_runs, _ = ds.recut(lambda m: round(16 * fs / float(m["shaft_hz"])), revolutions=16)
+    drift = [(w, meta) for (w, meta), run in zip(windows, cut_runs) if run == "drift.npy"]
+    assert len(drift) == 9  # 150 revolutions
+    s0 = 0  # the windows tile the recording from its first sample, one after another
+    for w, meta in drift:
+        n = w.shape[1]
+        # 16 revolutions of the true shaft (to 0.75 %, the ramp's estimate; cut at the mean speed the first
+        # and last windows would be 0.3 revolutions off)
+        assert turned(change)[s0 + n] - turned(change)[s0] == pytest.approx(16, abs=0.12)
+        assert meta["shaft_hz"] * n / fs == pytest.approx(16, abs=0.01)  # and the meta says its own speed
+        s0 += n

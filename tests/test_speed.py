@@ -156,3 +156,54 @@ def test_a_long_comb_places_the_shaft_in_snapshots_too_short_for_its_first_line(
     for bad in (0, 41, 2.5, True):
         with pytest.raises(ValueError, match="resolve_harmonic"):
             estimate_shaft_hz(x, fs, 30.0, harmonics=40, segment=2560, resolve_harmonic=bad)
+
+
+def _drifting_machine(mean_hz, change, fs=25600, seconds=10, seed=0):
+    """``_machine``'s comb on a shaft whose rate ramps linearly by ``change`` of ``mean_hz`` from start
+    to end: each harmonic's phase is the integral of its rate (the independent truth of the drift)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(seconds * fs)) / fs
+    turned = mean_hz * (t + change * (t * t / (2 * seconds) - t / 2))  # revolutions
+    x = sum(rng.uniform(0.02, 0.2) * np.sin(2 * np.pi * k * turned + rng.uniform(0, 6)) for k in range(1, 9))
+    return x + rng.normal(0, 1, len(t)), fs
+
+
+@pytest.mark.parametrize(("mean_hz", "change"), [(15.0, 0.04), (20.0, -0.03), (25.0, 0.05)])
+def test_a_drifting_shaft_is_tracked_to_its_ramp(mean_hz, change):
+    from rotorfault.datasets.speed import shaft_trend
+
+    x, fs = _drifting_machine(mean_hz, change)
+    steady = estimate_shaft_hz(x, fs, mean_hz * 1.05)
+    trend = shaft_trend(x, fs, mean_hz * 1.05, steady)
+    assert trend is not None
+    assert abs(trend.change - change) <= 0.01  # the ramp within 1 % of the speed, start to end
+    assert abs(trend.mean_hz / mean_hz - 1) < 0.003
+    assert (trend.rate_at(10.0) - trend.rate_at(0.0)) / trend.mean_hz == pytest.approx(trend.change)
+
+
+def test_a_steady_shaft_is_not_given_a_ramp():
+    from rotorfault.datasets.speed import shaft_trend
+
+    for seed in range(3):
+        x, fs = _machine(24.4, seconds=10, seed=seed)
+        assert shaft_trend(x, fs, 25.0, estimate_shaft_hz(x, fs, 25.0)) is None
+    x, fs = _drifting_machine(15.0, 0.04, seconds=25)  # longer than MAX_SECONDS: no straight ramp is assumed
+    assert shaft_trend(x, fs, 15.0, estimate_shaft_hz(x, fs, 15.0)) is None
+
+
+def test_ramp_resampling_turns_a_sweeping_line_into_a_steady_one():
+    from rotorfault.datasets.speed import ramp_resampled
+
+    fs, seconds, mean, change = 5000, 10, 40.0, 0.05
+    t = np.arange(seconds * fs) / fs
+    x = np.sin(2 * np.pi * 10 * mean * (t + change * (t * t / (2 * seconds) - t / 2)))  # 10x: 380-420 Hz
+    f = np.fft.rfftfreq(len(x), 1 / fs)
+
+    def band(y):  # the width (Hz) over which the line's magnitude is above half its peak, and the peak
+        a = np.abs(np.fft.rfft(y * np.hanning(len(y))))
+        above = f[a > 0.5 * a.max()]
+        return above.max() - above.min(), f[np.argmax(a)]
+
+    assert band(x)[0] > 5.0  # swept over 20 Hz (Hann-weighted: the middle half of it)
+    width, peak = band(ramp_resampled(x, fs, change))
+    assert width <= 0.2 and peak == pytest.approx(10 * mean, abs=0.1)  # one 0.1 Hz cell, at the mean rate
