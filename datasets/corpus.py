@@ -184,10 +184,10 @@ class CorpusDataset(Dataset):
             length = length_of(meta)
             if _too_short(x, length, shortest):
                 cuts = [(self.window(k), self.row_meta(k)) for k in ks]  # as stored
+            elif len({float(self.meta["shaft_hz"][k]) for k in ks}) > 1:  # a drifting shaft's windows
+                cuts = self._cut_tracked(ks, x, offset, length, revolutions)
             elif x.shape[1] < length:
                 cuts = [(x, meta)]  # the whole signal, at every phase
-            elif revolutions is not None and len({float(self.meta["shaft_hz"][k]) for k in ks}) > 1:
-                cuts = self._cut_tracked(ks, x, float(revolutions), offset)
             else:
                 cuts = [(x[:, s0:s0 + length], meta)
                         for s0 in range(int(offset * length), x.shape[1] - length + 1, length)]
@@ -200,29 +200,35 @@ class CorpusDataset(Dataset):
         return (windows, np.array(labels, dtype=object), np.array(runs, dtype=object),
                 None if not span else span[0] if len(span) == 1 else [span[0], span[-1]])
 
-    def _cut_tracked(self, ks: list, x: np.ndarray, revolutions: float, offset: float) -> list:
-        """Windows of ``revolutions`` shaft revolutions (no overlap, the first ``offset`` of one in) cut
-        from the signal ``x`` behind the windows ``ks`` (``pieces``), whose speeds differ: the shaft
-        rate interpolated between the windows' middles and integrated into revolutions, each window's
-        meta that of the stored window nearest its middle with its own mean speed."""
+    def _cut_tracked(self, ks: list, x: np.ndarray, offset: float, length: int,
+                     revolutions: float | None) -> list:
+        """``recut``'s windows of the signal ``x`` behind the windows ``ks`` (``pieces``), whose speeds
+        differ: the shaft rate interpolated between the windows' middles and integrated into
+        revolutions; windows of ``revolutions`` of it (else of ``length`` samples; a signal shorter
+        than that is one window), no overlap, the first ``offset`` of one in, each window's meta that
+        of the stored window nearest its middle, carrying the window's own mean speed."""
         n, last = x.shape[1], self.window(ks[-1]).shape[1]
         hop = (n - last) / (len(ks) - 1) if len(ks) > 1 else 0.0
         mids = np.arange(len(ks)) * hop + last / 2
         rates = np.array([float(self.meta["shaft_hz"][k]) for k in ks])
         fs = float(self.meta["fs_hz"][ks[0]])
         turned = np.concatenate([[0.0], np.cumsum(np.interp(np.arange(n) + 0.5, mids, rates) / fs)])  # at sample edges
+        if revolutions is not None:
+            starts = np.arange(offset * revolutions, turned[-1] - revolutions + 1e-9, revolutions)
+            spans = [tuple(int(v) for v in np.searchsorted(turned, [r, r + revolutions])) for r in starts]
+        elif n < length:
+            spans = [(0, n)]
+        else:
+            spans = [(s0, s0 + length) for s0 in range(int(offset * length), n - length + 1, length)]
         cuts = []
-        start = offset * revolutions
-        while start + revolutions <= turned[-1]:
-            s0, s1 = (int(v) for v in np.searchsorted(turned, [start, start + revolutions]))
+        for s0, s1 in spans:
             s1 = min(s1, n)
             meta = self.row_meta(ks[int(np.argmin(np.abs(mids - (s0 + s1) / 2)))])
-            scale = revolutions * fs / (s1 - s0) / float(meta["shaft_hz"])
+            scale = (turned[s1] - turned[s0]) * fs / (s1 - s0) / float(meta["shaft_hz"])  # its mean rate
             for col in ("rpm", "shaft_hz", "ftf_hz", "bpfo_hz", "bpfi_hz", "bsf_hz"):
                 if col in meta:
                     meta[col] = float(meta[col]) * scale
             cuts.append((x[:, s0:s1], meta))
-            start += revolutions
         return cuts
 
     def short_pieces(self, length_of, shortest: float = 1.0) -> list[str]:

@@ -506,3 +506,9 @@ def test_a_drifting_shaft_is_imported_window_by_window_and_recut_in_revolutions(
         assert turned(change)[s0 + n] - turned(change)[s0] == pytest.approx(16, abs=0.12)
         assert meta["shaft_hz"] * n / fs == pytest.approx(16, abs=0.01)  # and the meta says its own speed
         s0 += n
+    # cut in samples (a model trained on windows of so many samples), each window says its own mean speed
+    windows, _, cut_runs, length = ds.recut(lambda m: 20000)
+    drift = [meta for (w, meta), run in zip(windows, cut_runs) if run == "drift.npy"]
+    assert length == 20000 and len(drift) == 12
+    truth = [(turned(change)[(i + 1) * 20000] - turned(change)[i * 20000]) * fs / 20000 for i in range(12)]
+    assert [m["shaft_hz"] for m in drift] == pytest.approx(truth, rel=0.004)
