@@ -314,9 +314,9 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
         else:  # stitched snapshots: their spectra averaged, since the joins would smear the lines
             cage = members[0].bearing.characteristic_orders()["ftf"]
             est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment, cage_order=cage)
-            # a drifting shaft (computed order tracking of a ramp); not for stitched snapshots, whose
-            # joins are no continuous angle
-            trend = None if segment is not None else shaft_trend(x, rate, nominal, est, tolerance, cage)
+            # a drifting shaft (computed order tracking of a ramp); not for a stitched group (snapshots,
+            # or files joined end to end), whose joins are no continuous angle
+            trend = None if len(members) > 1 else shaft_trend(x, rate, nominal, est, tolerance, cage)
             if trend is not None:
                 est = SpeedEstimate(trend.mean_hz, nominal, est.confidence, False)
             source = "nominal (estimate unsure)" if est.unsure else "estimated"
