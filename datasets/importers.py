@@ -314,7 +314,7 @@ def _window_counts(groups, fs, window, hop, speed, tolerance, revolutions, hop_r
         else:  # stitched snapshots: their spectra averaged, since the joins would smear the lines
             cage = members[0].bearing.characteristic_orders()["ftf"]
             est = estimate_shaft_hz(x, rate, nominal, tolerance, segment=segment, cage_order=cage)
-            # a drifting shaft (computed order tracking of a ramp); not for a stitched group (snapshots,
+            # a drifting shaft (its parts' speeds on one ramp); not for a stitched group (snapshots,
             # or files joined end to end), whose joins are no continuous angle
             trend = None if len(members) > 1 else shaft_trend(x, rate, nominal, est, tolerance, cage)
             if trend is not None:

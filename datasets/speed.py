@@ -10,8 +10,8 @@ second or third harmonic (mains lines, a fault's comb) is not taken for the shaf
 is then unsure and the nominal speed kept. Where the bearing is known, a comb at a cage family of
 another comb (2 or 3 cage orders: 0.80 x and 1.20 x a 6205's shaft) is read as the cage's when that
 other comb has the stronger 1x line. A shaft that drifts within a recording is tracked as a linear
-ramp (``shaft_trend``: computed order tracking of trial ramps), so that each window can be read at
-its own speed. No numba: numpy and scipy.
+ramp (``shaft_trend``: the speeds of its thirds and halves), so that each window can be read at its
+own speed. No numba: numpy and scipy.
 """
 
 from __future__ import annotations
@@ -166,23 +166,19 @@ def estimate_shaft_hz(x: np.ndarray, fs: float, nominal_hz: float, tolerance: fl
     return SpeedEstimate(best, float(nominal_hz), z, False)
 
 
-# a shaft that drifts over a recording (a motor following its load, a belt warming up): every line
-# of the shaft and the bearing sweeps with it and smears. The recording is resampled at the angle a
-# shaft ramping linearly by a trial fraction of its speed would have turned (computed order tracking
-# of a ramp), and the comb estimated on each: where the speed drifts, one ramp gathers the smeared
-# lines back into sharp ones and its comb stands out more than the steady reading's. Trial ramps of
-# +-TRACK_MAX_CHANGE start to end, coarse (TRACK_COARSE) then fine (TRACK_FINE); one is taken where it
-# changes the speed by MIN_TRACK_CHANGE or more, its comb's robust z-score beats the steady reading's
-# by TRACK_Z_GAIN, and the recording's halves agree (TRACK_HALVES: without that check four of CWRU's
-# 13 steady 48 kHz records read as ramps; with it none of CWRU's or MFPT's, and 14 of the 19 ramps of
-# 1.5 % or more on the emulated drifting 6205 rig: docs/SIM2REAL.md, round 32). Recordings up to
+# a shaft that drifts over a recording (a motor following its load, a belt warming up): every line of
+# the shaft and the bearing sweeps with it and smears. Its speed is read on the recording's thirds and
+# halves, each a steady estimate of its own: a linear ramp puts the thirds' speeds on a line and the
+# halves' ratio at 1 + change / 2. A ramp is taken where the thirds change the speed by MIN_TRACK_CHANGE
+# or more start to end, the middle third lies on their line (TRACK_ON_LINE) and the halves agree
+# (TRACK_HALVES); a steady machine's parts agree within a few tenths of a per cent, and any part read
+# unsure keeps the recording steady. (Tried first: resampling at the angle of trial ramps and taking the
+# sharpest comb. The comb's z-score saturates, so it found ramps 0-1.5 % off and 14 of 19 on the emulated
+# drifting rig, where the parts find 17 within 0.7 %: docs/SIM2REAL.md, round 32.) Recordings up to
 # MAX_SECONDS only (a straight ramp over minutes is no model of a machine's speed).
-TRACK_MAX_CHANGE = 0.06
-TRACK_COARSE = 0.01
-TRACK_FINE = 0.005
 MIN_TRACK_CHANGE = 0.015  # 1.5 % start to end: less moves a 16-revolution window's lines by < 0.12 of a bin
-TRACK_Z_GAIN = 2.0
-TRACK_HALVES = 0.5  # their ratio's excess over 1 within 50 % of change / 2
+TRACK_ON_LINE = 0.005  # the middle third's speed within 0.5 % of the outer thirds' mean
+TRACK_HALVES = 0.4  # the halves' ramp, 2 (second / first - 1), within 40 % of the thirds'
 
 
 @dataclass(frozen=True)
@@ -200,60 +196,37 @@ class SpeedTrend:
         return self.mean_hz * (1.0 + self.change * (np.asarray(t_s, dtype=np.float64) / self.seconds - 0.5))
 
 
-def ramp_resampled(x: np.ndarray, fs: float, change: float) -> np.ndarray:
-    """``x`` resampled (linear interpolation) at equal steps of the angle a shaft turns whose rate
-    ramps by the fraction ``change`` of its mean from start to end: the record a steady shaft at the
-    mean rate would have given (same length)."""
-    n = len(x)
-    t = np.arange(n) / fs
-    turned = t + change * (t * t / (2 * t[-1]) - t / 2) if n > 1 else t  # in seconds of the mean rate
-    return np.interp(np.interp(t, turned, t), t, x)
-
-
 def shaft_trend(x: np.ndarray, fs: float, nominal_hz: float, steady: SpeedEstimate,
                 tolerance: float = DEFAULT_TOLERANCE, cage_order: float | None = None) -> SpeedTrend | None:
     """The linear drift of the shaft over the recording ``x`` (``fs`` Hz), whose steady estimate
-    (``estimate_shaft_hz`` with the same ``nominal_hz``, ``tolerance``, ``cage_order``) is ``steady``;
-    None where no ramp of MIN_TRACK_CHANGE or more makes its comb stand out by TRACK_Z_GAIN more,
-    or the recording is longer than MAX_SECONDS."""
+    (``estimate_shaft_hz`` with the same ``nominal_hz``, ``tolerance``, ``cage_order``) is ``steady``:
+    from the steady estimates of its thirds and halves; None where the speed is steady, a part is
+    read unsure, or the parts do not make one ramp (see above), or the recording is longer than
+    MAX_SECONDS."""
     x = np.asarray(x, dtype=np.float64).ravel()
-    if len(x) > MAX_SECONDS * fs or len(x) < 32:
+    if steady.unsure or len(x) > MAX_SECONDS * fs or len(x) < 48:
         return None
-    # a ramp is also what each half says: the second half's steady speed over the first's is 1 + change / 2
-    # (to TRACK_HALVES of that), where a sharper comb by chance leaves both halves at one speed. Read first,
-    # since halves that agree rule out every ramp of MIN_TRACK_CHANGE (and the search's cost: a steady
-    # machine's recording costs two half-length estimates, not fourteen)
-    half = len(x) // 2
-    a, b = (estimate_shaft_hz(x[s], fs, nominal_hz, tolerance, cage_order=cage_order)
-            for s in (slice(0, half), slice(half, 2 * half)))
-    if a.unsure or b.unsure or abs(b.shaft_hz / a.shaft_hz - 1) < (1 - TRACK_HALVES) * MIN_TRACK_CHANGE / 2:
+
+    def parts(k: int) -> list[SpeedEstimate]:
+        n = len(x) // k
+        return [estimate_shaft_hz(x[i * n:(i + 1) * n], fs, nominal_hz, tolerance, cage_order=cage_order)
+                for i in range(k)]
+
+    halves = parts(2)  # first: halves that agree rule every ramp out, at the cost of one estimate
+    if any(e.unsure for e in halves):
         return None
-    tried = {0.0: steady}
-
-    def read(change: float) -> SpeedEstimate:
-        change = round(change, 6)
-        if change not in tried:
-            tried[change] = estimate_shaft_hz(ramp_resampled(x, fs, change), fs, nominal_hz, tolerance,
-                                              cage_order=cage_order)
-        return tried[change]
-
-    def best() -> float:
-        sure = [c for c, e in tried.items() if not e.unsure]
-        return max(sure, key=lambda c: tried[c].confidence) if sure else 0.0
-
-    for c in np.arange(TRACK_COARSE, TRACK_MAX_CHANGE + 1e-9, TRACK_COARSE):
-        read(c)
-        read(-c)
-    centre = best()
-    for c in (-TRACK_FINE, TRACK_FINE):
-        if abs(centre + c) <= TRACK_MAX_CHANGE + 1e-9:
-            read(centre + c)
-    change = best()
-    found = tried[change]
-    if (found.unsure or abs(change) < MIN_TRACK_CHANGE or found.confidence < steady.confidence + TRACK_Z_GAIN
-            or abs((b.shaft_hz / a.shaft_hz - 1) / (change / 2) - 1) > TRACK_HALVES):
+    half_change = 2 * (halves[1].shaft_hz / halves[0].shaft_hz - 1)
+    if abs(half_change) < (1 - TRACK_HALVES) * MIN_TRACK_CHANGE:
         return None
-    return SpeedTrend(found.shaft_hz, change, len(x) / fs)
+    thirds = parts(3)
+    if any(e.unsure for e in thirds):
+        return None
+    f = np.array([e.shaft_hz for e in thirds])
+    change = 1.5 * (f[2] - f[0]) / f.mean()  # the thirds' middles lie 2/3 of the recording apart
+    if (abs(change) < MIN_TRACK_CHANGE or abs(f[1] - (f[0] + f[2]) / 2) > TRACK_ON_LINE * f.mean()
+            or abs(half_change / change - 1) > TRACK_HALVES):
+        return None
+    return SpeedTrend(float(f.mean()), float(change), len(x) / fs)
 
 
 def _shaft_behind_cage_comb(i: int, cand: np.ndarray, score: np.ndarray, off_score: np.ndarray,
@@ -313,4 +286,4 @@ def _envelope(x: np.ndarray, fs: float) -> np.ndarray:
     return env - env.mean()
 
 
-__all__ = ["DEFAULT_TOLERANCE", "SpeedEstimate", "SpeedTrend", "estimate_shaft_hz", "ramp_resampled", "shaft_trend"]
+__all__ = ["DEFAULT_TOLERANCE", "SpeedEstimate", "SpeedTrend", "estimate_shaft_hz", "shaft_trend"]

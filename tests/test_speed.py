@@ -189,21 +189,3 @@ def test_a_steady_shaft_is_not_given_a_ramp():
         assert shaft_trend(x, fs, 25.0, estimate_shaft_hz(x, fs, 25.0)) is None
     x, fs = _drifting_machine(15.0, 0.04, seconds=25)  # longer than MAX_SECONDS: no straight ramp is assumed
     assert shaft_trend(x, fs, 15.0, estimate_shaft_hz(x, fs, 15.0)) is None
-
-
-def test_ramp_resampling_turns_a_sweeping_line_into_a_steady_one():
-    from rotorfault.datasets.speed import ramp_resampled
-
-    fs, seconds, mean, change = 5000, 10, 40.0, 0.05
-    t = np.arange(seconds * fs) / fs
-    x = np.sin(2 * np.pi * 10 * mean * (t + change * (t * t / (2 * seconds) - t / 2)))  # 10x: 380-420 Hz
-    f = np.fft.rfftfreq(len(x), 1 / fs)
-
-    def band(y):  # the width (Hz) over which the line's magnitude is above half its peak, and the peak
-        a = np.abs(np.fft.rfft(y * np.hanning(len(y))))
-        above = f[a > 0.5 * a.max()]
-        return above.max() - above.min(), f[np.argmax(a)]
-
-    assert band(x)[0] > 5.0  # swept over 20 Hz (Hann-weighted: the middle half of it)
-    width, peak = band(ramp_resampled(x, fs, change))
-    assert width <= 0.2 and peak == pytest.approx(10 * mean, abs=0.1)  # one 0.1 Hz cell, at the mean rate
