@@ -52,7 +52,7 @@ from .transforms import WINDOW_RATIO
 
 FORMATS = ("mat", "csv", "npy", "parquet")
 DEFAULT_WINDOW = 4096  # samples per imported window unless told (window) or cut in revolutions
-RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "bearing",
+RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "scale", "bearing",
                   "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
 SPEED_MODES = ("estimate", "exact")
 ROWS_PER_SHARD = 2048
@@ -82,6 +82,7 @@ class Recording:
     channel: str
     stitch: bool
     speed_exact: bool = False  # the manifest's rpm is the shaft's (a tachometer), not a set-point
+    scale: float = 1.0  # the file's numbers times this are in ``units`` (volts of a 100 mV/g sensor: 10)
 
 
 def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
@@ -141,6 +142,10 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         units = e.get("units", "g")
         if units not in UNITS:
             raise ConfigError(f"{where}: units must be g or m/s2, got {units!r}")
+        scale = e.get("scale", 1.0)
+        if not is_number(scale) or not scale > 0:
+            raise ConfigError(f"{where}: scale must be a number > 0 (the file's numbers times it are in {units}), "
+                              f"got {scale!r}")
         bkey = repr(e.get("bearing"))
         if bkey not in bearings:
             bearings[bkey] = _bearing(e.get("bearing"), where)
@@ -149,7 +154,7 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
             delimiter=e.get("delimiter"), fs_hz=float(e["fs_hz"]), units=units, bearing=bearings[bkey],
             label=label, rpm=float(e["rpm"]), load_n=float(load), group=str(e.get("group", e["path"])),
             channel=str(e.get("channel", "acc")), stitch=_flag(e.get("stitch", False), f"{where}: stitch"),
-            speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact")))
+            speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact"), scale=float(scale)))
     seen: dict = {}
     for i, r in enumerate(out):  # one signal imported twice would be counted twice, and could sit on
         key = (r.path.resolve(), r.variable, r.column)  # both sides of calibrate's or a split's halves
@@ -165,7 +170,8 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
 
 
 def read_signal(rec: Recording) -> np.ndarray:
-    """The recording's samples as float64, checked (numeric, finite, not constant)."""
+    """The recording's samples as float64 in its ``units`` (the file's numbers times ``scale``),
+    checked (numeric, finite, not constant)."""
     if not rec.path.is_file():
         raise ValueError(f"{rec.path}: file not found")
     try:
@@ -188,7 +194,7 @@ def read_signal(rec: Recording) -> np.ndarray:
     if x.size >= 16 and (np.all(d > 0) or np.all(d < 0)):
         raise ValueError(f"{rec.path}: the data only {'rises' if d[0] > 0 else 'falls'}, like a time or index "
                          "column, not a vibration signal; check column / variable")
-    return x
+    return x * rec.scale if rec.scale != 1.0 else x
 
 
 def resample(x: np.ndarray, fs_in: float, fs_out: float) -> tuple[np.ndarray, float]:

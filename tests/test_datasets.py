@@ -512,3 +512,22 @@ def test_a_drifting_shaft_is_imported_window_by_window_and_recut_in_revolutions(
     assert length == 20000 and len(drift) == 12
     truth = [(turned(change)[(i + 1) * 20000] - turned(change)[i * 20000]) * fs / 20000 for i in range(12)]
     assert [m["shaft_hz"] for m in drift] == pytest.approx(truth, rel=0.004)
+
+
+def test_a_sensors_sensitivity_scales_a_file_of_volts_to_its_units(tmp_path):
+    """A 100 mV/g accelerometer recorded in volts: with ``scale = 10`` and ``units = "g"`` the corpus
+    holds the acceleration in m/s^2 (9.80665 m/s^2 per g), as a file already in g would give."""
+    from rotorfault.generator.config import ConfigError
+
+    rng = np.random.default_rng(6)
+    accel_g = rng.standard_normal(4096)
+    np.save(tmp_path / "volts.npy", 0.1 * accel_g)  # 100 mV per g
+    head = '[defaults]\nfs_hz = 12000\nrpm = 1800\nbearing = "cwru_6205"\nunits = "g"\n'
+    (tmp_path / "rig.toml").write_text(head + '[[recording]]\npath = "volts.npy"\nlabel = "normal"\nscale = 10\n')
+    import_rig(tmp_path / "rig.toml", tmp_path / "out", window=4096, speed="exact")
+    got = np.asarray(pq.read_table(tmp_path / "out" / "part-00000.parquet").column("acc")[0].as_py())
+    assert got == pytest.approx((accel_g * 9.80665).astype(np.float32), rel=1e-6)
+    for bad in ("0", "-2", '"10"'):
+        (tmp_path / "bad.toml").write_text(head + f'[[recording]]\npath = "volts.npy"\nlabel = "normal"\nscale = {bad}\n')
+        with pytest.raises(ConfigError, match="scale must be a number > 0"):
+            read_rig_manifest(tmp_path / "bad.toml")
