@@ -373,8 +373,9 @@ def _generate_with(args, pool) -> int:
               f"{cal.rms_ms2:.3g} m/s2 RMS, resonances {res}, 1x {cal.shaft_1x_ms2:.3g} m/s2, "
               + (f"{cal.line_hz:g} Hz line {cal.line_ms2:.3g} m/s2" if cal.line_hz else "no electrical line"))
     # validates everything before any output
-    plan = api.plan(args.config, calibrate=cal, rig=args.rig, bearing=args.bearing, rpm=args.rpm, load_n=args.load_n, fs=args.fs,
-                    classes=args.classes, windows=args.windows, window_length=args.window_length,
+    plan = api.plan(args.config, calibrate=cal, rig=args.rig, bearing=args.bearing, rpm=args.rpm,
+                    load_n=args.load_n, fs=args.fs, classes=args.classes, windows=args.windows,
+                    window_length=args.window_length,
                     window_revolutions=args.window_revolutions, seed=args.seed)
     for w in plan.warnings:
         print(f"rotorfault generate: warning: {w}", file=sys.stderr)

@@ -298,7 +298,9 @@ def import_rig(manifest: str | Path, out_dir: str | Path, fs: float | None = Non
                                      "estimated": sum(v == "estimated" for v in sources.values()),
                                      "exact": sum(v == "exact" for v in sources.values()),
                                      "unsure": [g for g, v in sources.items() if v.startswith("nominal")],
-                                     "tracked": {p[0]: round(float(p[7].change), 4) for p in plans if p[7] is not None}})
+                                     # per recording (run_id, as unsure): its ramp, start to end
+                                     "tracked": {p[1][0].rel: round(float(p[7].change), 4) for p in plans
+                                                 if p[7] is not None}})
         finish_corpus(store, man)
     return man
 
