@@ -48,6 +48,10 @@ def corpus_info(corpus_dir: str | Path, verify: bool = True) -> str:
     for col in CONDITION_COLUMNS:
         if col in table.column_names:
             x = table.column(col).to_numpy()
+            if np.isnan(x).all():  # an imported rig's load, where its manifest does not tell it
+                lines.append(f"windows per {col}: not known")
+                continue
+            x = x[~np.isnan(x)]
             edges = np.unique(np.quantile(x, [0, 0.25, 0.5, 0.75, 1.0]))
             if len(edges) < 2:
                 lines.append(f"windows per {col}: all at {edges[0]:g}")

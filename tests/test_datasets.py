@@ -531,3 +531,15 @@ def test_a_sensors_sensitivity_scales_a_file_of_volts_to_its_units(tmp_path):
         (tmp_path / "bad.toml").write_text(head + f'[[recording]]\npath = "volts.npy"\nlabel = "normal"\nscale = {bad}\n')
         with pytest.raises(ConfigError, match="scale must be a number > 0"):
             read_rig_manifest(tmp_path / "bad.toml")
+
+
+def test_info_says_an_unknown_load_is_not_known(tmp_path):
+    """An imported rig whose manifest gives no load_n: the corpus summary says so, not 'all at nan'."""
+    from rotorfault.generator.inspect import corpus_info
+
+    np.save(tmp_path / "r.npy", np.random.default_rng(3).standard_normal(8192))
+    (tmp_path / "rig.toml").write_text('[defaults]\nfs_hz = 12000\nrpm = 1800\nbearing = "cwru_6205"\nunits = "g"\n'
+                                       '[[recording]]\npath = "r.npy"\nlabel = "normal"\n')
+    import_rig(tmp_path / "rig.toml", tmp_path / "out", speed="exact")
+    text = corpus_info(tmp_path / "out")
+    assert "windows per load_n: not known" in text and "nan" not in text.split("parameter ranges")[0]
