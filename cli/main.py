@@ -418,7 +418,9 @@ def _plan_text(plan) -> str:
 def _bearing_text(g) -> str:
     """A bearing's geometry and its fault orders, to check against the maker's data sheet."""
     o = g.characteristic_orders()
-    return (f"  bearing {g.n_balls} {'rollers' if g.hertz_exponent < 1.4 else 'balls'} of "
+    from rotorfault.generator.rig import HERTZ_ROLLER
+
+    return (f"  bearing {g.n_balls} {'rollers' if g.hertz_exponent == HERTZ_ROLLER else 'balls'} of "
             f"{g.ball_diameter * 1e3:.3g} mm on a {g.pitch_diameter * 1e3:.4g} mm pitch, contact "
             f"{math.degrees(g.contact_angle):.3g} deg: BPFO {o['bpfo']:.3f}, BPFI {o['bpfi']:.3f}, "
             f"BSF {o['bsf']:.3f}, FTF {o['ftf']:.4f} x shaft")

@@ -403,7 +403,7 @@ def _write(store: Store, index: int, buf, units, ragged: bool = False) -> dict:
         n, length = len(w), w.shape[1]
         r0 = members[0]
         # per window its shaft speed: the recording's, or where it drifts the ramp's at the window's middle
-        rpms = [est.shaft_hz * 60.0] * n if trend is None else list(
+        rpms = np.full(n, est.shaft_hz * 60.0) if trend is None else (
             60.0 * trend.rate_at((np.arange(n) * step + length / 2) / rate))
         files = r0.rel if len(members) == 1 else f"{r0.rel} .. {members[-1].rel} ({len(members)} files)"
         run_id = gname if len(members) > 1 else r0.rel  # one recording (or stitched group) = one run
@@ -412,12 +412,12 @@ def _write(store: Store, index: int, buf, units, ragged: bool = False) -> dict:
                "source_file": files, "group": gname, "rpm_nominal": r0.rpm, "speed_source": source,
                "speed_confidence": est.confidence, "speed_change": 0.0 if trend is None else trend.change,
                "hop_samples": step}
-        per_window = [{"rpm": rpm, **characteristic_columns(r0.bearing, rpm)} for rpm in rpms]
+        per_window = {"rpm": rpms, **characteristic_columns(r0.bearing, rpms)}  # one array per column
         for k, col in scalars.items():
             if k == "window_index":
                 col.extend(range(n))
-            elif k in per_window[0]:
-                col.extend(p[k] for p in per_window)
+            elif k in per_window:
+                col.extend(per_window[k].tolist())
             else:
                 col.extend([row[k]] * n)
         sigs.append(w)

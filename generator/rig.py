@@ -142,8 +142,9 @@ class BearingGeometry:
         return {k: v * shaft_hz for k, v in self.characteristic_orders().items()}
 
 
-def characteristic_columns(geometry: BearingGeometry, rpm: float) -> dict[str, float]:
-    """The storage-contract scalar columns: shaft_hz, ftf_hz, bpfo_hz, bpfi_hz, bsf_hz."""
+def characteristic_columns(geometry: BearingGeometry, rpm):
+    """The storage-contract scalar columns: shaft_hz, ftf_hz, bpfo_hz, bpfi_hz, bsf_hz (Hz) at ``rpm``, a
+    number or an array of them (one per window: a drifting shaft's)."""
     freqs = geometry.characteristic_frequencies(rpm / 60.0)
     return {f"{k}_hz": v for k, v in freqs.items()}
 
