@@ -9,7 +9,8 @@ at each threshold, at the thresholds each false-alarm rate sets (a constant-fals
 per run and corpus; each threshold is a different call on them.
 
 Usage: python benchmarks/alarm_threshold.py --pair NAME=RUN_DIR:CORPUS_DIR:BEARING [--pair ...]
-       [--thresholds 0.5,0.6,0.7,0.8,0.9] [--noise 4] [--results alarm_threshold]
+       [--thresholds 0.5,0.6,0.7,0.8,0.9] [--rates 0.01,0.02,0.05] [--recording-rates 0.05] [--noise 4]
+       [--results alarm_threshold]
   e.g. --pair cwru12k=out/sim2real/user_cwru12k/run_order_envelope_seed0_corpus0_members3:out/sim2real/user_cwru12k/real:cwru_6205
   (BEARING: the rig preset of the noise recordings' manifest)
 """
@@ -56,6 +57,17 @@ def scores(classes, calls, true, runs, seen) -> dict:
             "worst_healthy": max(healthy) if healthy else float("nan")}
 
 
+def _calls(alarm_calls, p, classes, t, runs):
+    """``alarm_calls`` at one threshold, or at each recording's (``t`` a dict by run id)."""
+    if not isinstance(t, dict):
+        return alarm_calls(p, classes, t)
+    out = np.empty(len(runs), dtype=np.int64)
+    for r, tr in t.items():
+        at = runs == r
+        out[at] = alarm_calls(p[at], classes, tr)
+    return out
+
+
 def noise_corpus(ds, bearing: str, tmp: Path, count: int) -> Path:
     """Featureless healthy recordings at the first recording of ``ds``'s rate, speed, RMS level and length."""
     import rotorfault as rf
@@ -76,7 +88,13 @@ def noise_corpus(ds, bearing: str, tmp: Path, count: int) -> Path:
 
 
 def main(argv=None) -> int:
-    from rotorfault.models.evaluate import _window_shapes, alarm_calls, null_threshold
+    from rotorfault.models.evaluate import (
+        _recording_thresholds,
+        _window_shapes,
+        alarm_calls,
+        null_threshold,
+    )
+    from rotorfault.models.metrics import FALSE_ALARM_RATE
     from rotorfault.models.train import load_model
     from sim2real import _reading, _seen
 
@@ -84,11 +102,14 @@ def main(argv=None) -> int:
     ap.add_argument("--pair", action="append", required=True, help="NAME=RUN_DIR:CORPUS_DIR:BEARING")
     ap.add_argument("--thresholds", default="0.5,0.6,0.7,0.8,0.9")
     ap.add_argument("--rates", default="0.01,0.02,0.05", help="false-alarm rates (evaluate --false-alarm-rate)")
+    ap.add_argument("--recording-rates", default="",
+                    help="evaluate --recording-alarm-rate values, each with the default --false-alarm-rate")
     ap.add_argument("--noise", type=int, default=4, help="recordings of each kind of pure noise")
     ap.add_argument("--results", default="alarm_threshold")
     args = ap.parse_args(argv)
     thresholds = [float(t) for t in args.thresholds.split(",")]
     rates = [float(v) for v in args.rates.split(",")]
+    recording_rates = [float(v) for v in args.recording_rates.split(",") if v]
     out = [("| run | fault threshold | balanced accuracy | on the seen recordings | worst healthy recording "
             "called faulty | pure noise called faulty (mean / worst recording) |"), "|---|---|---|---|---|---|"]
     for pair in args.pair:
@@ -112,11 +133,18 @@ def main(argv=None) -> int:
             for r in rates:
                 t = null_threshold(model, cfg, shapes, r)
                 rows.append((t, f"false-alarm rate {r:g} (threshold {t:.3f})"))
+            for b in recording_rates:  # per recording: (None, label, {run: threshold})
+                _, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b)
+                w = [row["window_rate"] for row in per.values()]
+                rows.append(({row["run"]: row["threshold"] for row in per.values()},
+                             f"recording alarm rate {b:g} (window rates {min(w):.4f}-{max(w):.4f})"))
         for t, label in rows:
-            s = scores(classes, alarm_calls(p, classes, t), true, runs, seen)
+            s = scores(classes, _calls(alarm_calls, p, classes, t, runs), true, runs, seen)
             cell = "-"
             if healthy:
-                faulty = alarm_calls(pn, classes, t) != classes.index("normal")
+                # per-recording thresholds: the noise at the most lenient of them (the worst case for false alarms)
+                tn = min(t.values()) if isinstance(t, dict) else t
+                faulty = alarm_calls(pn, classes, tn) != classes.index("normal")
                 per = [float(np.mean(faulty[nruns == r])) for r in dict.fromkeys(nruns)]
                 cell = f"{np.mean(per):.1%} / {max(per):.1%}"
             out.append(f"| {name} | {label} | {s['all']:.3f} | {s['seen']:.3f} | "

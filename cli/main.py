@@ -229,6 +229,11 @@ def _parser() -> argparse.ArgumentParser:
                         "model's fault at >= P also below 0.5)")
     e.add_argument("--most-probable", action="store_true",
                    help="no alarm threshold: each window its most probable class, fault or not")
+    e.add_argument("--recording-alarm-rate", type=_probability, metavar="B",
+                   help="with --false-alarm-rate: also hold to B the chance that a featureless recording has "
+                        "more than 5 %% of its windows called faulty; each recording's windows are called at "
+                        "the per-window rate its window count allows (at most A), so short recordings get "
+                        "stricter thresholds (docs/SIM2REAL.md, round 33; off by default)")
     e.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     e.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
@@ -443,7 +448,8 @@ def _evaluate(args) -> int:
 
     r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify,
                  progress=_bars(args), fault_threshold=None if args.most_probable else args.fault_threshold,
-                 false_alarm_rate=None if args.most_probable else args.false_alarm_rate)
+                 false_alarm_rate=None if args.most_probable else args.false_alarm_rate,
+                 recording_alarm_rate=args.recording_alarm_rate)
     print(_report_text(r))
     return 0
 
@@ -467,6 +473,12 @@ def _report_text(r: dict) -> str:
                          "normal is a little more probable")
         else:
             lines.append(f"  alarm threshold: a fault called only at probability >= {threshold:.3f}{why}, else normal")
+    per = r.get("recording_thresholds")
+    if per:
+        ts = [row["threshold"] for row in per.values()]
+        ws = [row["window_rate"] for row in per.values()]
+        lines.append(f"  per recording (at most {r['recording_alarm_rate']:g} of featureless recordings over 5 % "
+                     f"faulty): window rates {min(ws):.4f}-{max(ws):.4f}, thresholds {min(ts):.3f}-{max(ts):.3f}")
     if r.get("reframed_to_samples"):
         n = r["reframed_to_samples"]
         n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n

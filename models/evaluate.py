@@ -9,6 +9,7 @@ window scores, a per-recording majority vote (what a user acting on a recording 
 
 from __future__ import annotations
 
+import math
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from rotorfault.generator.output import OutputError, file_is_ours, json_has_key,
 from rotorfault.generator.schema import NORMAL
 from rotorfault.generator.storage import generated_from, write_json_atomic
 
-from .metrics import FALSE_ALARM_RATE, confusion_matrix, summary
+from .metrics import FALSE_ALARM_RATE, confusion_matrix, recording_window_rate, summary
 from .train import (
     fault_orders,
     load_model,
@@ -38,7 +39,8 @@ REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only
 
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
              channel: str | None = None, verify: bool = True, progress: bool = False,
-             fault_threshold: float | None = None, false_alarm_rate: float | None = FALSE_ALARM_RATE) -> dict:
+             fault_threshold: float | None = None, false_alarm_rate: float | None = FALSE_ALARM_RATE,
+             recording_alarm_rate: float | None = None) -> dict:
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
     (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours.
     Each window is called its most probable class, except that a fault below the alarm threshold is
@@ -46,11 +48,20 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     by default the threshold at which ``false_alarm_rate`` of
     featureless windows shaped as the data's are called faulty (``null_threshold``), or a fixed
     ``fault_threshold`` (which then wins). Both None: the most probable class. A model without a
-    normal class calls its most probable class."""
+    normal class calls its most probable class. With ``recording_alarm_rate`` as well, each recording's
+    windows are called at the per-window rate (at most ``false_alarm_rate``) at which a featureless
+    recording of as many windows has more than RECORDING_SHARE of them called faulty with at most that
+    probability (``recording_window_rate``): a short recording gets a stricter threshold."""
     if fault_threshold is not None and not (is_number(fault_threshold) and 0 < fault_threshold < 1):
         raise ValueError(f"fault_threshold must be a probability in (0, 1), got {fault_threshold!r}")
     if false_alarm_rate is not None and not (is_number(false_alarm_rate) and 0 < false_alarm_rate < 1):
         raise ValueError(f"false_alarm_rate must be a fraction in (0, 1), got {false_alarm_rate!r}")
+    if recording_alarm_rate is not None:
+        if not (is_number(recording_alarm_rate) and 0 < recording_alarm_rate < 1):
+            raise ValueError(f"recording_alarm_rate must be a fraction in (0, 1), got {recording_alarm_rate!r}")
+        if fault_threshold is not None or false_alarm_rate is None:
+            raise ValueError("recording_alarm_rate sets per-recording thresholds from the false-alarm rate; it "
+                             "cannot go with a fixed fault_threshold or with the most probable class")
     if fault_threshold is not None:
         false_alarm_rate = None
     out_png = None
@@ -67,7 +78,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             raise OutputError(f"{out_png} exists and belongs to no report of ours; refusing to replace it")
     model, cfg = load_model(run)
     if NORMAL not in cfg["classes"]:
-        fault_threshold = false_alarm_rate = None  # nothing to call instead of a fault: the most probable class
+        fault_threshold = false_alarm_rate = recording_alarm_rate = None  # nothing to call instead of a fault: the most probable class
     ds = model_corpus(cfg, data, channel, in_memory=True, verify=verify)
     X, stored, runs, reframed, warnings = model_inputs(cfg, ds, progress)
     trained_at = cfg.get("fault_orders") if cfg["input"] == "order_envelope" else None
@@ -90,15 +101,25 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             "their fault orders are off by as much as the nominal is; mark a measured speed exact "
             "(speed_exact = true, or import-rig --speed exact)" + _jitter_advice(cfg))
     proba = predict_proba(model, X)  # no label has been looked at so far
-    if false_alarm_rate is not None:
-        fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
-    pred = alarm_calls(proba, cfg["classes"], fault_threshold)
+    per_recording_thresholds = None
+    if recording_alarm_rate is not None:
+        fault_threshold, per_recording_thresholds = _recording_thresholds(
+            model, cfg, _window_shapes(cfg, ds), runs, false_alarm_rate, recording_alarm_rate)
+        pred = np.empty(len(runs), dtype=np.int64)
+        for row in per_recording_thresholds.values():
+            at = runs == row.pop("run")
+            pred[at] = alarm_calls(proba[at], cfg["classes"], row["threshold"])
+    else:
+        if false_alarm_rate is not None:
+            fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
+        pred = alarm_calls(proba, cfg["classes"], fault_threshold)
     classes = cfg["classes"]
     true, known, y = label_targets(stored, cfg["labels"], classes)
     report = {"run": str(Path(run).resolve()), "data": str(Path(data).resolve()),
               "origin": ds.manifest.get("origin"), "channel": ds.channels[0], "input": cfg["input"],
               "members": cfg.get("members", 1), "fault_threshold": fault_threshold,
-              "false_alarm_rate": false_alarm_rate,
+              "false_alarm_rate": false_alarm_rate, "recording_alarm_rate": recording_alarm_rate,
+              "recording_thresholds": per_recording_thresholds,
               "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
               "reframed_to_samples": reframed, "warnings": warnings,
               "speed_sources": dict(Counter(speeds.values())) if speeds else None}
@@ -169,6 +190,10 @@ def lone_fault(classes: list[str]) -> int | None:
 
 
 NULL_WINDOWS = 400  # featureless windows behind a false-alarm-rate threshold (null_threshold)
+# per-recording rates (evaluate's recording_alarm_rate) go far below 2 %: as many featureless windows as
+# keep NULL_EXCEEDANCES of them above the lowest rate's threshold (400 x 2 % = 8), up to NULL_WINDOWS_MAX
+NULL_EXCEEDANCES = 8
+NULL_WINDOWS_MAX = 4000
 
 
 def null_threshold(model, cfg: dict, shapes: list, false_alarm_rate: float, seed: int = 0) -> float:
@@ -179,12 +204,30 @@ def null_threshold(model, cfg: dict, shapes: list, false_alarm_rate: float, seed
     return threshold_at_rate(predict_proba(model, null_inputs(cfg, shapes, seed)), cfg["classes"], false_alarm_rate)
 
 
-def null_inputs(cfg: dict, shapes: list, seed: int = 0) -> np.ndarray:
-    """NULL_WINDOWS featureless windows (white Gaussian noise) shaped as ``shapes``, as the model of
+def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, false_alarm_rate: float,
+                          recording_alarm_rate: float) -> tuple[float, dict]:
+    """The threshold at ``false_alarm_rate`` and, per recording (its run id as text), its window count,
+    the per-window rate ``recording_window_rate`` gives it and the threshold at that rate, all from one
+    set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES); each row also
+    carries the run id as ``run`` (for the caller, which pops it)."""
+    ids, counts = np.unique(runs, return_counts=True)
+    rates = {r: recording_window_rate(int(n), recording_alarm_rate, false_alarm_rate) for r, n in zip(ids, counts)}
+    n_null = int(min(NULL_WINDOWS_MAX, max(NULL_WINDOWS, math.ceil(NULL_EXCEEDANCES / min(rates.values())))))
+    pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=n_null))
+    at = {}
+    for rate in set(rates.values()) | {false_alarm_rate}:
+        at[rate] = threshold_at_rate(pn, cfg["classes"], rate)
+    rows = {str(r): {"run": r, "windows": int(n), "window_rate": rates[r], "threshold": at[rates[r]]}
+            for r, n in zip(ids, counts)}
+    return at[false_alarm_rate], rows
+
+
+def null_inputs(cfg: dict, shapes: list, seed: int = 0, n_windows: int = NULL_WINDOWS) -> np.ndarray:
+    """``n_windows`` featureless windows (white Gaussian noise) shaped as ``shapes``, as the model of
     ``cfg`` reads them: what ``null_threshold`` feeds the model."""
     rng = np.random.default_rng(seed)
     noise = [(rng.standard_normal((1, n)).astype(np.float32), meta)
-             for n, meta in (shapes[i % len(shapes)] for i in range(NULL_WINDOWS))]
+             for n, meta in (shapes[i % len(shapes)] for i in range(n_windows))]
     return transform_windows(noise, len(noise), cfg["input"], cfg["transform"], workers=1)
 
 

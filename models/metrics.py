@@ -8,6 +8,35 @@ import numpy as np
 # shaped as the data's) is called faulty (``rotorfault.models.evaluate.null_threshold``)
 FALSE_ALARM_RATE = 0.02
 
+# a healthy recording is flagged where more than this share of its windows is called faulty (issue 13's
+# false-alarm criterion; ``recording_window_rate``)
+RECORDING_SHARE = 0.05
+
+
+def recording_window_rate(n_windows: int, recording_rate: float, cap: float = FALSE_ALARM_RATE,
+                          share: float = RECORDING_SHARE) -> float:
+    """The largest per-window false-alarm rate (<= ``cap``) at which a featureless recording of
+    ``n_windows`` windows, each called faulty independently at that rate, has more than ``share`` of
+    them called faulty with probability <= ``recording_rate``: the binomial tail
+    P(X > floor(share n)) <= recording_rate, X ~ B(n, p), solved for p. A recording too short for any
+    false window within ``share`` needs p = 1 - (1 - recording_rate)^(1/n); at 2 % a window, one of
+    12 windows is called faulty in 21 % of featureless 12-window recordings."""
+    if not (isinstance(n_windows, (int, np.integer)) and n_windows >= 1):
+        raise ValueError(f"n_windows must be a whole number >= 1, got {n_windows!r}")
+    for name, v in (("recording_rate", recording_rate), ("cap", cap), ("share", share)):
+        if not 0 < v < 1:
+            raise ValueError(f"{name} must be a fraction in (0, 1), got {v!r}")
+    from scipy.stats import binom
+
+    allowed = int(np.floor(share * n_windows + 1e-9))
+    if binom.sf(allowed, n_windows, cap) <= recording_rate:
+        return float(cap)
+    lo, hi = 0.0, float(cap)  # the tail rises with p: bisect to 1e-12 of the cap
+    for _ in range(45):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if binom.sf(allowed, n_windows, mid) <= recording_rate else (lo, mid)
+    return lo
+
 
 def confusion_matrix(y_true, y_pred, n_classes: int) -> np.ndarray:
     cm = np.zeros((n_classes, n_classes), dtype=np.int64)

@@ -93,12 +93,27 @@ def test_train_passes_its_speed_jitter_on_and_leaves_the_default_to_train(monkey
     assert calls[0]["speed_jitter"] == 0.1 and "speed_jitter" not in calls[1]
 
 
+@pytest.mark.parametrize("option", ["--fault-threshold", "--recording-alarm-rate"])
 @pytest.mark.parametrize("value", ["1", "0", "nan", "high"])
-def test_a_fault_threshold_that_is_no_probability_is_refused_before_any_work(tmp_path, value):
-    r = _run("evaluate", str(tmp_path / "no_run"), str(tmp_path / "no_data"), "--fault-threshold", value)
+def test_a_fault_threshold_that_is_no_probability_is_refused_before_any_work(tmp_path, value, option):
+    r = _run("evaluate", str(tmp_path / "no_run"), str(tmp_path / "no_data"), option, value)
     assert r.returncode == 2
-    assert "--fault-threshold" in r.stderr and "expected a probability in (0, 1)" in r.stderr
+    assert option in r.stderr and "expected a probability in (0, 1)" in r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_recording_alarm_rate_reaches_evaluate(monkeypatch):
+    """--recording-alarm-rate reaches evaluate as recording_alarm_rate; without it, None (off)."""
+    import rotorfault.api
+    import rotorfault.main
+    from rotorfault.main import main
+
+    calls = []
+    monkeypatch.setattr(rotorfault.api, "evaluate", lambda run, data, out, **kw: calls.append(kw) or {})
+    monkeypatch.setattr(rotorfault.main, "_report_text", lambda r: "")
+    assert main(["evaluate", "r", "d", "--recording-alarm-rate", "0.05"]) == 0
+    assert main(["evaluate", "r", "d"]) == 0
+    assert calls[0]["recording_alarm_rate"] == 0.05 and calls[1]["recording_alarm_rate"] is None
 
 
 def test_evaluate_lists_real_recordings_with_their_votes():

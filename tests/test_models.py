@@ -156,6 +156,57 @@ def test_the_default_threshold_calls_its_false_alarm_rate_of_unseen_noise_faulty
     assert r["false_alarm_rate"] == 0.02 and r["fault_threshold"] is not None  # the default
 
 
+def test_a_recordings_window_rate_holds_its_chance_of_more_than_five_percent_faulty():
+    """recording_window_rate against the binomial law written out (math.comb) and against simulated
+    featureless recordings: below 20 windows no false window fits in 5 %, so p = 1 - (1 - B)^(1/n);
+    from 20 on one may, and the tail P(X > floor(0.05 n)) sits at B; where the cap already holds it, the cap."""
+    import math
+
+    from rotorfault.models.metrics import recording_window_rate
+
+    def tail(n, p, k):  # P(X > k), X ~ B(n, p)
+        return 1.0 - sum(math.comb(n, i) * p**i * (1 - p) ** (n - i) for i in range(k + 1))
+
+    for n in (1, 3, 12, 19):
+        assert recording_window_rate(n, 0.05, cap=0.5) == pytest.approx(1 - 0.95 ** (1 / n), rel=1e-9)
+    for n, k in ((20, 1), (31, 1)):
+        p = recording_window_rate(n, 0.05)
+        assert p < 0.02 and tail(n, p, k) == pytest.approx(0.05, rel=1e-6) and tail(n, 1.01 * p, k) > 0.05
+    assert recording_window_rate(1, 0.05) == 0.02  # one window: 2 % < 5 %, the cap holds
+    assert recording_window_rate(60, 0.05) == 0.02  # 3 of 60 allowed: P(X > 3) = 0.032 at 2 %
+    rng = np.random.default_rng(7)
+    p = recording_window_rate(12, 0.05)
+    flagged = np.mean((rng.random((40000, 12)) < p).sum(axis=1) > 0)  # one of 12 is over 5 %
+    assert abs(flagged - 0.05) < 4 * math.sqrt(0.05 * 0.95 / 40000)
+    for bad in ((0, 0.05), (2.5, 0.05), (12, 0.0), (12, 1.0)):
+        with pytest.raises(ValueError):
+            recording_window_rate(*bad)
+
+
+def test_per_recording_thresholds_are_stricter_where_a_recording_is_short(trained):
+    """evaluate(recording_alarm_rate=): each recording's threshold at the rate its window count allows, from
+    featureless windows; never below the window-level one, so calls only turn from faults to normal."""
+    from rotorfault.models.metrics import recording_window_rate
+
+    r = evaluate(trained / "run", trained / "test", recording_alarm_rate=0.05)
+    base = evaluate(trained / "run", trained / "test", fault_threshold=r["fault_threshold"])  # at 2 % a window
+    assert r["recording_alarm_rate"] == 0.05 and base["recording_thresholds"] is None
+    rows = r["recording_thresholds"]
+    assert sum(row["windows"] for row in rows.values()) == r["windows"]
+    assert {v["recording"] for v in r["per_recording"]["votes"]} == set(rows)
+    for row in rows.values():
+        assert row["window_rate"] == recording_window_rate(row["windows"], 0.05)
+        assert row["threshold"] >= r["fault_threshold"]
+    cm0, cm1 = np.array(base["confusion_matrix"]), np.array(r["confusion_matrix"])
+    k = r["classes"].index("normal")
+    assert (cm1[:, k] >= cm0[:, k]).all() and (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
+    with pytest.raises(ValueError, match="recording_alarm_rate must be a fraction"):
+        evaluate(trained / "run", trained / "test", recording_alarm_rate=0)
+    for other in ({"fault_threshold": 0.9}, {"false_alarm_rate": None}):
+        with pytest.raises(ValueError, match="cannot go with a fixed fault_threshold"):
+            evaluate(trained / "run", trained / "test", recording_alarm_rate=0.05, **other)
+
+
 def test_an_ensembles_calls_and_threshold_follow_from_its_members_probabilities():
     """What benchmarks/members_probe.py scores every subset of members from: an ensemble's class
     probabilities are its members' mean, and its null threshold is ``threshold_at_rate`` of their mean
