@@ -229,11 +229,15 @@ def _parser() -> argparse.ArgumentParser:
                         "model's fault at >= P also below 0.5)")
     e.add_argument("--most-probable", action="store_true",
                    help="no alarm threshold: each window its most probable class, fault or not")
-    e.add_argument("--recording-alarm-rate", type=_probability, metavar="B",
+    from rotorfault.models.metrics import RECORDING_ALARM_RATE
+
+    e.add_argument("--recording-alarm-rate", type=_probability, metavar="B", default=RECORDING_ALARM_RATE,
                    help="with --false-alarm-rate: also hold to B the chance that a featureless recording has "
                         "more than 5 %% of its windows called faulty; each recording's windows are called at "
                         "the per-window rate its window count allows (at most A), so short recordings get "
-                        "stricter thresholds (docs/SIM2REAL.md, round 33; off by default)")
+                        f"stricter thresholds (default {RECORDING_ALARM_RATE}; docs/SIM2REAL.md, round 33)")
+    e.add_argument("--window-alarm-only", action="store_true",
+                   help="hold only the per-window false-alarm rate, whatever a recording's length (before round 33)")
     e.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     e.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
@@ -449,7 +453,7 @@ def _evaluate(args) -> int:
     r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify,
                  progress=_bars(args), fault_threshold=None if args.most_probable else args.fault_threshold,
                  false_alarm_rate=None if args.most_probable else args.false_alarm_rate,
-                 recording_alarm_rate=args.recording_alarm_rate)
+                 recording_alarm_rate=None if args.window_alarm_only else args.recording_alarm_rate)
     print(_report_text(r))
     return 0
 

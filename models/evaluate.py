@@ -22,7 +22,13 @@ from rotorfault.generator.output import OutputError, file_is_ours, json_has_key,
 from rotorfault.generator.schema import NORMAL
 from rotorfault.generator.storage import generated_from, write_json_atomic
 
-from .metrics import FALSE_ALARM_RATE, confusion_matrix, recording_window_rate, summary
+from .metrics import (
+    FALSE_ALARM_RATE,
+    RECORDING_ALARM_RATE,
+    confusion_matrix,
+    recording_window_rate,
+    summary,
+)
 from .train import (
     fault_orders,
     load_model,
@@ -40,7 +46,7 @@ REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
              channel: str | None = None, verify: bool = True, progress: bool = False,
              fault_threshold: float | None = None, false_alarm_rate: float | None = FALSE_ALARM_RATE,
-             recording_alarm_rate: float | None = None) -> dict:
+             recording_alarm_rate: float | None = RECORDING_ALARM_RATE) -> dict:
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
     (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours.
     Each window is called its most probable class, except that a fault below the alarm threshold is
@@ -48,22 +54,22 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     by default the threshold at which ``false_alarm_rate`` of
     featureless windows shaped as the data's are called faulty (``null_threshold``), or a fixed
     ``fault_threshold`` (which then wins). Both None: the most probable class. A model without a
-    normal class calls its most probable class. With ``recording_alarm_rate`` as well, each recording's
-    windows are called at the per-window rate (at most ``false_alarm_rate``) at which a featureless
-    recording of as many windows has more than RECORDING_SHARE of them called faulty with at most that
-    probability (``recording_window_rate``): a short recording gets a stricter threshold."""
+    normal class calls its most probable class. With the false-alarm rate, ``recording_alarm_rate`` (None:
+    the window-level threshold alone) also holds per recording: each recording's windows are called at
+    the per-window rate (at most ``false_alarm_rate``) at which a featureless recording of as many windows
+    has more than RECORDING_SHARE of them called faulty with at most that probability
+    (``recording_window_rate``), so a short recording gets a stricter threshold; with a fixed threshold or
+    the most probable class it has nothing to set and is not used."""
     if fault_threshold is not None and not (is_number(fault_threshold) and 0 < fault_threshold < 1):
         raise ValueError(f"fault_threshold must be a probability in (0, 1), got {fault_threshold!r}")
     if false_alarm_rate is not None and not (is_number(false_alarm_rate) and 0 < false_alarm_rate < 1):
         raise ValueError(f"false_alarm_rate must be a fraction in (0, 1), got {false_alarm_rate!r}")
-    if recording_alarm_rate is not None:
-        if not (is_number(recording_alarm_rate) and 0 < recording_alarm_rate < 1):
-            raise ValueError(f"recording_alarm_rate must be a fraction in (0, 1), got {recording_alarm_rate!r}")
-        if fault_threshold is not None or false_alarm_rate is None:
-            raise ValueError("recording_alarm_rate sets per-recording thresholds from the false-alarm rate; it "
-                             "cannot go with a fixed fault_threshold or with the most probable class")
+    if recording_alarm_rate is not None and not (is_number(recording_alarm_rate) and 0 < recording_alarm_rate < 1):
+        raise ValueError(f"recording_alarm_rate must be a fraction in (0, 1), got {recording_alarm_rate!r}")
     if fault_threshold is not None:
         false_alarm_rate = None
+    if false_alarm_rate is None:
+        recording_alarm_rate = None  # per-recording thresholds come from the false-alarm rate
     out_png = None
     if out is not None:
         out = Path(out)

@@ -11,6 +11,9 @@ FALSE_ALARM_RATE = 0.02
 # a healthy recording is flagged where more than this share of its windows is called faulty (issue 13's
 # false-alarm criterion; ``recording_window_rate``)
 RECORDING_SHARE = 0.05
+# evaluate's default chance that a featureless recording has more than RECORDING_SHARE of its windows called
+# faulty: each recording's windows are called at the per-window rate its window count allows (round 33)
+RECORDING_ALARM_RATE = 0.05
 
 
 def recording_window_rate(n_windows: int, recording_rate: float, cap: float = FALSE_ALARM_RATE,

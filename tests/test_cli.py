@@ -103,7 +103,8 @@ def test_a_fault_threshold_that_is_no_probability_is_refused_before_any_work(tmp
 
 
 def test_a_recording_alarm_rate_reaches_evaluate(monkeypatch):
-    """--recording-alarm-rate reaches evaluate as recording_alarm_rate; without it, None (off)."""
+    """--recording-alarm-rate reaches evaluate as recording_alarm_rate; without it the default, 0.05;
+    --window-alarm-only turns it off."""
     import rotorfault.api
     import rotorfault.main
     from rotorfault.main import main
@@ -112,8 +113,10 @@ def test_a_recording_alarm_rate_reaches_evaluate(monkeypatch):
     monkeypatch.setattr(rotorfault.api, "evaluate", lambda run, data, out, **kw: calls.append(kw) or {})
     monkeypatch.setattr(rotorfault.main, "_report_text", lambda r: "")
     assert main(["evaluate", "r", "d", "--recording-alarm-rate", "0.05"]) == 0
+    assert main(["evaluate", "r", "d", "--recording-alarm-rate", "0.1"]) == 0
     assert main(["evaluate", "r", "d"]) == 0
-    assert calls[0]["recording_alarm_rate"] == 0.05 and calls[1]["recording_alarm_rate"] is None
+    assert main(["evaluate", "r", "d", "--window-alarm-only"]) == 0
+    assert [c["recording_alarm_rate"] for c in calls] == [0.05, 0.1, 0.05, None]
 
 
 def test_evaluate_lists_real_recordings_with_their_votes():

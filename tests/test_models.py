@@ -184,13 +184,17 @@ def test_a_recordings_window_rate_holds_its_chance_of_more_than_five_percent_fau
 
 
 def test_per_recording_thresholds_are_stricter_where_a_recording_is_short(trained):
-    """evaluate(recording_alarm_rate=): each recording's threshold at the rate its window count allows, from
-    featureless windows; never below the window-level one, so calls only turn from faults to normal."""
+    """evaluate's default (recording_alarm_rate 0.05): each recording's threshold at the rate its window count
+    allows, from featureless windows; never below the window-level one, so calls only turn from faults to
+    normal. None: the window-level threshold alone; a fixed threshold or the most probable class: not used."""
     from rotorfault.models.metrics import recording_window_rate
 
-    r = evaluate(trained / "run", trained / "test", recording_alarm_rate=0.05)
+    r = evaluate(trained / "run", trained / "test")
     base = evaluate(trained / "run", trained / "test", fault_threshold=r["fault_threshold"])  # at 2 % a window
     assert r["recording_alarm_rate"] == 0.05 and base["recording_thresholds"] is None
+    assert base["recording_alarm_rate"] is None
+    flat = evaluate(trained / "run", trained / "test", recording_alarm_rate=None)
+    assert flat["recording_thresholds"] is None and flat["false_alarm_rate"] == 0.02
     rows = r["recording_thresholds"]
     assert sum(row["windows"] for row in rows.values()) == r["windows"]
     assert {v["recording"] for v in r["per_recording"]["votes"]} == set(rows)
@@ -202,9 +206,7 @@ def test_per_recording_thresholds_are_stricter_where_a_recording_is_short(traine
     assert (cm1[:, k] >= cm0[:, k]).all() and (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
     with pytest.raises(ValueError, match="recording_alarm_rate must be a fraction"):
         evaluate(trained / "run", trained / "test", recording_alarm_rate=0)
-    for other in ({"fault_threshold": 0.9}, {"false_alarm_rate": None}):
-        with pytest.raises(ValueError, match="cannot go with a fixed fault_threshold"):
-            evaluate(trained / "run", trained / "test", recording_alarm_rate=0.05, **other)
+    assert evaluate(trained / "run", trained / "test", false_alarm_rate=None)["recording_thresholds"] is None
 
 
 def test_an_ensembles_calls_and_threshold_follow_from_its_members_probabilities():
