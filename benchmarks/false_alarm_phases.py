@@ -14,7 +14,8 @@ each window's most probable class, as before round 25).
 
 Usage: python benchmarks/false_alarm_phases.py [--work out/sim2real] [--targets user_cwru12k,user_femto]
        [--runs 'run_order_envelope*'] [--ensemble] [--real real] [--phases 0,0.25,0.5,0.75]
-       [--false-alarm-rate 0.02 | --most-probable] [--results false_alarm_phases]
+       [--false-alarm-rate 0.02 | --most-probable] [--recording-alarm-rate 0.05 | --window-alarm-only]
+       [--results false_alarm_phases]
 """
 
 from __future__ import annotations
@@ -58,15 +59,25 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     return list(cfg["classes"]), out
 
 
-def alarm_shares(classes: list[str], probabilities: dict, fault_threshold: float | None = None) -> dict:
+def alarm_shares(classes: list[str], probabilities: dict, fault_threshold=None) -> dict:
     """{recording: [share of windows called faulty, per phase]}: their most probable class not normal,
-    or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more."""
+    or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more; a dict
+    gives each recording its own (evaluate's report's ``recording_thresholds``), a function of the
+    window count each recording's at each phase (``evaluate_threshold`` with a recording alarm rate)."""
     from rotorfault.models.evaluate import alarm_calls
 
+    def at(rec, p):
+        if callable(fault_threshold):
+            return fault_threshold(len(p))
+        return fault_threshold.get(rec) if isinstance(fault_threshold, dict) else fault_threshold
+
     normal = classes.index("normal")
-    return {rec: [float(np.mean(alarm_calls(np.concatenate(p), classes, fault_threshold) != normal)) if p
-                  else float("nan") for p in per_phase]
-            for rec, per_phase in probabilities.items()}
+    out = {}
+    for rec, per_phase in probabilities.items():
+        pieces = [np.concatenate(p) if p else None for p in per_phase]
+        out[rec] = [float(np.mean(alarm_calls(p, classes, at(rec, p)) != normal)) if p is not None
+                    else float("nan") for p in pieces]
+    return out
 
 
 def as_ensemble(runs: list[Path]):
@@ -84,18 +95,35 @@ def as_ensemble(runs: list[Path]):
     return Ensemble([m for m, _ in loaded]).eval(), cfg
 
 
-def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None) -> float | None:
+def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None,
+                       recording_alarm_rate: float | None = None):
     """The alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
-    ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class)."""
-    from rotorfault.models.evaluate import _window_shapes, model_corpus, null_threshold
+    ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class); with
+    ``recording_alarm_rate``, a function of a recording's window count giving its threshold
+    (``recording_window_rate``), from NULL_WINDOWS_MAX featureless windows."""
+    from rotorfault.models.evaluate import (
+        NULL_WINDOWS_MAX,
+        _window_shapes,
+        model_corpus,
+        null_inputs,
+        null_threshold,
+        threshold_at_rate,
+    )
+    from rotorfault.models.metrics import recording_window_rate
+    from rotorfault.models.train import predict_proba
 
     if false_alarm_rate is None or "normal" not in cfg["classes"]:
         return None
-    return null_threshold(model, cfg, _window_shapes(cfg, model_corpus(cfg, real)), false_alarm_rate)
+    shapes = _window_shapes(cfg, model_corpus(cfg, real))
+    if recording_alarm_rate is None:
+        return null_threshold(model, cfg, shapes, false_alarm_rate)
+    pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=NULL_WINDOWS_MAX))
+    return lambda n: threshold_at_rate(pn, cfg["classes"],
+                                       recording_window_rate(n, recording_alarm_rate, false_alarm_rate))
 
 
 def main(argv=None) -> int:
-    from rotorfault.models.metrics import FALSE_ALARM_RATE
+    from rotorfault.models.metrics import FALSE_ALARM_RATE, RECORDING_ALARM_RATE
     from rotorfault.models.train import load_model
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -112,11 +140,18 @@ def main(argv=None) -> int:
                        help="evaluate's alarm threshold: the share of featureless windows called faulty (default "
                             f"{FALSE_ALARM_RATE})")
     calls.add_argument("--most-probable", action="store_true", help="call each window its most probable class")
+    ap.add_argument("--recording-alarm-rate", type=float, default=RECORDING_ALARM_RATE,
+                    help="evaluate's per-recording rate: each recording's threshold at the window rate its window "
+                         f"count allows (default {RECORDING_ALARM_RATE})")
+    ap.add_argument("--window-alarm-only", action="store_true", help="the window rate alone (before round 33)")
     ap.add_argument("--results", default="false_alarm_phases", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
     rate = None if args.most_probable else args.false_alarm_rate
     if rate is not None and not 0 < rate < 1:
         raise SystemExit(f"--false-alarm-rate must be a fraction in (0, 1), got {rate!r}")
+    per_recording = None if args.window_alarm_only or rate is None else args.recording_alarm_rate
+    if per_recording is not None and not 0 < per_recording < 1:
+        raise SystemExit(f"--recording-alarm-rate must be a fraction in (0, 1), got {per_recording!r}")
     try:
         phases = [float(p) for p in args.phases.split(",")]
     except ValueError:
@@ -128,7 +163,10 @@ def main(argv=None) -> int:
              "of a window (phase 0: as `evaluate` cuts); mean over models, then the mean over phases and the worst "
              "model x phase. Windows called "
              + ("their most probable class." if rate is None else
-                f"as evaluate calls them: a fault below the alarm threshold at false-alarm rate {rate:g} is normal.")),
+                f"as evaluate calls them: a fault below the alarm threshold at false-alarm rate {rate:g} is normal"
+                + ("." if per_recording is None else
+                   f", each recording's threshold at the window rate its window count allows at a recording "
+                   f"alarm rate of {per_recording:g}."))),
              "",
              "| target | healthy recording | models | " + " | ".join(f"phase {p:g}" for p in phases)
              + " | mean over phases | worst model x phase |",
@@ -141,7 +179,7 @@ def main(argv=None) -> int:
             return 1
         models = [as_ensemble(runs)] if args.ensemble else [load_model(r) for r in runs]
         probabilities = [phase_probabilities(m, cfg, d / args.real, phases) for m, cfg in models]
-        thresholds = [evaluate_threshold(m, cfg, d / args.real, rate) for m, cfg in models]
+        thresholds = [evaluate_threshold(m, cfg, d / args.real, rate, per_recording) for m, cfg in models]
         per_model = [alarm_shares(c, p, t) for (c, p), t in zip(probabilities, thresholds) if "normal" in c]
         for rec in sorted(set().union(*per_model)):
             m = np.array([pm[rec] for pm in per_model if rec in pm])

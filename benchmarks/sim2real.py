@@ -286,7 +286,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
                        overwrite=True, **(train_kw or {}))  # without --keep a run is trained anew
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
-    phases = _phase_alarms(d / f"run_{tag}", real, r.get("fault_threshold"))
+    phases = _phase_alarms(d / f"run_{tag}", real, _thresholds(r))
     # the same reading on each window the model was scored on (re-cut as evaluate cut them)
     revs = cfg.get("window_revolutions") if r.get("reframed_to_samples") is not None else None
     per_window = _reading(real, labels, d, reading_name, per_window=True, revolutions=revs)
@@ -318,7 +318,7 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
         one = run.parent / f"{run.name}_member{i}"
         seed = save_member(run, i, one)["seed"]
         r = rf.evaluate(one, real)
-        phases = _phase_alarms(one, real, r.get("fault_threshold"))
+        phases = _phase_alarms(one, real, _thresholds(r))
         alarms = _window_tables(r, reading, real)["false_alarms"]
         for h in alarms:
             h["called_faulty_phases"] = phases.get(h["recording"])
@@ -326,10 +326,18 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
     return out
 
 
-def _phase_alarms(run: Path, real: Path, fault_threshold: float | None = None) -> dict:
+def _thresholds(report: dict):
+    """The alarm thresholds an evaluate report called at: each recording's where it held its rate per
+    recording (``recording_thresholds``), else its one ``fault_threshold``."""
+    per = report.get("recording_thresholds")
+    return {rec: row["threshold"] for rec, row in per.items()} if per else report.get("fault_threshold")
+
+
+def _phase_alarms(run: Path, real: Path, fault_threshold=None) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
     the false alarms with the windows cut from other starting points, not only evaluate's, at the
-    alarm threshold evaluate set (``fault_threshold``; None: the most probable class)."""
+    alarm threshold evaluate set (``fault_threshold``, or one per recording: ``_thresholds``; None: the most
+    probable class)."""
     from rotorfault.models.train import load_model
 
     classes, probabilities = phase_probabilities(*load_model(run), real, list(PHASES))
