@@ -234,7 +234,9 @@ def null_inputs(cfg: dict, shapes: list, seed: int = 0, n_windows: int = NULL_WI
     rng = np.random.default_rng(seed)
     noise = [(rng.standard_normal((1, n)).astype(np.float32), meta)
              for n, meta in (shapes[i % len(shapes)] for i in range(n_windows))]
-    return transform_windows(noise, len(noise), cfg["input"], cfg["transform"], workers=1)
+    # the 400 of a window-level threshold on one core; the thousands of per-recording ones on the pool
+    return transform_windows(noise, len(noise), cfg["input"], cfg["transform"],
+                             workers=1 if n_windows <= NULL_WINDOWS else None)
 
 
 def threshold_at_rate(proba: np.ndarray, classes: list[str], false_alarm_rate: float) -> float:
