@@ -481,8 +481,10 @@ def _report_text(r: dict) -> str:
     if per:
         ts = [row["threshold"] for row in per.values()]
         ws = [row["window_rate"] for row in per.values()]
+        held = (f"thresholds {min(ts):.3f}-{max(ts):.3f}" if max(ts) > 0 else
+                "none needed at any of them")
         lines.append(f"  per recording (at most {r['recording_alarm_rate']:g} of featureless recordings over 5 % "
-                     f"faulty): window rates {min(ws):.4f}-{max(ws):.4f}, thresholds {min(ts):.3f}-{max(ts):.3f}")
+                     f"faulty): window rates {min(ws):.4f}-{max(ws):.4f}, {held}")
     if r.get("reframed_to_samples"):
         n = r["reframed_to_samples"]
         n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n

@@ -119,6 +119,26 @@ def test_a_recording_alarm_rate_reaches_evaluate(monkeypatch):
     assert [c["recording_alarm_rate"] for c in calls] == [0.05, 0.1, 0.05, None]
 
 
+def test_evaluate_text_names_the_per_recording_thresholds():
+    """The report text gives the per-recording window rates and thresholds, and says none is needed where the
+    model calls under every rate of featureless windows faulty (each threshold 0)."""
+    from rotorfault.main import _report_text
+
+    def report(thresholds):
+        rows = {f"r{i}": {"windows": 12, "window_rate": 0.0043 + i * 1e-4, "threshold": t}
+                for i, t in enumerate(thresholds)}
+        return {"data": "d", "origin": "synthetic", "windows": 24, "channel": "c", "input": "order_envelope",
+                "balanced_accuracy": 1.0, "macro_f1": 1.0, "per_recording": {"accuracy": 1.0, "recordings": 2},
+                "per_class_recall": {}, "windows_per_class": {}, "classes": ["inner", "normal", "outer"],
+                "false_alarm_rate": 0.02, "fault_threshold": max(thresholds) / 2, "recording_alarm_rate": 0.05,
+                "recording_thresholds": rows, "warnings": [], "unpredictable_labels": {}}
+
+    text = _report_text(report([0.61, 0.655]))
+    assert "per recording (at most 0.05 of featureless recordings over 5 % faulty): window rates 0.0043-0.0044, " \
+           "thresholds 0.610-0.655" in text
+    assert "window rates 0.0043-0.0044, none needed at any of them" in _report_text(report([0.0, 0.0]))
+
+
 def test_evaluate_lists_real_recordings_with_their_votes():
     """A real corpus's report text names each recording's vote (a miss marked), the share of its windows
     behind the vote and its mean probability; past ``most`` recordings only the misses."""
