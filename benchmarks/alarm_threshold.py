@@ -133,7 +133,7 @@ def main(argv=None) -> int:
             for r in rates:
                 t = null_threshold(model, cfg, shapes, r)
                 rows.append((t, f"false-alarm rate {r:g} (threshold {t:.3f})"))
-            for b in recording_rates:  # per recording: (None, label, {run: threshold})
+            for b in recording_rates:  # per recording: ({run id: threshold}, label)
                 _, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b)
                 w = [row["window_rate"] for row in per.values()]
                 rows.append(({row["run"]: row["threshold"] for row in per.values()},
