@@ -1,7 +1,7 @@
 """How steady a rig's calls are against the number of ensemble members, from finished runs' members.
 
 An ensemble's calls are its members' mean class probabilities, and its alarm threshold is taken from
-that mean on featureless windows (``evaluate``'s default), so the scores of every ensemble that can be
+that mean on featureless windows, per recording (``evaluate``'s default), so the scores of every ensemble that can be
 drawn from a set of trained members follow from each member's probabilities on the rig's windows and
 on the noise, computed once. This pools the members of finished runs (``train``, ``sim2real.py`` or
 ``emulated_rig.py`` run folders, one input transform) and scores every subset of each size
@@ -42,7 +42,10 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
         model_corpus,
         model_inputs,
         null_inputs,
+        null_window_count,
+        recording_rates,
     )
+    from rotorfault.models.metrics import FALSE_ALARM_RATE, RECORDING_ALARM_RATE
     from rotorfault.models.train import predict_proba
 
     nets, seeds, cfgs = members(runs)
@@ -57,25 +60,34 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
     run_of = [i for i, c in enumerate(cfgs) for _ in run_seeds(c)]  # each member's run (index into runs)
     ds = model_corpus(cfg, real, in_memory=True)
     X, stored, groups, _, _ = model_inputs(cfg, ds)
-    noise = null_inputs(cfg, _window_shapes(cfg, ds))
+    # each recording's window rate as evaluate's default sets it, and as many featureless windows
+    rates = recording_rates(np.asarray(groups), FALSE_ALARM_RATE, RECORDING_ALARM_RATE)
+    noise = null_inputs(cfg, _window_shapes(cfg, ds), n_windows=null_window_count(rates.values()))
     true, known, target = label_targets(stored, cfg["labels"], cfg["classes"])
     return {"classes": cfg["classes"], "seeds": seeds, "run": run_of, "corpus": [cfgs[i]["corpus"] for i in run_of],
-            "true": true, "known": known, "target": target, "groups": groups,
+            "true": true, "known": known, "target": target, "groups": groups, "rates": rates,
             "real": np.stack([predict_proba(n, X) for n in nets]),
             "noise": np.stack([predict_proba(n, noise) for n in nets])}
 
 
 def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     """Scores of the ensemble of members ``subset`` (indices into ``m``'s members) as evaluate reads
-    it by default: the mean probabilities, the alarm threshold from the noise at FALSE_ALARM_RATE."""
+    it by default: the mean probabilities, each recording's alarm threshold from the noise at the window
+    rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported)."""
     from rotorfault.models.evaluate import _majority_vote, alarm_calls, threshold_at_rate
     from rotorfault.models.metrics import FALSE_ALARM_RATE, confusion_matrix, summary
 
     classes, true, known, y = m["classes"], m["true"], m["known"], m["target"]
     sel = list(subset)
     p = m["real"][sel].mean(axis=0)
-    t = threshold_at_rate(m["noise"][sel].mean(axis=0), classes, FALSE_ALARM_RATE)
-    pred = alarm_calls(p, classes, t)
+    pn = m["noise"][sel].mean(axis=0)
+    t = threshold_at_rate(pn, classes, FALSE_ALARM_RATE)
+    at = {rate: threshold_at_rate(pn, classes, rate) for rate in set(m["rates"].values())}
+    groups = np.asarray(m["groups"])
+    pred = np.empty(len(groups), dtype=np.int64)
+    for r, rate in m["rates"].items():
+        here = groups == r
+        pred[here] = alarm_calls(p[here], classes, at[rate])
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
     rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
     tab = tables(rep, reading, real)

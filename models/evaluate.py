@@ -216,16 +216,26 @@ def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, fals
     the per-window rate ``recording_window_rate`` gives it and the threshold at that rate, all from one
     set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES); each row also
     carries the run id as ``run`` (for the caller, which pops it)."""
-    ids, counts = np.unique(runs, return_counts=True)
-    rates = {r: recording_window_rate(int(n), recording_alarm_rate, false_alarm_rate) for r, n in zip(ids, counts)}
-    n_null = int(min(NULL_WINDOWS_MAX, max(NULL_WINDOWS, math.ceil(NULL_EXCEEDANCES / min(rates.values())))))
-    pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=n_null))
-    at = {}
-    for rate in set(rates.values()) | {false_alarm_rate}:
-        at[rate] = threshold_at_rate(pn, cfg["classes"], rate)
-    rows = {str(r): {"run": r, "windows": int(n), "window_rate": rates[r], "threshold": at[rates[r]]}
-            for r, n in zip(ids, counts)}
+    rates = recording_rates(runs, false_alarm_rate, recording_alarm_rate)
+    pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=null_window_count(rates.values())))
+    at = {rate: threshold_at_rate(pn, cfg["classes"], rate) for rate in set(rates.values()) | {false_alarm_rate}}
+    counts = dict(zip(*np.unique(runs, return_counts=True)))
+    rows = {str(r): {"run": r, "windows": int(counts[r]), "window_rate": rate, "threshold": at[rate]}
+            for r, rate in rates.items()}
     return at[false_alarm_rate], rows
+
+
+def recording_rates(runs: np.ndarray, false_alarm_rate: float, recording_alarm_rate: float) -> dict:
+    """{run id: the per-window rate ``recording_window_rate`` gives a recording of its window count}
+    for the recordings of the windows' run ids ``runs``."""
+    ids, counts = np.unique(runs, return_counts=True)
+    return {r: recording_window_rate(int(n), recording_alarm_rate, false_alarm_rate) for r, n in zip(ids, counts)}
+
+
+def null_window_count(rates) -> int:
+    """Featureless windows behind thresholds at ``rates``: NULL_EXCEEDANCES above the lowest one's
+    threshold, at least NULL_WINDOWS, at most NULL_WINDOWS_MAX."""
+    return int(min(NULL_WINDOWS_MAX, max(NULL_WINDOWS, math.ceil(NULL_EXCEEDANCES / min(rates)))))
 
 
 def null_inputs(cfg: dict, shapes: list, seed: int = 0, n_windows: int = NULL_WINDOWS) -> np.ndarray:
