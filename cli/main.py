@@ -485,6 +485,12 @@ def _report_text(r: dict) -> str:
                 "none needed at any of them")
         lines.append(f"  per recording (at most {r['recording_alarm_rate']:g} of featureless recordings over 5 % "
                      f"faulty): window rates {min(ws):.4f}-{max(ws):.4f}, {held}")
+    h = r.get("healthy_recordings")
+    if h:
+        over = h["over_limit"]
+        lines.append(f"  healthy recordings: {h['recordings']}, {len(over)} with over {h['share_limit']:.0%} of their "
+                     f"windows called faulty (worst {h['worst_share']:.1%}, mean {h['mean_share']:.1%})"
+                     + (f": {', '.join(map(str, over[:3]))}{', ...' if len(over) > 3 else ''}" if over else ""))
     if r.get("reframed_to_samples"):
         n = r["reframed_to_samples"]
         n = f"{n[0]}-{n[1]}" if isinstance(n, list) else n

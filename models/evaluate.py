@@ -25,6 +25,7 @@ from rotorfault.generator.storage import generated_from, write_json_atomic
 from .metrics import (
     FALSE_ALARM_RATE,
     RECORDING_ALARM_RATE,
+    RECORDING_SHARE,
     confusion_matrix,
     recording_window_rate,
     summary,
@@ -137,6 +138,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         for lab in sorted(set(true[~known]))}
     report["per_recording"] = _majority_vote(runs, true, pred, known, classes, proba)
     report["per_recording"]["unscored"] = _unscored(runs, true, pred, known, classes, proba)
+    report["healthy_recordings"] = _healthy_recordings(report["per_recording"].get("votes", []), classes)
     if out is not None:
         with output_lock(out):
             _plot_confusion(cm, classes, out_png, report.get("balanced_accuracy"))
@@ -390,6 +392,21 @@ def _majority_vote(groups, true, pred, known, classes, proba) -> dict:
                                  [classes.index(v["vote"]) for v in votes], len(classes)), classes)
     return {"recordings": len(votes), "accuracy": s["accuracy"], "balanced_accuracy": s["balanced_accuracy"],
             "confusion_matrix": s["confusion_matrix"], "votes": votes}
+
+
+def _healthy_recordings(votes: list[dict], classes: list[str]) -> dict | None:
+    """The false-alarm criterion on the recordings labelled normal (issue 13: at most RECORDING_SHARE of
+    a healthy recording's windows called faulty): how many there are, how many exceed the share, and the
+    worst share; None where the model has no normal class or the data no healthy recording."""
+    if NORMAL not in classes:
+        return None
+    shares = {v["recording"]: 1.0 - v["predicted"].get(NORMAL, 0) / sum(v["predicted"].values())
+              for v in votes if v["label"] == NORMAL}
+    if not shares:
+        return None
+    over = sorted(r for r, x in shares.items() if x > RECORDING_SHARE + 1e-12)
+    return {"recordings": len(shares), "share_limit": RECORDING_SHARE, "over_limit": over,
+            "worst_share": max(shares.values()), "mean_share": float(np.mean(list(shares.values())))}
 
 
 def _unscored(groups, true, pred, known, classes, proba) -> list[dict]:

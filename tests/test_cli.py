@@ -137,6 +137,11 @@ def test_evaluate_text_names_the_per_recording_thresholds():
     assert "per recording (at most 0.05 of featureless recordings over 5 % faulty): window rates 0.0043-0.0044, " \
            "thresholds 0.610-0.655" in text
     assert "window rates 0.0043-0.0044, none needed at any of them" in _report_text(report([0.0, 0.0]))
+    r = report([0.61, 0.655])
+    r["healthy_recordings"] = {"recordings": 6, "share_limit": 0.05, "over_limit": ["n_3.npy"], "worst_share": 1 / 12,
+                               "mean_share": 1 / 72}
+    assert ("healthy recordings: 6, 1 with over 5% of their windows called faulty (worst 8.3%, mean 1.4%): "
+            "n_3.npy") in _report_text(r)
 
 
 def test_evaluate_lists_real_recordings_with_their_votes():

@@ -204,6 +204,12 @@ def test_per_recording_thresholds_are_stricter_where_a_recording_is_short(traine
     cm0, cm1 = np.array(base["confusion_matrix"]), np.array(r["confusion_matrix"])
     k = r["classes"].index("normal")
     assert (cm1[:, k] >= cm0[:, k]).all() and (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
+    # the false-alarm criterion on the healthy recordings, from each one's window calls
+    healthy = [v for v in r["per_recording"]["votes"] if v["label"] == "normal"]
+    shares = [1 - v["predicted"].get("normal", 0) / sum(v["predicted"].values()) for v in healthy]
+    h = r["healthy_recordings"]
+    assert h["recordings"] == len(healthy) > 0 and h["worst_share"] == pytest.approx(max(shares))
+    assert len(h["over_limit"]) == sum(x > 0.05 for x in shares)
     with pytest.raises(ValueError, match="recording_alarm_rate must be a fraction"):
         evaluate(trained / "run", trained / "test", recording_alarm_rate=0)
     assert evaluate(trained / "run", trained / "test", false_alarm_rate=None)["recording_thresholds"] is None
