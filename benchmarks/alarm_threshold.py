@@ -57,15 +57,11 @@ def scores(classes, calls, true, runs, seen) -> dict:
             "worst_healthy": max(healthy) if healthy else float("nan")}
 
 
-def _calls(alarm_calls, p, classes, t, runs):
-    """``alarm_calls`` at one threshold, or at each recording's (``t`` a dict by run id)."""
-    if not isinstance(t, dict):
-        return alarm_calls(p, classes, t)
-    out = np.empty(len(runs), dtype=np.int64)
-    for r, tr in t.items():
-        at = runs == r
-        out[at] = alarm_calls(p[at], classes, tr)
-    return out
+def _calls(p, classes, t, runs):
+    """``alarm_calls`` at one threshold, or at each recording's (``t`` a dict by run id: ``recording_calls``)."""
+    from rotorfault.models.evaluate import alarm_calls, recording_calls
+
+    return recording_calls(p, classes, runs, t) if isinstance(t, dict) else alarm_calls(p, classes, t)
 
 
 def noise_corpus(ds, bearing: str, tmp: Path, count: int) -> Path:
@@ -136,10 +132,10 @@ def main(argv=None) -> int:
             for b in recording_rates:  # per recording: ({run id: threshold}, label)
                 _, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b)
                 w = [row["window_rate"] for row in per.values()]
-                rows.append(({row["run"]: row["threshold"] for row in per.values()},
+                rows.append(({r: row["threshold"] for r, row in per.items()},
                              f"recording alarm rate {b:g} (window rates {min(w):.4f}-{max(w):.4f})"))
         for t, label in rows:
-            s = scores(classes, _calls(alarm_calls, p, classes, t, runs), true, runs, seen)
+            s = scores(classes, _calls(p, classes, t, runs), true, runs, seen)
             cell = "-"
             if healthy:
                 # per-recording thresholds: the noise at the most lenient of them (the worst case for false alarms)

@@ -44,6 +44,7 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
         null_inputs,
         null_window_count,
         recording_rates,
+        window_counts,
     )
     from rotorfault.models.metrics import FALSE_ALARM_RATE, RECORDING_ALARM_RATE
     from rotorfault.models.train import predict_proba
@@ -61,7 +62,7 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
     ds = model_corpus(cfg, real, in_memory=True)
     X, stored, groups, _, _ = model_inputs(cfg, ds)
     # each recording's window rate as evaluate's default sets it, and as many featureless windows
-    rates = recording_rates(np.asarray(groups), FALSE_ALARM_RATE, RECORDING_ALARM_RATE)
+    rates = recording_rates(window_counts(np.asarray(groups)), FALSE_ALARM_RATE, RECORDING_ALARM_RATE)
     noise = null_inputs(cfg, _window_shapes(cfg, ds), n_windows=null_window_count(rates.values()))
     true, known, target = label_targets(stored, cfg["labels"], cfg["classes"])
     return {"classes": cfg["classes"], "seeds": seeds, "run": run_of, "corpus": [cfgs[i]["corpus"] for i in run_of],
@@ -74,7 +75,7 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     """Scores of the ensemble of members ``subset`` (indices into ``m``'s members) as evaluate reads
     it by default: the mean probabilities, each recording's alarm threshold from the noise at the window
     rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported)."""
-    from rotorfault.models.evaluate import _majority_vote, alarm_calls, threshold_at_rate
+    from rotorfault.models.evaluate import _majority_vote, recording_calls, threshold_at_rate
     from rotorfault.models.metrics import FALSE_ALARM_RATE, confusion_matrix, summary
 
     classes, true, known, y = m["classes"], m["true"], m["known"], m["target"]
@@ -83,11 +84,7 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     pn = m["noise"][sel].mean(axis=0)
     t = threshold_at_rate(pn, classes, FALSE_ALARM_RATE)
     at = {rate: threshold_at_rate(pn, classes, rate) for rate in set(m["rates"].values())}
-    groups = np.asarray(m["groups"])
-    pred = np.empty(len(groups), dtype=np.int64)
-    for r, rate in m["rates"].items():
-        here = groups == r
-        pred[here] = alarm_calls(p[here], classes, at[rate])
+    pred = recording_calls(p, classes, np.asarray(m["groups"]), {r: at[rate] for r, rate in m["rates"].items()})
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
     rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
     tab = tables(rep, reading, real)

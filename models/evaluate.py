@@ -110,12 +110,10 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     proba = predict_proba(model, X)  # no label has been looked at so far
     per_recording_thresholds = None
     if recording_alarm_rate is not None:
-        fault_threshold, per_recording_thresholds = _recording_thresholds(
+        fault_threshold, rows = _recording_thresholds(
             model, cfg, _window_shapes(cfg, ds), runs, false_alarm_rate, recording_alarm_rate)
-        pred = np.empty(len(runs), dtype=np.int64)
-        for row in per_recording_thresholds.values():
-            at = runs == row.pop("run")
-            pred[at] = alarm_calls(proba[at], cfg["classes"], row["threshold"])
+        pred = recording_calls(proba, cfg["classes"], runs, {r: row["threshold"] for r, row in rows.items()})
+        per_recording_thresholds = {str(r): row for r, row in rows.items()}
     else:
         if false_alarm_rate is not None:
             fault_threshold = null_threshold(model, cfg, _window_shapes(cfg, ds), false_alarm_rate)
@@ -214,24 +212,37 @@ def null_threshold(model, cfg: dict, shapes: list, false_alarm_rate: float, seed
 
 def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, false_alarm_rate: float,
                           recording_alarm_rate: float) -> tuple[float, dict]:
-    """The threshold at ``false_alarm_rate`` and, per recording (its run id as text), its window count,
-    the per-window rate ``recording_window_rate`` gives it and the threshold at that rate, all from one
-    set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES); each row also
-    carries the run id as ``run`` (for the caller, which pops it)."""
-    rates = recording_rates(runs, false_alarm_rate, recording_alarm_rate)
+    """The threshold at ``false_alarm_rate`` and, per recording (by run id), its window count, the
+    per-window rate ``recording_window_rate`` gives it and the threshold at that rate, all from one
+    set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES)."""
+    counts = window_counts(runs)
+    rates = recording_rates(counts, false_alarm_rate, recording_alarm_rate)
     pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=null_window_count(rates.values())))
     at = {rate: threshold_at_rate(pn, cfg["classes"], rate) for rate in set(rates.values()) | {false_alarm_rate}}
-    counts = dict(zip(*np.unique(runs, return_counts=True)))
-    rows = {str(r): {"run": r, "windows": int(counts[r]), "window_rate": rate, "threshold": at[rate]}
-            for r, rate in rates.items()}
+    rows = {r: {"windows": n, "window_rate": rates[r], "threshold": at[rates[r]]} for r, n in counts.items()}
     return at[false_alarm_rate], rows
 
 
-def recording_rates(runs: np.ndarray, false_alarm_rate: float, recording_alarm_rate: float) -> dict:
-    """{run id: the per-window rate ``recording_window_rate`` gives a recording of its window count}
-    for the recordings of the windows' run ids ``runs``."""
+def window_counts(runs: np.ndarray) -> dict:
+    """{run id: its windows} for the windows' run ids ``runs``."""
     ids, counts = np.unique(runs, return_counts=True)
-    return {r: recording_window_rate(int(n), recording_alarm_rate, false_alarm_rate) for r, n in zip(ids, counts)}
+    return {r: int(n) for r, n in zip(ids, counts)}
+
+
+def recording_rates(counts: dict, false_alarm_rate: float, recording_alarm_rate: float) -> dict:
+    """{run id: the per-window rate ``recording_window_rate`` gives a recording of its window count}
+    for ``counts`` ({run id: windows}), solved once per distinct count."""
+    per_count = {n: recording_window_rate(n, recording_alarm_rate, false_alarm_rate) for n in set(counts.values())}
+    return {r: per_count[n] for r, n in counts.items()}
+
+
+def recording_calls(proba: np.ndarray, classes: list[str], runs: np.ndarray, thresholds: dict) -> np.ndarray:
+    """``alarm_calls`` of each recording's windows at its own threshold (``thresholds``: {run id: threshold})."""
+    pred = np.empty(len(runs), dtype=np.int64)
+    for r, t in thresholds.items():
+        at = runs == r
+        pred[at] = alarm_calls(proba[at], classes, t)
+    return pred
 
 
 def null_window_count(rates) -> int:
