@@ -58,6 +58,10 @@ MACHINE_BACKGROUND = (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_
                       ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
                       ("line_sidebands", "line_sidebands"), ("modulation_harmonics", "modulation_harmonics"),
                       ("other_source_modulation", "other_source_modulation"))
+# what a quiet machine lacks (``measurement.quiet_share`` of the runs): every envelope line of its own,
+# the shaft-rate modulation of the floor included; its floor, resonances and random impacts stay
+QUIET = ("noise_modulation", "shaft_harmonics", "rub_impacts", "ball_pass_modulation", "modulation_harmonics",
+         "other_source_modulation")
 # the shaft orders at which another rotating part's lone envelope line is drawn (a belt below 1x, a
 # second shaft or a fan at any ratio): ``measurement.other_source_order``
 OTHER_SOURCE_ORDER = [0.3, 20.0]
@@ -171,7 +175,12 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         ("sensor_gain", 1.0),
         ("sensor_resonance_hz", 0.0), ("sensor_q", 20.0), ("line_hz", 50.0),
         ("line_amplitude_ms2", 0.0), ("gear_teeth", 0), ("gear_tone_ms2", 0.0),
-        *((key, 0.0) for key, _ in MACHINE_BACKGROUND), ("other_source_order", OTHER_SOURCE_ORDER))}
+        *((key, 0.0) for key, _ in MACHINE_BACKGROUND), ("other_source_order", OTHER_SOURCE_ORDER),
+        ("quiet_share", 0.0))}
+    quiet = meas_ranges["quiet_share"]
+    if not is_number(quiet) or isinstance(quiet, bool) or not 0 <= quiet <= 1:
+        raise ConfigError(f"measurement.quiet_share = {quiet!r}: give the share of runs (a number in 0-1) whose "
+                          "machine has no envelope line of its own")
     bounds = _range_bounds(meas_ranges["other_source_order"])
     if bounds is None or bounds[0] <= 0:  # checked where it is read, whether or not the line is on
         raise ConfigError(f"measurement.other_source_order = {meas_ranges['other_source_order']!r}: give a "
@@ -691,6 +700,10 @@ def _draw_measurement(rng, r, fs, units, spec):
     if m["other_source_modulation"] > 0:  # drawn only then: configs without the line keep their draws
         order = _draw(rng, r["other_source_order"], "measurement.other_source_order")
         m["other_source_hz"] = order * shaft_hz
+    # drawn last, and only where asked: every other value is the one the run draws without it
+    quiet = bool(r["quiet_share"]) and bool(rng.random() < r["quiet_share"])
+    if quiet:
+        m.update(dict.fromkeys(QUIET, 0.0))
     m["floor_f_hz"], m["floor_amplitude"] = r["floor"]
     try:
         meas = Measurement(**m)
@@ -706,4 +719,6 @@ def _draw_measurement(rng, r, fs, units, spec):
             params[key] = float(getattr(meas, field))
     if r["other_source_modulation"]:
         params["other_source_order"] = float("nan") if order is None else order
+    if r["quiet_share"]:
+        params["quiet"] = float(quiet)
     return meas, params

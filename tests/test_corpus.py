@@ -199,6 +199,9 @@ def test_existing_corpus_of_another_config_is_never_overwritten(reference, tmp_p
     (lambda c: c.update(windows=2), "too few"),
     (lambda c: c["measurement"].update(other_source_order=[0.0, 5.0]), "measurement.other_source_order = [0.0, 5.0]"),
     (lambda c: c["measurement"].update(other_source_modulation=[0.0, 1.5]), "other_source_modulation must be in [0, 1]"),
+    (lambda c: c["measurement"].update(quiet_share=1.5), "measurement.quiet_share = 1.5"),
+    (lambda c: c["measurement"].update(quiet_share=[0.1, 0.2]), "measurement.quiet_share = [0.1, 0.2]"),
+    (lambda c: c["measurement"].update(quiet_share=True), "measurement.quiet_share = True"),
 ])
 def test_bad_config_stops_before_any_output(tmp_path, mutate, message):
     import tomllib
@@ -494,6 +497,40 @@ def test_another_parts_line_is_drawn_last_and_leaves_every_other_draw_as_it_was(
         assert json.dumps(kept, sort_keys=True) == json.dumps(a.params, sort_keys=True)  # NaN == NaN here
         assert b.spec == a.spec and (b.seed, b.noise_seed) == (a.seed, a.noise_seed)
     cfg["measurement"]["other_source_modulation"] = 0.0
+    off = plan_corpus(cfg)
+    assert json.dumps([r.params for r in off.runs]) == json.dumps([r.params for r in base.runs])
+    assert [r.measurement for r in off.runs] == [r.measurement for r in base.runs]
+
+
+def test_a_quiet_machine_has_no_envelope_line_of_its_own_and_every_other_draw_as_it_was():
+    """measurement.quiet_share: that share of the runs (binomially) draws every envelope line of the
+    machine's own (shaft-rate modulation, shaft harmonics, rub, a sound bearing's ball-pass line,
+    2x-4x, another part's line) as 0 and keeps every other value the run draws without it; the
+    others are the runs without it, and a config without it plans exactly as before."""
+    import tomllib
+    from rotorfault.generator.sampling import QUIET
+    cfg = tomllib.loads(TINY.read_text())
+    cfg["windows"] = 2400
+    cfg["measurement"].update(noise_modulation=[0.1, 0.6], shaft_harmonics_ms2=[0.01, 0.1],
+                              rub_impacts_ms2=[0.01, 0.1], ball_pass_modulation=[0.05, 0.2],
+                              modulation_harmonics=[0.05, 0.2], other_source_modulation=[0.05, 0.2])
+    base = plan_corpus(cfg)
+    cfg["measurement"]["quiet_share"] = 0.25
+    on = plan_corpus(cfg)
+    quiet = np.array([r.params["quiet"] for r in on.runs])
+    n = len(quiet)
+    assert n >= 300 and abs(quiet.mean() - 0.25) < 4 * math.sqrt(0.25 * 0.75 / n)  # binomial, 4 sigma
+    for a, b, q in zip(base.runs, on.runs, quiet):
+        for field in QUIET:
+            assert (getattr(b.measurement, field) == 0) == bool(q), field
+            if not q:
+                assert getattr(b.measurement, field) == getattr(a.measurement, field)
+        if not q:
+            kept = {k: v for k, v in b.params.items() if k != "quiet"}
+            assert json.dumps(kept, sort_keys=True) == json.dumps(a.params, sort_keys=True)
+        assert b.measurement.noise_rms == a.measurement.noise_rms and b.measurement.snr_db == a.measurement.snr_db
+        assert b.spec == a.spec and (b.seed, b.noise_seed) == (a.seed, a.noise_seed)
+    cfg["measurement"]["quiet_share"] = 0.0
     off = plan_corpus(cfg)
     assert json.dumps([r.params for r in off.runs]) == json.dumps([r.params for r in base.runs])
     assert [r.measurement for r in off.runs] == [r.measurement for r in base.runs]
