@@ -75,7 +75,12 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     """Scores of the ensemble of members ``subset`` (indices into ``m``'s members) as evaluate reads
     it by default: the mean probabilities, each recording's alarm threshold from the noise at the window
     rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported)."""
-    from rotorfault.models.evaluate import _majority_vote, recording_calls, threshold_at_rate
+    from rotorfault.models.evaluate import (
+        _majority_vote,
+        recording_calls,
+        threshold_at_rate,
+        thresholds_at_rates,
+    )
     from rotorfault.models.metrics import FALSE_ALARM_RATE, confusion_matrix, summary
 
     classes, true, known, y = m["classes"], m["true"], m["known"], m["target"]
@@ -83,8 +88,7 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     p = m["real"][sel].mean(axis=0)
     pn = m["noise"][sel].mean(axis=0)
     t = threshold_at_rate(pn, classes, FALSE_ALARM_RATE)
-    at = {rate: threshold_at_rate(pn, classes, rate) for rate in set(m["rates"].values())}
-    pred = recording_calls(p, classes, np.asarray(m["groups"]), {r: at[rate] for r, rate in m["rates"].items()})
+    pred = recording_calls(p, classes, np.asarray(m["groups"]), thresholds_at_rates(pn, classes, m["rates"]))
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
     rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
     tab = tables(rep, reading, real)

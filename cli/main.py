@@ -217,7 +217,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("data", help="corpus directory (generate or import-rig)")
     e.add_argument("--out", help="REPORT.json (a confusion-matrix PNG is written beside it)")
     e.add_argument("--channel", help="channel of DATA to use (default: the model's, else the first)")
-    from rotorfault.models.metrics import FALSE_ALARM_RATE
+    from rotorfault.models.metrics import FALSE_ALARM_RATE, RECORDING_ALARM_RATE
 
     e.add_argument("--false-alarm-rate", type=_probability, metavar="A", default=FALSE_ALARM_RATE,
                    help="the alarm threshold: a window's most probable fault is called at the probability that "
@@ -229,8 +229,6 @@ def _parser() -> argparse.ArgumentParser:
                         "model's fault at >= P also below 0.5)")
     e.add_argument("--most-probable", action="store_true",
                    help="no alarm threshold: each window its most probable class, fault or not")
-    from rotorfault.models.metrics import RECORDING_ALARM_RATE
-
     e.add_argument("--recording-alarm-rate", type=_probability, metavar="B", default=RECORDING_ALARM_RATE,
                    help="with --false-alarm-rate: also hold to B the chance that a featureless recording has "
                         "more than 5 %% of its windows called faulty; each recording's windows are called at "

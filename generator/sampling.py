@@ -178,7 +178,7 @@ def plan_corpus(config: dict, base_dir=None) -> CorpusPlan:
         *((key, 0.0) for key, _ in MACHINE_BACKGROUND), ("other_source_order", OTHER_SOURCE_ORDER),
         ("quiet_share", 0.0))}
     quiet = meas_ranges["quiet_share"]
-    if not is_number(quiet) or isinstance(quiet, bool) or not 0 <= quiet <= 1:
+    if not is_number(quiet) or not 0 <= quiet <= 1:  # is_number refuses a bool
         raise ConfigError(f"measurement.quiet_share = {quiet!r}: give the share of runs (a number in 0-1) whose "
                           "machine has no envelope line of its own")
     bounds = _range_bounds(meas_ranges["other_source_order"])

@@ -218,9 +218,16 @@ def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, fals
     counts = window_counts(runs)
     rates = recording_rates(counts, false_alarm_rate, recording_alarm_rate)
     pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=null_window_count(rates.values())))
-    at = {rate: threshold_at_rate(pn, cfg["classes"], rate) for rate in set(rates.values()) | {false_alarm_rate}}
-    rows = {r: {"windows": n, "window_rate": rates[r], "threshold": at[rates[r]]} for r, n in counts.items()}
-    return at[false_alarm_rate], rows
+    at = thresholds_at_rates(pn, cfg["classes"], rates)
+    rows = {r: {"windows": n, "window_rate": rates[r], "threshold": at[r]} for r, n in counts.items()}
+    return threshold_at_rate(pn, cfg["classes"], false_alarm_rate), rows
+
+
+def thresholds_at_rates(proba: np.ndarray, classes: list[str], rates: dict) -> dict:
+    """{run id: ``threshold_at_rate`` of the featureless windows' ``proba`` at its rate} for ``rates``
+    ({run id: per-window rate}, ``recording_rates``), each distinct rate's quantile taken once."""
+    at = {rate: threshold_at_rate(proba, classes, rate) for rate in set(rates.values())}
+    return {r: at[rate] for r, rate in rates.items()}
 
 
 def window_counts(runs: np.ndarray) -> dict:
