@@ -2,7 +2,7 @@
 
 A rig manifest (TOML) describes any rig without code changes: ``[defaults]`` applying
 to every ``[[recording]]`` unless overridden. Readers: MATLAB v5 ``.mat`` (scipy),
-delimited text with or without header, ``.npy``, Parquet. Recordings sharing a
+delimited text with or without header, ``.npy``, Parquet, WAV (PCM or float). Recordings sharing a
 ``group`` with ``stitch = true`` are joined in manifest (time) order. Every recording
 is read and checked before anything is written; the corpus is written into a
 temporary folder and renamed into place when complete.
@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import scipy.io
+import scipy.io.wavfile
 import scipy.signal
 import tomllib
 from rotorfault.generator.config import (
@@ -50,7 +51,7 @@ from rotorfault.generator.storage import (
 from .speed import DEFAULT_TOLERANCE, SpeedEstimate, estimate_shaft_hz, shaft_trend
 from .transforms import WINDOW_RATIO
 
-FORMATS = ("mat", "csv", "npy", "parquet")
+FORMATS = ("mat", "csv", "npy", "parquet", "wav")
 DEFAULT_WINDOW = 4096  # samples per imported window unless told (window) or cut in revolutions
 RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "scale", "bearing",
                   "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
@@ -175,7 +176,8 @@ def read_signal(rec: Recording) -> np.ndarray:
     if not rec.path.is_file():
         raise ValueError(f"{rec.path}: file not found")
     try:
-        x = {"mat": _read_mat, "csv": _read_csv, "npy": _read_npy, "parquet": _read_parquet}[rec.format](rec)
+        x = {"mat": _read_mat, "csv": _read_csv, "npy": _read_npy, "parquet": _read_parquet,
+             "wav": _read_wav}[rec.format](rec)
     except ValueError:
         raise
     except Exception as exc:  # noqa: BLE001 - whatever a reader raises (scipy.io, csv, numpy), name the file
@@ -434,11 +436,11 @@ def _flag(v, where) -> bool:
 
 def _format_from_suffix(path: Path, where: str) -> str:
     suffix = path.suffix.lower().lstrip(".")
-    if suffix in ("mat", "npy", "parquet"):
+    if suffix in ("mat", "npy", "parquet", "wav"):
         return suffix
     if suffix in ("csv", "txt", "tsv"):
         return "csv"
-    raise ConfigError(f"{where}: cannot tell the format of {path.name}; set format = mat|csv|npy|parquet")
+    raise ConfigError(f"{where}: cannot tell the format of {path.name}; set format = mat|csv|npy|parquet|wav")
 
 
 def _check_label(label, where) -> str:
@@ -582,6 +584,19 @@ def _numeric_row(row) -> bool:
 
 def _read_npy(rec: Recording):
     return _one_channel(np.load(rec.path, allow_pickle=False), rec, "the array")
+
+
+def _read_wav(rec: Recording):
+    """A WAV file's samples (PCM counts, or floats as written; ``scale`` turns them into ``units``), one
+    channel of several by ``column``. Its header carries the rate, which must be the manifest's: a
+    recorder's file re-rated by hand would put every line at the wrong frequency."""
+    rate, x = scipy.io.wavfile.read(rec.path)
+    if abs(rate - rec.fs_hz) > 0.5:  # a WAV header holds a whole number of Hz
+        raise ValueError(f"{rec.path}: the WAV header's rate is {rate} Hz, the manifest's fs_hz {rec.fs_hz:g} Hz; "
+                         "set fs_hz to the file's rate (import-rig --fs resamples)")
+    if x.dtype == np.uint8:  # 8-bit PCM is unsigned, centred on 128
+        x = x.astype(np.int16) - 128
+    return _one_channel(x, rec, "the WAV data")
 
 
 def _read_parquet(rec: Recording):

@@ -128,6 +128,9 @@ def _write(tmp_path, name, text):
     ('path = "cube.npy"\nlabel = "normal"', "3 dimensions"),
     ('path = "wide.npy"\nlabel = "normal"', "3 channels.*set column"),
     ('path = "timed.csv"\nlabel = "normal"', "2 columns.*set column"),
+    ('path = "stereo.wav"\nlabel = "normal"', "2 channels.*set column"),
+    # a WAV header's rate is the file's: one unlike the manifest's put every line at a wrong frequency
+    ('path = "fast.wav"\nlabel = "normal"', "WAV header's rate is 2000 Hz, the manifest's fs_hz 1000 Hz"),
     ('path = "timed.csv"\nlabel = "normal"\ncolumn = "t"', "like a time or index column"),
     ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Y(3).Data"', r"rec.Y\(3\): rec.Y has 2 element"),
     ('path = "s.mat"\nlabel = "normal"\nvariable = "rec.Z"', "rec has no field 'Z'"),
@@ -141,6 +144,7 @@ def _write(tmp_path, name, text):
 ])
 def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     import scipy.io
+    import scipy.io.wavfile
     _write(tmp_path, "nan.csv", "1\n2\nnan\n4\n" * 100)
     _write(tmp_path, "const.csv", "3\n" * 500)
     _write(tmp_path, "text.csv", "1\n2\nabc\n" * 100)
@@ -151,6 +155,8 @@ def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     np.save(tmp_path / "cube.npy", noise.reshape(100, 6, 3))
     np.save(tmp_path / "wide.npy", noise.T)
     _write(tmp_path, "timed.csv", "t,acc\n" + "\n".join(f"{i / 1000},{v}" for i, v in enumerate(noise[:, 0])))
+    scipy.io.wavfile.write(tmp_path / "stereo.wav", 1000, noise[:, :2].astype(np.float32))
+    scipy.io.wavfile.write(tmp_path / "fast.wav", 2000, noise[:, 0].astype(np.float32))
     scipy.io.savemat(tmp_path / "s.mat", {"rec": {"Y": np.array([{"Data": noise[:, 0]}, {"Data": noise[:, 1]}],
                                                                dtype=object)}})
     m = _write(tmp_path, "m.toml", '[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
@@ -183,8 +189,10 @@ def test_a_rate_too_high_for_memory_is_refused_before_resampling(tmp_path):
 
 def test_the_channel_named_is_the_one_imported(tmp_path):
     """A matrix's column, a struct array's element (MATLAB's 1-based index), a header name, and
-    space-aligned text: each import holds exactly the samples of the channel the manifest names."""
+    space-aligned text, a WAV file's channel (float, and 16-bit PCM times its scale): each import holds
+    exactly the samples of the channel the manifest names."""
     import scipy.io
+    import scipy.io.wavfile
     rng = np.random.default_rng(2)
     x = rng.standard_normal((3000, 3)) * [1.0, 10.0, 100.0]  # the channels told apart by their level
     scipy.io.savemat(tmp_path / "m.mat", {"data": x, "rec": {"Y": np.array([{"Data": x[:, 0]}, {"Data": x[:, 2]}],
@@ -192,7 +200,14 @@ def test_the_channel_named_is_the_one_imported(tmp_path):
     np.save(tmp_path / "rows.npy", x.T)  # channels along the rows: samples are the longer side
     (tmp_path / "h.csv").write_text("t,a,b\n" + "\n".join(f"{i / 1000},{float(a)!r},{float(b)!r}" for i, (a, b, _) in enumerate(x)))
     (tmp_path / "s.txt").write_text("\n".join(f"  {float(a)!r}    {float(b)!r}  " for a, b, _ in x))
-    cases = [("m.mat", 'variable = "data"\ncolumn = 1', x[:, 1]), ("m.mat", 'variable = "rec.Y(2).Data"', x[:, 2]),
+    scipy.io.wavfile.write(tmp_path / "f.wav", 1000, x.astype(np.float32))
+    pcm = np.round(x / 400 * 32767).astype(np.int16)  # counts of a +-400 m/s2 full scale
+    scipy.io.wavfile.write(tmp_path / "p.wav", 1000, pcm)
+    u8 = np.round(x[:, 0] / 4 * 127 + 128).clip(0, 255).astype(np.uint8)  # 8-bit PCM: unsigned, 128 is zero
+    scipy.io.wavfile.write(tmp_path / "u.wav", 1000, u8)
+    cases = [("f.wav", "column = 2", x[:, 2]), ("p.wav", f"column = 1\nscale = {400 / 32767!r}", pcm[:, 1] * (400 / 32767)),
+             ("u.wav", "", u8.astype(float) - 128),
+             ("m.mat", 'variable = "data"\ncolumn = 1', x[:, 1]), ("m.mat", 'variable = "rec.Y(2).Data"', x[:, 2]),
              ("rows.npy", "column = 2", x[:, 2]), ("h.csv", 'column = "b"', x[:, 1]), ("s.txt", "column = 1", x[:, 1])]
     for i, (path, keys, want) in enumerate(cases):
         (tmp_path / f"{i}.toml").write_text('[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
