@@ -57,11 +57,12 @@ def scores(classes, calls, true, runs, seen) -> dict:
             "worst_healthy": max(healthy) if healthy else float("nan")}
 
 
-def _calls(p, classes, t, runs):
-    """``alarm_calls`` at one threshold, or at each recording's (``t`` a dict by run id: ``recording_calls``)."""
+def _calls(p, classes, t, runs, gates=None):
+    """``alarm_calls`` at one threshold, or at each recording's (``t`` a dict by run id: ``recording_calls``,
+    with evaluate's recording ``gates`` where given)."""
     from rotorfault.models.evaluate import alarm_calls, recording_calls
 
-    return recording_calls(p, classes, runs, t) if isinstance(t, dict) else alarm_calls(p, classes, t)
+    return recording_calls(p, classes, runs, t, gates) if isinstance(t, dict) else alarm_calls(p, classes, t)
 
 
 def noise_corpus(ds, bearing: str, tmp: Path, count: int) -> Path:
@@ -129,13 +130,14 @@ def main(argv=None) -> int:
             for r in rates:
                 t = null_threshold(model, cfg, shapes, r)
                 rows.append((t, f"false-alarm rate {r:g} (threshold {t:.3f})"))
-            for b in recording_rates:  # per recording: ({run id: threshold}, label)
-                _, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b)
+            for b in recording_rates:  # per recording: ({run id: threshold}, label), then with the recording gate
+                _, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b, gate=True)
                 w = [row["window_rate"] for row in per.values()]
-                rows.append(({r: row["threshold"] for r, row in per.items()},
-                             f"recording alarm rate {b:g} (window rates {min(w):.4f}-{max(w):.4f})"))
-        for t, label in rows:
-            s = scores(classes, _calls(p, classes, t, runs), true, runs, seen)
+                at = {r: row["threshold"] for r, row in per.items()}
+                label = f"recording alarm rate {b:g} (window rates {min(w):.4f}-{max(w):.4f})"
+                rows += [(at, label), (at, label + " and gate", {r: row["gate"] for r, row in per.items()})]
+        for t, label, *gates in rows:
+            s = scores(classes, _calls(p, classes, t, runs, *gates), true, runs, seen)
             cell = "-"
             if healthy:
                 # per-recording thresholds: the noise at the most lenient of them (the worst case for false alarms)

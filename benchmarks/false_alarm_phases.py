@@ -59,24 +59,27 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     return list(cfg["classes"]), out
 
 
-def alarm_shares(classes: list[str], probabilities: dict, fault_threshold=None) -> dict:
+def alarm_shares(classes: list[str], probabilities: dict, fault_threshold=None, gate=None) -> dict:
     """{recording: [share of windows called faulty, per phase]}: their most probable class not normal,
     or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more; a dict
     gives each recording its own (evaluate's report's ``recording_thresholds``), a function of the
-    window count each recording's at each phase (``evaluate_threshold`` with a recording alarm rate)."""
-    from rotorfault.models.evaluate import alarm_calls
+    window count each recording's at each phase (``evaluate_threshold`` with a recording alarm rate).
+    ``gate`` (evaluate's recording gate, given alike: a dict by recording or a function of the window
+    count): none of a phase's windows is called faulty where their mean fault statistic is below it."""
+    from rotorfault.models.evaluate import alarm_calls, fault_statistic
 
-    def at(rec, p):
-        if callable(fault_threshold):
-            return fault_threshold(len(p))
-        return fault_threshold.get(rec) if isinstance(fault_threshold, dict) else fault_threshold
+    def at(given, rec, p):
+        if callable(given):
+            return given(len(p))
+        return given.get(rec) if isinstance(given, dict) else given
 
     normal = classes.index("normal")
     out = {}
     for rec, per_phase in probabilities.items():
         pieces = [np.concatenate(p) if p else None for p in per_phase]
-        out[rec] = [float(np.mean(alarm_calls(p, classes, at(rec, p)) != normal)) if p is not None
-                    else float("nan") for p in pieces]
+        out[rec] = [float("nan") if p is None else
+                    0.0 if gate is not None and fault_statistic(p, classes).mean() < at(gate, rec, p) else
+                    float(np.mean(alarm_calls(p, classes, at(fault_threshold, rec, p)) != normal)) for p in pieces]
     return out
 
 
@@ -96,30 +99,42 @@ def as_ensemble(runs: list[Path]):
 
 
 def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None,
-                       recording_alarm_rate: float | None = None):
-    """The alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
+                       recording_alarm_rate: float | None = None, gate: bool = False):
+    """(threshold, gate): the alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
     ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class); with
     ``recording_alarm_rate``, a function of a recording's window count giving its threshold
-    (``recording_window_rate``), from NULL_WINDOWS_MAX featureless windows."""
+    (``recording_window_rate``), from NULL_WINDOWS_MAX featureless windows, and with ``gate`` another
+    giving its recording gate (``recording_gates``) from the same windows; else the gate None."""
+    from functools import cache
+
     from rotorfault.models.evaluate import (
         NULL_WINDOWS_MAX,
         _window_shapes,
+        fault_statistic,
         model_corpus,
         null_inputs,
         null_threshold,
+        recording_gates,
         threshold_at_rate,
     )
     from rotorfault.models.metrics import recording_window_rate
     from rotorfault.models.train import predict_proba
 
     if false_alarm_rate is None or "normal" not in cfg["classes"]:
-        return None
+        return None, None
     shapes = _window_shapes(cfg, model_corpus(cfg, real))
     if recording_alarm_rate is None:
-        return null_threshold(model, cfg, shapes, false_alarm_rate)
+        return null_threshold(model, cfg, shapes, false_alarm_rate), None
     pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=NULL_WINDOWS_MAX))
-    return lambda n: threshold_at_rate(pn, cfg["classes"],
-                                       recording_window_rate(n, recording_alarm_rate, false_alarm_rate))
+    statistic = fault_statistic(pn, cfg["classes"])
+
+    @cache
+    def gate_at(n):
+        return recording_gates(statistic, {"n": n}, recording_alarm_rate)["n"]
+
+    return (lambda n: threshold_at_rate(pn, cfg["classes"],
+                                        recording_window_rate(n, recording_alarm_rate, false_alarm_rate)),
+            gate_at if gate else None)
 
 
 def main(argv=None) -> int:
@@ -144,6 +159,8 @@ def main(argv=None) -> int:
                     help="evaluate's per-recording rate: each recording's threshold at the window rate its window "
                          f"count allows (default {RECORDING_ALARM_RATE})")
     ap.add_argument("--window-alarm-only", action="store_true", help="the window rate alone (before round 33)")
+    ap.add_argument("--no-recording-gate", action="store_true",
+                    help="per recording, the thresholds without evaluate's recording gate (before round 35)")
     ap.add_argument("--results", default="false_alarm_phases", help="name of the table in benchmarks/results (.md)")
     args = ap.parse_args(argv)
     rate = None if args.most_probable else args.false_alarm_rate
@@ -166,7 +183,8 @@ def main(argv=None) -> int:
                 f"as evaluate calls them: a fault below the alarm threshold at false-alarm rate {rate:g} is normal"
                 + ("." if per_recording is None else
                    f", each recording's threshold at the window rate its window count allows at a recording "
-                   f"alarm rate of {per_recording:g}."))),
+                   f"alarm rate of {per_recording:g}" + (", without the recording gate." if args.no_recording_gate else
+                                                        ", and the recording gate at that rate.")))),
              "",
              "| target | healthy recording | models | " + " | ".join(f"phase {p:g}" for p in phases)
              + " | mean over phases | worst model x phase |",
@@ -179,8 +197,9 @@ def main(argv=None) -> int:
             return 1
         models = [as_ensemble(runs)] if args.ensemble else [load_model(r) for r in runs]
         probabilities = [phase_probabilities(m, cfg, d / args.real, phases) for m, cfg in models]
-        thresholds = [evaluate_threshold(m, cfg, d / args.real, rate, per_recording) for m, cfg in models]
-        per_model = [alarm_shares(c, p, t) for (c, p), t in zip(probabilities, thresholds) if "normal" in c]
+        calls = [evaluate_threshold(m, cfg, d / args.real, rate, per_recording, gate=not args.no_recording_gate)
+                 for m, cfg in models]
+        per_model = [alarm_shares(c, p, t, g) for (c, p), (t, g) in zip(probabilities, calls) if "normal" in c]
         for rec in sorted(set().union(*per_model)):
             m = np.array([pm[rec] for pm in per_model if rec in pm])
             count = f"ensemble of {len(runs)}" if args.ensemble else str(len(m))

@@ -74,21 +74,32 @@ def member_probabilities(runs: list[Path], real: Path) -> dict:
 def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     """Scores of the ensemble of members ``subset`` (indices into ``m``'s members) as evaluate reads
     it by default: the mean probabilities, each recording's alarm threshold from the noise at the window
-    rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported)."""
+    rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported), and each
+    recording's gate from the same noise."""
     from rotorfault.models.evaluate import (
         _majority_vote,
+        fault_statistic,
         recording_calls,
+        recording_gates,
         threshold_at_rate,
         thresholds_at_rates,
+        window_counts,
     )
-    from rotorfault.models.metrics import FALSE_ALARM_RATE, confusion_matrix, summary
+    from rotorfault.models.metrics import (
+        FALSE_ALARM_RATE,
+        RECORDING_ALARM_RATE,
+        confusion_matrix,
+        summary,
+    )
 
     classes, true, known, y = m["classes"], m["true"], m["known"], m["target"]
     sel = list(subset)
     p = m["real"][sel].mean(axis=0)
     pn = m["noise"][sel].mean(axis=0)
     t = threshold_at_rate(pn, classes, FALSE_ALARM_RATE)
-    pred = recording_calls(p, classes, np.asarray(m["groups"]), thresholds_at_rates(pn, classes, m["rates"]))
+    groups = np.asarray(m["groups"])
+    gates = recording_gates(fault_statistic(pn, classes), window_counts(groups), RECORDING_ALARM_RATE)
+    pred = recording_calls(p, classes, groups, thresholds_at_rates(pn, classes, m["rates"]), gates)
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
     rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
     tab = tables(rep, reading, real)

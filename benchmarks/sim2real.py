@@ -327,21 +327,25 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
 
 
 def _thresholds(report: dict):
-    """The alarm thresholds an evaluate report called at: each recording's where it held its rate per
-    recording (``recording_thresholds``), else its one ``fault_threshold``."""
+    """(thresholds, gates) an evaluate report called at: each recording's threshold where it held its rate
+    per recording (``recording_thresholds``), else its one ``fault_threshold``; each recording's gate where
+    it gated recordings (``recording_gate``), else None."""
     per = report.get("recording_thresholds")
-    return {rec: row["threshold"] for rec, row in per.items()} if per else report.get("fault_threshold")
+    if not per:
+        return report.get("fault_threshold"), None
+    gates = {rec: row["gate"] for rec, row in per.items()} if report.get("recording_gate") else None
+    return {rec: row["threshold"] for rec, row in per.items()}, gates
 
 
-def _phase_alarms(run: Path, real: Path, fault_threshold=None) -> dict:
+def _phase_alarms(run: Path, real: Path, calls=(None, None)) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
-    the false alarms with the windows cut from other starting points, not only evaluate's, at the
-    alarm threshold evaluate set (``fault_threshold``, or one per recording: ``_thresholds``; None: the most
-    probable class)."""
+    the false alarms with the windows cut from other starting points, not only evaluate's, called as
+    evaluate called them (``calls``: (threshold, gate), ``_thresholds``; (None, None): the most probable
+    class)."""
     from rotorfault.models.train import load_model
 
     classes, probabilities = phase_probabilities(*load_model(run), real, list(PHASES))
-    return alarm_shares(classes, probabilities, fault_threshold) if "normal" in classes else {}
+    return alarm_shares(classes, probabilities, *calls) if "normal" in classes else {}
 
 
 def _reading(real: Path, labels: str, d: Path, name: str = "reading", per_window: bool = False,

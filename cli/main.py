@@ -236,6 +236,10 @@ def _parser() -> argparse.ArgumentParser:
                         f"stricter thresholds (default {RECORDING_ALARM_RATE}; docs/SIM2REAL.md, round 33)")
     e.add_argument("--window-alarm-only", action="store_true",
                    help="hold only the per-window false-alarm rate, whatever a recording's length (before round 33)")
+    e.add_argument("--no-recording-gate", action="store_true",
+                   help="with --recording-alarm-rate: call each window at its recording's threshold even where "
+                        "the recording as a whole stands no higher than as many featureless windows in all but B "
+                        "of draws (by default all its windows are called normal there; round 35)")
     e.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     e.add_argument("--no-verify", action="store_true",
                    help="skip checking the shards' sha256 against the manifest (faster, no corruption check)")
@@ -451,7 +455,8 @@ def _evaluate(args) -> int:
     r = evaluate(args.run, args.data, args.out, channel=args.channel, verify=not args.no_verify,
                  progress=_bars(args), fault_threshold=None if args.most_probable else args.fault_threshold,
                  false_alarm_rate=None if args.most_probable else args.false_alarm_rate,
-                 recording_alarm_rate=None if args.window_alarm_only else args.recording_alarm_rate)
+                 recording_alarm_rate=None if args.window_alarm_only else args.recording_alarm_rate,
+                 recording_gate=not args.no_recording_gate)
     print(_report_text(r))
     return 0
 
@@ -483,6 +488,11 @@ def _report_text(r: dict) -> str:
                 "none needed at any of them")
         lines.append(f"  per recording (at most {r['recording_alarm_rate']:g} of featureless recordings over 5 % "
                      f"faulty): window rates {min(ws):.4f}-{max(ws):.4f}, {held}")
+        gated = [rec for rec, row in per.items() if row.get("gated")]
+        if r.get("recording_gate"):
+            lines.append(f"  recording gate: {len(gated)} of {len(per)} recordings stand no higher as a whole than "
+                         f"featureless ones, all their windows called normal"
+                         + (f" ({', '.join(gated[:3])}{', ...' if len(gated) > 3 else ''})" if gated else ""))
     h = r.get("healthy_recordings")
     if h:
         over = h["over_limit"]

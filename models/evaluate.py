@@ -47,7 +47,7 @@ REPORT_KEY = "label_mapping"  # a report of ours carries it: --out replaces only
 def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
              channel: str | None = None, verify: bool = True, progress: bool = False,
              fault_threshold: float | None = None, false_alarm_rate: float | None = FALSE_ALARM_RATE,
-             recording_alarm_rate: float | None = RECORDING_ALARM_RATE) -> dict:
+             recording_alarm_rate: float | None = RECORDING_ALARM_RATE, recording_gate: bool = True) -> dict:
     """Score the model of ``run`` on the corpus ``data``; with ``out``, write the report
     (JSON) and its confusion-matrix PNG beside it. ``out`` may replace only a report of ours.
     Each window is called its most probable class, except that a fault below the alarm threshold is
@@ -60,7 +60,11 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     the per-window rate (at most ``false_alarm_rate``) at which a featureless recording of as many windows
     has more than RECORDING_SHARE of them called faulty with at most that probability
     (``recording_window_rate``), so a short recording gets a stricter threshold; with a fixed threshold or
-    the most probable class it has nothing to set and is not used."""
+    the most probable class it has nothing to set and is not used. With it, ``recording_gate`` also asks
+    the recording as a whole to stand out: where the mean of its windows' fault statistic is below what
+    as many featureless windows give in all but ``recording_alarm_rate`` of draws (``recording_gates``),
+    every window of it is called normal (one window over its threshold in a featureless recording is
+    chance; a fault shows in its recording's windows together: docs/SIM2REAL.md, round 35)."""
     if fault_threshold is not None and not (is_number(fault_threshold) and 0 < fault_threshold < 1):
         raise ValueError(f"fault_threshold must be a probability in (0, 1), got {fault_threshold!r}")
     if false_alarm_rate is not None and not (is_number(false_alarm_rate) and 0 < false_alarm_rate < 1):
@@ -71,6 +75,8 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
         false_alarm_rate = None
     if false_alarm_rate is None:
         recording_alarm_rate = None  # per-recording thresholds come from the false-alarm rate
+    if not isinstance(recording_gate, bool):
+        raise TypeError(f"recording_gate must be True or False, got {recording_gate!r}")
     out_png = None
     if out is not None:
         out = Path(out)
@@ -111,8 +117,15 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     per_recording_thresholds = None
     if recording_alarm_rate is not None:
         fault_threshold, rows = _recording_thresholds(
-            model, cfg, _window_shapes(cfg, ds), runs, false_alarm_rate, recording_alarm_rate)
-        pred = recording_calls(proba, cfg["classes"], runs, {r: row["threshold"] for r, row in rows.items()})
+            model, cfg, _window_shapes(cfg, ds), runs, false_alarm_rate, recording_alarm_rate, recording_gate)
+        gates = None
+        if recording_gate:
+            statistic = fault_statistic(proba, cfg["classes"])
+            for r, row in rows.items():
+                row["mean_statistic"] = float(statistic[runs == r].mean())
+                row["gated"] = row["mean_statistic"] < row["gate"]
+            gates = {r: row["gate"] for r, row in rows.items()}
+        pred = recording_calls(proba, cfg["classes"], runs, {r: row["threshold"] for r, row in rows.items()}, gates)
         per_recording_thresholds = {str(r): row for r, row in rows.items()}
     else:
         if false_alarm_rate is not None:
@@ -124,6 +137,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
               "origin": ds.manifest.get("origin"), "channel": ds.channels[0], "input": cfg["input"],
               "members": cfg.get("members", 1), "fault_threshold": fault_threshold,
               "false_alarm_rate": false_alarm_rate, "recording_alarm_rate": recording_alarm_rate,
+              "recording_gate": recording_gate if recording_alarm_rate is not None else None,
               "recording_thresholds": per_recording_thresholds,
               "label_mapping": cfg["labels"], "windows": len(stored), "windows_scored": int(known.sum()),
               "reframed_to_samples": reframed, "warnings": warnings,
@@ -211,16 +225,43 @@ def null_threshold(model, cfg: dict, shapes: list, false_alarm_rate: float, seed
 
 
 def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, false_alarm_rate: float,
-                          recording_alarm_rate: float) -> tuple[float, dict]:
+                          recording_alarm_rate: float, gate: bool = False) -> tuple[float, dict]:
     """The threshold at ``false_alarm_rate`` and, per recording (by run id), its window count, the
     per-window rate ``recording_window_rate`` gives it and the threshold at that rate, all from one
-    set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES)."""
+    set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES); with ``gate``,
+    also its ``recording_gates`` level from the same windows."""
     counts = window_counts(runs)
     rates = recording_rates(counts, false_alarm_rate, recording_alarm_rate)
     pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=null_window_count(rates.values())))
     at = thresholds_at_rates(pn, cfg["classes"], rates)
     rows = {r: {"windows": n, "window_rate": rates[r], "threshold": at[r]} for r, n in counts.items()}
+    if gate:
+        for r, g in recording_gates(fault_statistic(pn, cfg["classes"]), counts, recording_alarm_rate).items():
+            rows[r]["gate"] = g
     return threshold_at_rate(pn, cfg["classes"], false_alarm_rate), rows
+
+
+GATE_DRAWS = 2_000_000  # featureless windows' statistics summed per window count behind a recording gate
+GATE_MEANS = 2000  # at least this many means of featureless recordings per window count
+
+
+def recording_gates(null_statistic: np.ndarray, counts: dict, recording_alarm_rate: float, seed: int = 0) -> dict:
+    """{run id: the level a recording's mean ``fault_statistic`` must reach for any window of it to be
+    called faulty}: just above the 1 - ``recording_alarm_rate`` quantile of the mean over as many
+    featureless windows (``counts``: {run id: windows}), the featureless recordings drawn from the
+    windows' statistics ``null_statistic`` with replacement (a bootstrap; seeded, so a call repeats)."""
+    rng = np.random.default_rng(seed)
+    per_count = {}
+    for n in sorted(set(counts.values())):
+        means = []
+        total = max(GATE_MEANS, GATE_DRAWS // n)
+        chunk = max(1, GATE_DRAWS // n)  # at most GATE_DRAWS draws in memory at once
+        while sum(len(m) for m in means) < total:
+            k = min(chunk, total - sum(len(m) for m in means))
+            means.append(null_statistic[rng.integers(0, len(null_statistic), (k, n))].mean(axis=1))
+        q = float(np.quantile(np.concatenate(means), 1 - recording_alarm_rate, method="higher"))
+        per_count[n] = float(np.nextafter(q, np.inf))  # reached only above the quantile: at most the rate
+    return {r: per_count[n] for r, n in counts.items()}
 
 
 def thresholds_at_rates(proba: np.ndarray, classes: list[str], rates: dict) -> dict:
@@ -243,12 +284,19 @@ def recording_rates(counts: dict, false_alarm_rate: float, recording_alarm_rate:
     return {r: per_count[n] for r, n in counts.items()}
 
 
-def recording_calls(proba: np.ndarray, classes: list[str], runs: np.ndarray, thresholds: dict) -> np.ndarray:
-    """``alarm_calls`` of each recording's windows at its own threshold (``thresholds``: {run id: threshold})."""
+def recording_calls(proba: np.ndarray, classes: list[str], runs: np.ndarray, thresholds: dict,
+                    gates: dict | None = None) -> np.ndarray:
+    """``alarm_calls`` of each recording's windows at its own threshold (``thresholds``: {run id: threshold});
+    with ``gates`` ({run id: level}, ``recording_gates``), every window of a recording whose mean
+    ``fault_statistic`` is below its level is called normal."""
     pred = np.empty(len(runs), dtype=np.int64)
+    statistic = fault_statistic(proba, classes) if gates else None
     for r, t in thresholds.items():
         at = runs == r
-        pred[at] = alarm_calls(proba[at], classes, t)
+        if gates and statistic[at].mean() < gates[r]:
+            pred[at] = classes.index(NORMAL)
+        else:
+            pred[at] = alarm_calls(proba[at], classes, t)
     return pred
 
 
@@ -272,15 +320,20 @@ def null_inputs(cfg: dict, shapes: list, seed: int = 0, n_windows: int = NULL_WI
 def threshold_at_rate(proba: np.ndarray, classes: list[str], false_alarm_rate: float) -> float:
     """The alarm threshold at which at most ``false_alarm_rate`` of the featureless windows whose class
     probabilities are ``proba`` are called faulty (``alarm_calls``)."""
-    fault = lone_fault(classes)
-    if fault is not None:  # p(fault) of every window: the threshold may fall below 0.5 (alarm_calls)
-        faulty = proba[:, fault]
-    else:  # the most probable class's probability where it is a fault: the threshold only rises
-        pred = most_probable(proba)
-        faulty = np.where(pred != classes.index(NORMAL), proba[np.arange(len(pred)), pred], 0.0)
-    t = float(np.quantile(faulty, 1 - false_alarm_rate, method="higher"))
+    t = float(np.quantile(fault_statistic(proba, classes), 1 - false_alarm_rate, method="higher"))
     # called faulty at >= the threshold: just above the quantile, so at most the rate of the noise is
     return float(np.nextafter(t, np.inf)) if t > 0 else 0.0
+
+
+def fault_statistic(proba: np.ndarray, classes: list[str]) -> np.ndarray:
+    """Per window, what an alarm threshold is held against (``alarm_calls``): a two-class model's
+    p(fault), which may be called also below 0.5; else the most probable class's probability where
+    it is a fault and 0 where it is normal (a threshold there only turns faults into normal)."""
+    fault = lone_fault(classes)
+    if fault is not None:
+        return proba[:, fault]
+    pred = most_probable(proba)
+    return np.where(pred != classes.index(NORMAL), proba[np.arange(len(pred)), pred], 0.0)
 
 
 def _window_shapes(cfg: dict, ds: CorpusDataset) -> list:

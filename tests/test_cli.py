@@ -104,7 +104,7 @@ def test_a_fault_threshold_that_is_no_probability_is_refused_before_any_work(tmp
 
 def test_a_recording_alarm_rate_reaches_evaluate(monkeypatch):
     """--recording-alarm-rate reaches evaluate as recording_alarm_rate; without it the default, 0.05;
-    --window-alarm-only turns it off."""
+    --window-alarm-only turns it off; --no-recording-gate turns the recording gate off (on by default)."""
     import rotorfault.api
     import rotorfault.main
     from rotorfault.main import main
@@ -116,7 +116,9 @@ def test_a_recording_alarm_rate_reaches_evaluate(monkeypatch):
     assert main(["evaluate", "r", "d", "--recording-alarm-rate", "0.1"]) == 0
     assert main(["evaluate", "r", "d"]) == 0
     assert main(["evaluate", "r", "d", "--window-alarm-only"]) == 0
-    assert [c["recording_alarm_rate"] for c in calls] == [0.05, 0.1, 0.05, None]
+    assert main(["evaluate", "r", "d", "--no-recording-gate"]) == 0
+    assert [c["recording_alarm_rate"] for c in calls] == [0.05, 0.1, 0.05, None, 0.05]
+    assert [c["recording_gate"] for c in calls] == [True, True, True, True, False]
 
 
 def test_evaluate_text_names_the_per_recording_thresholds():
@@ -138,6 +140,11 @@ def test_evaluate_text_names_the_per_recording_thresholds():
            "thresholds 0.610-0.655" in text
     assert "window rates 0.0043-0.0044, none needed at any of them" in _report_text(report([0.0, 0.0]))
     r = report([0.61, 0.655])
+    r["recording_gate"] = True
+    r["recording_thresholds"]["r1"].update(gate=0.2, mean_statistic=0.1, gated=True)
+    r["recording_thresholds"]["r0"].update(gate=0.2, mean_statistic=0.5, gated=False)
+    assert ("recording gate: 1 of 2 recordings stand no higher as a whole than featureless ones, all their windows "
+            "called normal (r1)") in _report_text(r)
     r["healthy_recordings"] = {"recordings": 6, "share_limit": 0.05, "over_limit": ["n_3.npy"], "worst_share": 1 / 12,
                                "mean_share": 1 / 72}
     assert ("healthy recordings: 6, 1 with over 5% of their windows called faulty (worst 8.3%, mean 1.4%): "

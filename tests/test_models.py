@@ -215,6 +215,75 @@ def test_per_recording_thresholds_are_stricter_where_a_recording_is_short(traine
     assert evaluate(trained / "run", trained / "test", false_alarm_rate=None)["recording_thresholds"] is None
 
 
+def test_a_recording_gate_holds_its_rate_on_fresh_featureless_recordings():
+    """recording_gates bootstraps featureless recordings from one sample of window statistics; on
+    recordings drawn afresh from the distribution behind that sample (zero-inflated, as a model's
+    calls on noise are: mostly normal, a fault at 0.35-1 otherwise), the share whose mean reaches the
+    gate is the rate asked for, within the binomial spread and the sample's own error; longer
+    recordings get lower gates (their means scatter less)."""
+    from rotorfault.models.evaluate import recording_gates
+
+    def draw(rng, shape):
+        return np.where(rng.random(shape) < 0.7, 0.0, rng.uniform(0.35, 1.0, shape))
+
+    null = draw(np.random.default_rng(1), 4000)
+    counts = {"one": 1, "short": 12, "long": 40}
+    gates = recording_gates(null, counts, 0.05)
+    assert gates["one"] > gates["short"] > gates["long"] > null.mean()
+    rng = np.random.default_rng(2)
+    for name, n in counts.items():
+        passed = np.mean(draw(rng, (40000, n)).mean(axis=1) >= gates[name])
+        assert abs(passed - 0.05) < 4 * np.sqrt(0.05 * 0.95 / 40000) + 0.01, (name, passed)
+    assert recording_gates(null, counts, 0.05) == gates  # seeded: a call repeats
+    assert recording_gates(null, counts, 0.2)["short"] < gates["short"]
+
+
+def test_a_recording_gate_turns_a_lone_window_of_a_quiet_recording_normal():
+    """recording_calls with gates: every window of a recording whose mean fault statistic is below its
+    gate is called normal, a window over its threshold included; a recording at or above it is called
+    window by window, as without gates."""
+    from rotorfault.models.evaluate import fault_statistic, recording_calls
+
+    classes = ["inner", "normal", "outer"]
+    quiet = [[0.1, 0.8, 0.1]] * 11 + [[0.9, 0.05, 0.05]]  # one window of 12 at p(inner) 0.9
+    faulty = [[0.7, 0.2, 0.1]] * 6 + [[0.1, 0.8, 0.1]] * 6
+    p = np.array(quiet + faulty)
+    runs = np.array(["q"] * 12 + ["f"] * 12)
+    thresholds = {"q": 0.6, "f": 0.6}
+    s = fault_statistic(p, classes)
+    assert s[11] == 0.9 and s[0] == 0.0 and s[12] == 0.7
+    gates = {"q": 0.2, "f": 0.2}  # means: q 0.075, f 0.35
+    ungated = recording_calls(p, classes, runs, thresholds)
+    assert ungated[11] == 0 and list(ungated[12:18]) == [0] * 6
+    gated = recording_calls(p, classes, runs, thresholds, gates)
+    assert list(gated[:12]) == [1] * 12 and list(gated[12:]) == list(ungated[12:])
+    assert list(recording_calls(p, classes, runs, thresholds, {"q": 0.075, "f": 0.36})) == [0 if i == 11 else 1 for i in range(12)] + [1] * 12
+
+
+def test_evaluates_recording_gate_only_turns_faults_normal(trained):
+    """evaluate's default gates each recording (recording_gate); its rows give the gate, the recording's mean
+    statistic and whether it was gated; against recording_gate=False, calls only turn from faults to normal,
+    and exactly in the gated recordings."""
+    r = evaluate(trained / "run", trained / "test")
+    off = evaluate(trained / "run", trained / "test", recording_gate=False)
+    assert r["recording_gate"] is True and off["recording_gate"] is False
+    assert all("gate" not in row for row in off["recording_thresholds"].values())
+    k = r["classes"].index("normal")
+    cm0, cm1 = np.array(off["confusion_matrix"]), np.array(r["confusion_matrix"])
+    assert (cm1[:, k] >= cm0[:, k]).all() and (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
+    votes = {v["recording"]: v for v in r["per_recording"]["votes"]}
+    votes_off = {v["recording"]: v for v in off["per_recording"]["votes"]}
+    for rec, row in r["recording_thresholds"].items():
+        assert row["gated"] == (row["mean_statistic"] < row["gate"]) and 0 < row["gate"] <= 1
+        if row["gated"]:
+            assert set(votes[rec]["predicted"]) == {"normal"}
+        else:
+            assert votes[rec]["predicted"] == votes_off[rec]["predicted"]
+    assert evaluate(trained / "run", trained / "test", recording_alarm_rate=None)["recording_gate"] is None
+    with pytest.raises(TypeError, match="recording_gate must be True or False"):
+        evaluate(trained / "run", trained / "test", recording_gate="yes")
+
+
 def test_an_ensembles_calls_and_threshold_follow_from_its_members_probabilities():
     """What benchmarks/members_probe.py scores every subset of members from: an ensemble's class
     probabilities are its members' mean, and its null threshold is ``threshold_at_rate`` of their mean
