@@ -490,9 +490,11 @@ def _report_text(r: dict) -> str:
                      f"faulty): window rates {min(ws):.4f}-{max(ws):.4f}, {held}")
         gated = [rec for rec, row in per.items() if row.get("gated")]
         if r.get("recording_gate"):
+            out = sum(bool(row.get("stands_out")) for row in per.values())
             lines.append(f"  recording gate: {len(gated)} of {len(per)} recordings stand no higher as a whole than "
                          f"featureless ones, all their windows called normal"
-                         + (f" ({', '.join(gated[:3])}{', ...' if len(gated) > 3 else ''})" if gated else ""))
+                         + (f" ({', '.join(gated[:3])}{', ...' if len(gated) > 3 else ''})" if gated else "")
+                         + f"; {out} stand far out, their windows called at the window-level threshold")
     h = r.get("healthy_recordings")
     if h:
         over = h["over_limit"]

@@ -64,7 +64,9 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     the recording as a whole to stand out: where the mean of its windows' fault statistic is below what
     as many featureless windows give in all but ``recording_alarm_rate`` of draws (``recording_gates``),
     every window of it is called normal (one window over its threshold in a featureless recording is
-    chance; a fault shows in its recording's windows together: docs/SIM2REAL.md, round 35)."""
+    chance; a fault shows in its recording's windows together: docs/SIM2REAL.md, round 35); where the mean
+    is beyond what featureless ones reach in all but STRICT_GATE_SHARE of that rate, the recording stands
+    out and its windows are called at the window-level threshold (``false_alarm_rate``)."""
     if fault_threshold is not None and not (is_number(fault_threshold) and 0 < fault_threshold < 1):
         raise ValueError(f"fault_threshold must be a probability in (0, 1), got {fault_threshold!r}")
     if false_alarm_rate is not None and not (is_number(false_alarm_rate) and 0 < false_alarm_rate < 1):
@@ -124,6 +126,10 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
             for r, row in rows.items():
                 row["mean_statistic"] = float(statistic[runs == r].mean())
                 row["gated"] = row["mean_statistic"] < row["gate"]
+                # far above what featureless recordings reach: its windows at the window-level rate
+                row["stands_out"] = row["mean_statistic"] >= row["strict_gate"]
+                if row["stands_out"]:
+                    row["threshold"] = min(row["threshold"], fault_threshold)
             gates = {r: row["gate"] for r, row in rows.items()}
         pred = recording_calls(proba, cfg["classes"], runs, {r: row["threshold"] for r, row in rows.items()}, gates)
         per_recording_thresholds = {str(r): row for r, row in rows.items()}
@@ -229,18 +235,25 @@ def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, fals
     """The threshold at ``false_alarm_rate`` and, per recording (by run id), its window count, the
     per-window rate ``recording_window_rate`` gives it and the threshold at that rate, all from one
     set of featureless windows (more of them where a rate is low: NULL_EXCEEDANCES); with ``gate``,
-    also its ``recording_gates`` level from the same windows."""
+    also its ``recording_gates`` level from the same windows, and the stricter one (at
+    STRICT_GATE_SHARE of the rate) above which its recording stands out."""
     counts = window_counts(runs)
     rates = recording_rates(counts, false_alarm_rate, recording_alarm_rate)
     pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=null_window_count(rates.values())))
     at = thresholds_at_rates(pn, cfg["classes"], rates)
     rows = {r: {"windows": n, "window_rate": rates[r], "threshold": at[r]} for r, n in counts.items()}
     if gate:
-        for r, g in recording_gates(fault_statistic(pn, cfg["classes"]), counts, recording_alarm_rate).items():
-            rows[r]["gate"] = g
+        statistic = fault_statistic(pn, cfg["classes"])
+        strict = recording_gates(statistic, counts, STRICT_GATE_SHARE * recording_alarm_rate)
+        for r, g in recording_gates(statistic, counts, recording_alarm_rate).items():
+            rows[r]["gate"], rows[r]["strict_gate"] = g, strict[r]
     return threshold_at_rate(pn, cfg["classes"], false_alarm_rate), rows
 
 
+# a recording whose mean fault statistic featureless ones reach in under this share of B's draws (0.001 at
+# B = 0.05) stands out: its windows are called at the window-level rate, not its length's stricter one, so
+# the faint windows of a plainly faulty recording count (docs/SIM2REAL.md, round 35)
+STRICT_GATE_SHARE = 0.02
 GATE_DRAWS = 2_000_000  # featureless windows' statistics summed per window count behind a recording gate
 GATE_MEANS = 2000  # at least this many means of featureless recordings per window count
 

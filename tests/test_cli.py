@@ -141,10 +141,10 @@ def test_evaluate_text_names_the_per_recording_thresholds():
     assert "window rates 0.0043-0.0044, none needed at any of them" in _report_text(report([0.0, 0.0]))
     r = report([0.61, 0.655])
     r["recording_gate"] = True
-    r["recording_thresholds"]["r1"].update(gate=0.2, mean_statistic=0.1, gated=True)
-    r["recording_thresholds"]["r0"].update(gate=0.2, mean_statistic=0.5, gated=False)
+    r["recording_thresholds"]["r1"].update(gate=0.2, mean_statistic=0.1, gated=True, stands_out=False)
+    r["recording_thresholds"]["r0"].update(gate=0.2, mean_statistic=0.5, gated=False, stands_out=True)
     assert ("recording gate: 1 of 2 recordings stand no higher as a whole than featureless ones, all their windows "
-            "called normal (r1)") in _report_text(r)
+            "called normal (r1); 1 stand far out, their windows called at the window-level threshold") in _report_text(r)
     r["healthy_recordings"] = {"recordings": 6, "share_limit": 0.05, "over_limit": ["n_3.npy"], "worst_share": 1 / 12,
                                "mean_share": 1 / 72}
     assert ("healthy recordings: 6, 1 with over 5% of their windows called faulty (worst 8.3%, mean 1.4%): "

@@ -260,25 +260,31 @@ def test_a_recording_gate_turns_a_lone_window_of_a_quiet_recording_normal():
     assert list(recording_calls(p, classes, runs, thresholds, {"q": 0.075, "f": 0.36})) == [0 if i == 11 else 1 for i in range(12)] + [1] * 12
 
 
-def test_evaluates_recording_gate_only_turns_faults_normal(trained):
-    """evaluate's default gates each recording (recording_gate); its rows give the gate, the recording's mean
-    statistic and whether it was gated; against recording_gate=False, calls only turn from faults to normal,
-    and exactly in the gated recordings."""
+def test_evaluates_recording_gate_calls_each_recording_by_where_it_stands(trained):
+    """evaluate's default gates each recording (recording_gate); its rows give the gate, the stricter gate, the
+    recording's mean statistic, whether it was gated and whether it stands out. A gated recording is called
+    normal throughout; one that stands out is called at the window-level threshold (as a fixed threshold there
+    calls it); any other as without the gate, at its own threshold."""
     r = evaluate(trained / "run", trained / "test")
     off = evaluate(trained / "run", trained / "test", recording_gate=False)
+    flat = evaluate(trained / "run", trained / "test", fault_threshold=r["fault_threshold"])
     assert r["recording_gate"] is True and off["recording_gate"] is False
     assert all("gate" not in row for row in off["recording_thresholds"].values())
-    k = r["classes"].index("normal")
-    cm0, cm1 = np.array(off["confusion_matrix"]), np.array(r["confusion_matrix"])
-    assert (cm1[:, k] >= cm0[:, k]).all() and (np.delete(cm1, k, axis=1) <= np.delete(cm0, k, axis=1)).all()
-    votes = {v["recording"]: v for v in r["per_recording"]["votes"]}
-    votes_off = {v["recording"]: v for v in off["per_recording"]["votes"]}
+    votes, votes_off, votes_flat = ({v["recording"]: v["predicted"] for v in x["per_recording"]["votes"]}
+                                    for x in (r, off, flat))
+    kinds = set()
     for rec, row in r["recording_thresholds"].items():
-        assert row["gated"] == (row["mean_statistic"] < row["gate"]) and 0 < row["gate"] <= 1
+        assert row["gated"] == (row["mean_statistic"] < row["gate"]) and 0 < row["gate"] <= row["strict_gate"] <= 1
+        assert row["stands_out"] == (row["mean_statistic"] >= row["strict_gate"])
         if row["gated"]:
-            assert set(votes[rec]["predicted"]) == {"normal"}
+            assert set(votes[rec]) == {"normal"}
+            kinds.add("gated")
+        elif row["stands_out"]:
+            assert row["threshold"] == r["fault_threshold"] and votes[rec] == votes_flat[rec]
+            kinds.add("stands out")
         else:
-            assert votes[rec]["predicted"] == votes_off[rec]["predicted"]
+            assert row["threshold"] == off["recording_thresholds"][rec]["threshold"] and votes[rec] == votes_off[rec]
+    assert kinds == {"gated", "stands out"}  # the fixture's healthy and faulty recordings: both paths taken
     assert evaluate(trained / "run", trained / "test", recording_alarm_rate=None)["recording_gate"] is None
     with pytest.raises(TypeError, match="recording_gate must be True or False"):
         evaluate(trained / "run", trained / "test", recording_gate="yes")
