@@ -89,6 +89,7 @@ def main(argv=None) -> int:
         _recording_thresholds,
         _window_shapes,
         alarm_calls,
+        gate_rows,
         null_threshold,
     )
     from rotorfault.models.metrics import FALSE_ALARM_RATE
@@ -131,11 +132,12 @@ def main(argv=None) -> int:
                 t = null_threshold(model, cfg, shapes, r)
                 rows.append((t, f"false-alarm rate {r:g} (threshold {t:.3f})"))
             for b in recording_rates:  # per recording: ({run id: threshold}, label), then with the recording gate
-                _, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b, gate=True)
+                t2, per = _recording_thresholds(model, cfg, shapes, runs, FALSE_ALARM_RATE, b, gate=True)
                 w = [row["window_rate"] for row in per.values()]
                 at = {r: row["threshold"] for r, row in per.items()}
                 label = f"recording alarm rate {b:g} (window rates {min(w):.4f}-{max(w):.4f})"
-                rows += [(at, label), (at, label + " and gate", {r: row["gate"] for r, row in per.items()})]
+                gates = gate_rows(per, p, classes, runs, t2)  # evaluate's default: the gate, stand-out recordings
+                rows += [(at, label), ({r: row["threshold"] for r, row in per.items()}, label + " and gate", gates)]
         for t, label, *gates in rows:
             s = scores(classes, _calls(p, classes, t, runs, *gates), true, runs, seen)
             cell = "-"

@@ -75,10 +75,12 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     """Scores of the ensemble of members ``subset`` (indices into ``m``'s members) as evaluate reads
     it by default: the mean probabilities, each recording's alarm threshold from the noise at the window
     rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported), and each
-    recording's gate from the same noise."""
+    recording's gates (the gate and the stricter one above which it stands out) from the same noise."""
     from rotorfault.models.evaluate import (
+        STRICT_GATE_SHARE,
         _majority_vote,
         fault_statistic,
+        gate_rows,
         recording_calls,
         recording_gates,
         threshold_at_rate,
@@ -98,8 +100,13 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     pn = m["noise"][sel].mean(axis=0)
     t = threshold_at_rate(pn, classes, FALSE_ALARM_RATE)
     groups = np.asarray(m["groups"])
-    gates = recording_gates(fault_statistic(pn, classes), window_counts(groups), RECORDING_ALARM_RATE)
-    pred = recording_calls(p, classes, groups, thresholds_at_rates(pn, classes, m["rates"]), gates)
+    counts, null = window_counts(groups), fault_statistic(pn, classes)
+    strict = recording_gates(null, counts, STRICT_GATE_SHARE * RECORDING_ALARM_RATE)
+    at = thresholds_at_rates(pn, classes, m["rates"])
+    rows = {r: {"threshold": at[r], "gate": g, "strict_gate": strict[r]}
+            for r, g in recording_gates(null, counts, RECORDING_ALARM_RATE).items()}
+    gates = gate_rows(rows, p, classes, groups, t)  # evaluate's default: the gate, stand-out recordings
+    pred = recording_calls(p, classes, groups, {r: row["threshold"] for r, row in rows.items()}, gates)
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)
     rep["per_recording"] = _majority_vote(m["groups"], true, pred, known, classes, p)
     tab = tables(rep, reading, real)

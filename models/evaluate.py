@@ -120,17 +120,7 @@ def evaluate(run: str | Path, data: str | Path, out: str | Path | None = None,
     if recording_alarm_rate is not None:
         fault_threshold, rows = _recording_thresholds(
             model, cfg, _window_shapes(cfg, ds), runs, false_alarm_rate, recording_alarm_rate, recording_gate)
-        gates = None
-        if recording_gate:
-            statistic = fault_statistic(proba, cfg["classes"])
-            for r, row in rows.items():
-                row["mean_statistic"] = float(statistic[runs == r].mean())
-                row["gated"] = row["mean_statistic"] < row["gate"]
-                # far above what featureless recordings reach: its windows at the window-level rate
-                row["stands_out"] = row["mean_statistic"] >= row["strict_gate"]
-                if row["stands_out"]:
-                    row["threshold"] = min(row["threshold"], fault_threshold)
-            gates = {r: row["gate"] for r, row in rows.items()}
+        gates = gate_rows(rows, proba, cfg["classes"], runs, fault_threshold) if recording_gate else None
         pred = recording_calls(proba, cfg["classes"], runs, {r: row["threshold"] for r, row in rows.items()}, gates)
         per_recording_thresholds = {str(r): row for r, row in rows.items()}
     else:
@@ -254,6 +244,21 @@ def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, fals
 # B = 0.05) stands out: its windows are called at the window-level rate, not its length's stricter one, so
 # the faint windows of a plainly faulty recording count (docs/SIM2REAL.md, round 35)
 STRICT_GATE_SHARE = 0.02
+def gate_rows(rows: dict, proba: np.ndarray, classes: list[str], runs: np.ndarray, window_threshold: float) -> dict:
+    """Each recording's row (``_recording_thresholds`` with its gates) given its ``mean_statistic``, whether it is
+    ``gated`` (below its gate: all its windows normal) and whether it ``stands_out`` (at or above its strict
+    gate: its ``threshold`` lowered to the window-level ``window_threshold``); returns {run id: gate} for
+    ``recording_calls``."""
+    statistic = fault_statistic(proba, classes)
+    for r, row in rows.items():
+        row["mean_statistic"] = float(statistic[runs == r].mean())
+        row["gated"] = row["mean_statistic"] < row["gate"]
+        row["stands_out"] = row["mean_statistic"] >= row["strict_gate"]
+        if row["stands_out"]:
+            row["threshold"] = min(row["threshold"], window_threshold)
+    return {r: row["gate"] for r, row in rows.items()}
+
+
 GATE_DRAWS = 2_000_000  # featureless windows' statistics summed per window count behind a recording gate
 GATE_MEANS = 2000  # at least this many means of featureless recordings per window count
 
