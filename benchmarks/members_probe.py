@@ -77,12 +77,11 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     rate its window count allows (``m["rates"]``; the threshold at FALSE_ALARM_RATE reported), and each
     recording's gates (the gate and the stricter one above which it stands out) from the same noise."""
     from rotorfault.models.evaluate import (
-        STRICT_GATE_SHARE,
         _majority_vote,
         fault_statistic,
+        gate_levels,
         gate_rows,
         recording_calls,
-        recording_gates,
         threshold_at_rate,
         thresholds_at_rates,
         window_counts,
@@ -100,11 +99,10 @@ def score_subset(m: dict, subset, reading: dict, real: Path, tables) -> dict:
     pn = m["noise"][sel].mean(axis=0)
     t = threshold_at_rate(pn, classes, FALSE_ALARM_RATE)
     groups = np.asarray(m["groups"])
-    counts, null = window_counts(groups), fault_statistic(pn, classes)
-    strict = recording_gates(null, counts, STRICT_GATE_SHARE * RECORDING_ALARM_RATE)
     at = thresholds_at_rates(pn, classes, m["rates"])
-    rows = {r: {"threshold": at[r], "gate": g, "strict_gate": strict[r]}
-            for r, g in recording_gates(null, counts, RECORDING_ALARM_RATE).items()}
+    rows = {r: {"threshold": at[r], **levels}
+            for r, levels in gate_levels(fault_statistic(pn, classes), window_counts(groups),
+                                         RECORDING_ALARM_RATE).items()}
     gates = gate_rows(rows, p, classes, groups, t)  # evaluate's default: the gate, stand-out recordings
     pred = recording_calls(p, classes, groups, {r: row["threshold"] for r, row in rows.items()}, gates)
     rep = summary(confusion_matrix(y[known], pred[known], len(classes)), classes)

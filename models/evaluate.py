@@ -233,17 +233,19 @@ def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, fals
     at = thresholds_at_rates(pn, cfg["classes"], rates)
     rows = {r: {"windows": n, "window_rate": rates[r], "threshold": at[r]} for r, n in counts.items()}
     if gate:
-        statistic = fault_statistic(pn, cfg["classes"])
-        strict = recording_gates(statistic, counts, STRICT_GATE_SHARE * recording_alarm_rate)
-        for r, g in recording_gates(statistic, counts, recording_alarm_rate).items():
-            rows[r]["gate"], rows[r]["strict_gate"] = g, strict[r]
+        for r, levels in gate_levels(fault_statistic(pn, cfg["classes"]), counts, recording_alarm_rate).items():
+            rows[r].update(levels)
     return threshold_at_rate(pn, cfg["classes"], false_alarm_rate), rows
 
 
-# a recording whose mean fault statistic featureless ones reach in under this share of B's draws (0.001 at
-# B = 0.05) stands out: its windows are called at the window-level rate, not its length's stricter one, so
-# the faint windows of a plainly faulty recording count (docs/SIM2REAL.md, round 35)
-STRICT_GATE_SHARE = 0.02
+def gate_levels(null_statistic: np.ndarray, counts: dict, recording_alarm_rate: float) -> dict:
+    """{run id: {"gate": its ``recording_gates`` level at ``recording_alarm_rate``, "strict_gate": the one at
+    STRICT_GATE_SHARE of it}} from the featureless windows' statistics (``counts``: {run id: windows})."""
+    strict = recording_gates(null_statistic, counts, STRICT_GATE_SHARE * recording_alarm_rate)
+    return {r: {"gate": g, "strict_gate": strict[r]}
+            for r, g in recording_gates(null_statistic, counts, recording_alarm_rate).items()}
+
+
 def gate_rows(rows: dict, proba: np.ndarray, classes: list[str], runs: np.ndarray, window_threshold: float) -> dict:
     """Each recording's row (``_recording_thresholds`` with its gates) given its ``mean_statistic``, whether it is
     ``gated`` (below its gate: all its windows normal) and whether it ``stands_out`` (at or above its strict
@@ -261,6 +263,10 @@ def gate_rows(rows: dict, proba: np.ndarray, classes: list[str], runs: np.ndarra
 
 GATE_DRAWS = 2_000_000  # featureless windows' statistics summed per window count behind a recording gate
 GATE_MEANS = 2000  # at least this many means of featureless recordings per window count
+# a recording whose mean fault statistic featureless ones reach in under this share of B's draws (0.001 at
+# B = 0.05) stands out: its windows are called at the window-level rate, not its length's stricter one, so
+# the faint windows of a plainly faulty recording count (docs/SIM2REAL.md, round 35)
+STRICT_GATE_SHARE = 0.02
 
 
 def recording_gates(null_statistic: np.ndarray, counts: dict, recording_alarm_rate: float, seed: int = 0) -> dict:
@@ -271,12 +277,13 @@ def recording_gates(null_statistic: np.ndarray, counts: dict, recording_alarm_ra
     rng = np.random.default_rng(seed)
     per_count = {}
     for n in sorted(set(counts.values())):
-        means = []
+        means, drawn = [], 0
         total = max(GATE_MEANS, GATE_DRAWS // n)
         chunk = max(1, GATE_DRAWS // n)  # at most GATE_DRAWS draws in memory at once
-        while sum(len(m) for m in means) < total:
-            k = min(chunk, total - sum(len(m) for m in means))
+        while drawn < total:
+            k = min(chunk, total - drawn)
             means.append(null_statistic[rng.integers(0, len(null_statistic), (k, n))].mean(axis=1))
+            drawn += k
         q = float(np.quantile(np.concatenate(means), 1 - recording_alarm_rate, method="higher"))
         per_count[n] = float(np.nextafter(q, np.inf))  # reached only above the quantile: at most the rate
     return {r: per_count[n] for r, n in counts.items()}
