@@ -240,9 +240,10 @@ def _recording_thresholds(model, cfg: dict, shapes: list, runs: np.ndarray, fals
 
 def gate_levels(null_statistic: np.ndarray, counts: dict, recording_alarm_rate: float) -> dict:
     """{run id: {"gate": its ``recording_gates`` level at ``recording_alarm_rate``, "strict_gate": the one at
-    STRICT_GATE_SHARE of it}} from the featureless windows' statistics (``counts``: {run id: windows})."""
+    STRICT_GATE_SHARE of it, at least STAND_OUT_FLOOR}} from the featureless windows' statistics
+    (``counts``: {run id: windows})."""
     strict = recording_gates(null_statistic, counts, STRICT_GATE_SHARE * recording_alarm_rate)
-    return {r: {"gate": g, "strict_gate": strict[r]}
+    return {r: {"gate": g, "strict_gate": max(strict[r], STAND_OUT_FLOOR)}
             for r, g in recording_gates(null_statistic, counts, recording_alarm_rate).items()}
 
 
@@ -267,6 +268,10 @@ GATE_MEANS = 2000  # at least this many means of featureless recordings per wind
 # B = 0.05) stands out: its windows are called at the window-level rate, not its length's stricter one, so
 # the faint windows of a plainly faulty recording count (docs/SIM2REAL.md, round 35)
 STRICT_GATE_SHARE = 0.02
+# ... and only where its windows' mean fault statistic is at least this: on a long recording the strict
+# gate nears the featureless mean (0.098 at 31 windows), so a long healthy recording with lines of its
+# own could otherwise stand out and be read at the window-level rate (docs/SIM2REAL.md, round 36)
+STAND_OUT_FLOOR = 0.3
 
 
 def recording_gates(null_statistic: np.ndarray, counts: dict, recording_alarm_rate: float, seed: int = 0) -> dict:

@@ -238,6 +238,29 @@ def test_a_recording_gate_holds_its_rate_on_fresh_featureless_recordings():
     assert recording_gates(null, counts, 0.2)["short"] < gates["short"]
 
 
+def test_a_long_recording_stands_out_only_above_the_floor():
+    """gate_levels' strict gate falls towards the featureless mean as recordings lengthen (their means
+    scatter less), so a long healthy recording with a faint line of its own could pass it; the strict
+    gate is held at STAND_OUT_FLOOR at least, while a short recording's stays its bootstrap level, and the
+    ordinary gate is the bootstrap's at every length."""
+    from rotorfault.models.evaluate import (
+        STAND_OUT_FLOOR,
+        STRICT_GATE_SHARE,
+        gate_levels,
+        recording_gates,
+    )
+
+    rng = np.random.default_rng(3)
+    null = np.where(rng.random(4000) < 0.85, 0.0, rng.uniform(0.35, 1.0, 4000))  # mean ~0.10
+    counts = {"one": 1, "long": 200}
+    levels = gate_levels(null, counts, 0.05)
+    strict = recording_gates(null, counts, STRICT_GATE_SHARE * 0.05)
+    assert strict["long"] < STAND_OUT_FLOOR < strict["one"]  # the case the floor is for
+    assert levels["long"]["strict_gate"] == STAND_OUT_FLOOR and levels["one"]["strict_gate"] == strict["one"]
+    assert {r: v["gate"] for r, v in levels.items()} == recording_gates(null, counts, 0.05)
+    assert levels["long"]["gate"] < STAND_OUT_FLOOR
+
+
 def test_a_recording_gate_turns_a_lone_window_of_a_quiet_recording_normal():
     """recording_calls with gates: every window of a recording whose mean fault statistic is below its
     gate is called normal, a window over its threshold included; a recording at or above it is called
