@@ -352,7 +352,7 @@ def _write_runs(rig: EmulatedRig, folder: Path, base: int, lines: list) -> Path:
 def main(argv=None) -> None:
     import rotorfault as rf
     from rotorfault.generator.storage import manifest_path
-    from sim2real import _reading, _window_tables
+    from sim2real import PHASES, _phase_alarms, _reading, _thresholds, _window_tables
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rig", choices=sorted(RIGS), default="6205")
@@ -387,7 +387,10 @@ def main(argv=None) -> None:
     cfg = json.loads((run / "config.json").read_text())
     report = rf.evaluate(run, real, work / "report.json")
     tables = _window_tables(report, reading, real)
-    text = _markdown(rig, config, report, tables, reading, cfg, gen_s, _speeds(real, work / "rig" / "shaft_hz.json"))
+    # the healthy recordings cut again from other first samples, called as evaluate called them
+    phases = _phase_alarms(run, real, _thresholds(report))
+    text = _markdown(rig, config, report, tables, reading, cfg, gen_s, _speeds(real, work / "rig" / "shaft_hz.json"),
+                     phases, PHASES)
     out = HERE / "results"
     out.mkdir(exist_ok=True)
     (out / f"{args.results or 'emulated_rig_' + rig.name}.md").write_text(text + "\n")
@@ -406,8 +409,10 @@ def _speeds(real: Path, truth: Path) -> dict:
     return {r.run_id: (r.rpm_nominal, mean_rpm[r.run_id], 60 * true_hz[r.run_id], r.speed_source) for r in m.itertuples()}
 
 
-def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
-    """The scores, per speed and class, the reading and the false alarms, as one Markdown block."""
+def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds, phases=None, offsets=()) -> str:
+    """The scores, per speed and class, the reading and the false alarms (at evaluate's cut, and with
+    ``phases``, {healthy recording: share called faulty per cut phase of ``offsets``}, at each), as one
+    Markdown block."""
     votes = report["per_recording"]["votes"]
     at = f"imported at {rig.import_fs_hz / 1000:g} kHz" if rig.import_fs_hz else "imported as recorded"
     if rig.snapshot_s is None:
@@ -458,6 +463,14 @@ def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds) -> str:
     fa = [h for h in tables["false_alarms"]]
     alarms = (f"\nHealthy windows called faulty: worst recording {max(h['called_faulty'] for h in fa):.1%}, "
               f"mean {sum(h['called_faulty'] for h in fa) / len(fa):.1%} ({len(fa)} recordings)\n") if fa else ""
+    if phases:
+        shares = [(v, rec, j) for rec, per in phases.items() for j, v in enumerate(per) if not math.isnan(v)]
+        worst = max(shares)
+        alarms += (f"Cut again with the first window moved by {', '.join(f'{o:g}' for o in offsets)} of a window "
+                   f"(benchmarks/false_alarm_phases.py, called as evaluate called them): healthy windows called "
+                   f"faulty, mean {np.mean([v for v, _, _ in shares]):.1%} over recordings and phases, worst "
+                   f"{worst[0]:.1%} ({worst[1]} at {offsets[worst[2]]:g}); recordings over 5 % at some phase: "
+                   f"{sum(any(v > 0.05 for v in per) for per in phases.values())} of {len(phases)}\n")
     return head + "\n" + "\n".join(rows) + "\n" + alarms + "\n" + "\n".join(recs)
 
 

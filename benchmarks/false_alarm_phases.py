@@ -63,14 +63,15 @@ def alarm_shares(classes: list[str], probabilities: dict, fault_threshold=None, 
     """{recording: [share of windows called faulty, per phase]}: their most probable class not normal,
     or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more; a dict
     gives each recording its own (evaluate's report's ``recording_thresholds``), a function of the
-    window count each recording's at each phase (``evaluate_threshold`` with a recording alarm rate).
-    ``gate`` (evaluate's recording gate, given alike: a dict by recording or a function of the window
-    count): none of a phase's windows is called faulty where their mean fault statistic is below it."""
+    class probabilities of a recording's windows at a phase its threshold there (``evaluate_threshold``
+    with a recording alarm rate). ``gate`` (evaluate's recording gate, given alike: a dict by recording or
+    a function of the windows' probabilities): none of a phase's windows is called faulty where their mean
+    fault statistic is below it."""
     from rotorfault.models.evaluate import alarm_calls, fault_statistic
 
     def at(given, rec, p):
         if callable(given):
-            return given(len(p))
+            return given(p)
         return given.get(rec) if isinstance(given, dict) else given
 
     normal = classes.index("normal")
@@ -102,19 +103,21 @@ def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | N
                        recording_alarm_rate: float | None = None, gate: bool = False):
     """(threshold, gate): the alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
     ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class); with
-    ``recording_alarm_rate``, a function of a recording's window count giving its threshold
-    (``recording_window_rate``), from NULL_WINDOWS_MAX featureless windows, and with ``gate`` another
-    giving its recording gate (``recording_gates``) from the same windows; else the gate None."""
+    ``recording_alarm_rate``, a function of a recording's windows' class probabilities giving its
+    threshold (``recording_window_rate`` at its window count), from NULL_WINDOWS_MAX featureless windows,
+    and with ``gate`` another giving its recording gate (``gate_levels``) from the same windows, the
+    threshold then the window-level one where the recording stands out (``gate_rows``); else the gate
+    None."""
     from functools import cache
 
     from rotorfault.models.evaluate import (
         NULL_WINDOWS_MAX,
         _window_shapes,
         fault_statistic,
+        gate_levels,
         model_corpus,
         null_inputs,
         null_threshold,
-        recording_gates,
         threshold_at_rate,
     )
     from rotorfault.models.metrics import recording_window_rate
@@ -128,13 +131,22 @@ def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | N
     pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=NULL_WINDOWS_MAX))
     statistic = fault_statistic(pn, cfg["classes"])
 
-    @cache
-    def gate_at(n):
-        return recording_gates(statistic, {"n": n}, recording_alarm_rate)["n"]
+    window_threshold = threshold_at_rate(pn, cfg["classes"], false_alarm_rate)
 
-    return (lambda n: threshold_at_rate(pn, cfg["classes"],
-                                        recording_window_rate(n, recording_alarm_rate, false_alarm_rate)),
-            gate_at if gate else None)
+    @cache
+    def own(n):
+        return threshold_at_rate(pn, cfg["classes"], recording_window_rate(n, recording_alarm_rate, false_alarm_rate))
+
+    @cache
+    def levels(n):
+        return gate_levels(statistic, {"n": n}, recording_alarm_rate)["n"]
+
+    def threshold(p):  # as evaluate's gate_rows: a recording that stands out is called at the window level
+        if gate and fault_statistic(p, cfg["classes"]).mean() >= levels(len(p))["strict_gate"]:
+            return min(own(len(p)), window_threshold)
+        return own(len(p))
+
+    return threshold, (lambda p: levels(len(p))["gate"]) if gate else None
 
 
 def main(argv=None) -> int:
