@@ -53,8 +53,8 @@ from .transforms import WINDOW_RATIO
 
 FORMATS = ("mat", "csv", "npy", "parquet", "wav")
 DEFAULT_WINDOW = 4096  # samples per imported window unless told (window) or cut in revolutions
-RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "fs_hz", "units", "scale", "bearing",
-                  "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
+RECORDING_KEYS = ("path", "format", "variable", "column", "delimiter", "skip_rows", "fs_hz", "units", "scale",
+                  "bearing", "label", "rpm", "load_n", "group", "channel", "stitch", "speed_exact", "root")
 SPEED_MODES = ("estimate", "exact")
 ROWS_PER_SHARD = 2048
 # one recording's windows are cut in memory at once (float32): a hop of a few samples on a long
@@ -84,6 +84,7 @@ class Recording:
     stitch: bool
     speed_exact: bool = False  # the manifest's rpm is the shaft's (a tachometer), not a set-point
     scale: float = 1.0  # the file's numbers times this are in ``units`` (volts of a 100 mV/g sensor: 10)
+    skip_rows: int = 0  # csv: lines before the table (an instrument's preamble), not read
 
 
 def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
@@ -147,6 +148,12 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
         if not is_number(scale) or not scale > 0:
             raise ConfigError(f"{where}: scale must be a number > 0 (the file's numbers times it are in {units}), "
                               f"got {scale!r}")
+        skip = e.get("skip_rows", 0)
+        if not (is_whole(skip) and skip >= 0):
+            raise ConfigError(f"{where}: skip_rows must be a whole number >= 0 (lines before a csv file's table), "
+                              f"got {skip!r}")
+        if skip and fmt != "csv":
+            raise ConfigError(f"{where}: skip_rows is for csv files (lines before the table); this one is {fmt}")
         bkey = repr(e.get("bearing"))
         if bkey not in bearings:
             bearings[bkey] = _bearing(e.get("bearing"), where)
@@ -155,7 +162,8 @@ def read_rig_manifest(path: str | Path) -> tuple[list[Recording], dict]:
             delimiter=e.get("delimiter"), fs_hz=float(e["fs_hz"]), units=units, bearing=bearings[bkey],
             label=label, rpm=float(e["rpm"]), load_n=float(load), group=str(e.get("group", e["path"])),
             channel=str(e.get("channel", "acc")), stitch=_flag(e.get("stitch", False), f"{where}: stitch"),
-            speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact"), scale=float(scale)))
+            speed_exact=_flag(e.get("speed_exact", False), f"{where}: speed_exact"), scale=float(scale),
+            skip_rows=int(skip)))
     seen: dict = {}
     for i, r in enumerate(out):  # one signal imported twice would be counted twice, and could sit on
         key = (r.path.resolve(), r.variable, r.column)  # both sides of calibrate's or a split's halves
@@ -541,6 +549,11 @@ def _one_channel(x: np.ndarray, rec: Recording, what: str) -> np.ndarray:
 
 def _read_csv(rec: Recording):
     text = rec.path.read_text()
+    if rec.skip_rows:
+        lines = text.splitlines(keepends=True)
+        if len(lines) <= rec.skip_rows:
+            raise ValueError(f"{rec.path}: skip_rows = {rec.skip_rows} skips all of its {len(lines)} lines")
+        text = "".join(lines[rec.skip_rows:])
     delim = rec.delimiter
     if delim is None:
         sample = text[:4096]
@@ -556,6 +569,8 @@ def _read_csv(rec: Recording):
     header = None
     if rows and not _numeric_row(rows[0]):
         header, rows = rows[0], rows[1:]
+    if rows and not _numeric_row(rows[0]):  # words on a second line: a preamble before the table
+        raise ValueError(_preamble_message(rec, text, delim))
     width = len([c for c in rows[0] if c.strip()]) if rows else 0
     if rec.column is None and width > 1:
         raise ValueError(f"{rec.path}: {width} columns" + (f" ({', '.join(h.strip() for h in header)})" if header else "")
@@ -571,7 +586,22 @@ def _read_csv(rec: Recording):
     except IndexError:
         raise ValueError(f"{rec.path}: column {col} does not exist (rows have {len(rows[0])} columns)") from None
     except ValueError as exc:
-        raise ValueError(f"{rec.path}: non-numeric data in column {col}: {exc}") from None
+        hint = "" if rec.skip_rows else " (lines before the table: set skip_rows to their number)"
+        raise ValueError(f"{rec.path}: non-numeric data in column {col}: {exc}{hint}") from None
+
+
+def _preamble_message(rec: Recording, text: str, delim: str) -> str:
+    """What to set where a csv file's table starts after lines of words: the lines before its first row
+    of numbers, counted as skip_rows counts them (every line, blank ones too)."""
+    lines = text.splitlines()
+    first = next((i for i, line in enumerate(lines) if line.strip() and _numeric_row(
+        line.split() if delim == " " else line.split(delim))), None)
+    if first is None:
+        return f"{rec.path}: no row of numbers found (is this a table of samples?)"
+    lead = rec.skip_rows + first
+    return (f"{rec.path}: {lead} lines before its first row of numbers (line {lead + 1}), "
+            f"starting {lines[0].strip()[:40]!r}: set skip_rows = {lead - 1} if the last of them names the "
+            f"columns, else {lead}")
 
 
 def _numeric_row(row) -> bool:

@@ -128,6 +128,13 @@ def _write(tmp_path, name, text):
     ('path = "cube.npy"\nlabel = "normal"', "3 dimensions"),
     ('path = "wide.npy"\nlabel = "normal"', "3 channels.*set column"),
     ('path = "timed.csv"\nlabel = "normal"', "2 columns.*set column"),
+    # an instrument's preamble before the table: the lines counted, skip_rows named
+    ('path = "pre.csv"\nlabel = "normal"', "4 lines before its first row of numbers.*set skip_rows = 3"),
+    ('path = "pre.csv"\nlabel = "normal"\nskip_rows = 1', "4 lines before its first row of numbers"),
+    ('path = "ok.csv"\nlabel = "normal"\nskip_rows = -1', "skip_rows must be a whole number >= 0"),
+    ('path = "ok.csv"\nlabel = "normal"\nskip_rows = 2.0', "skip_rows must be a whole number >= 0"),
+    ('path = "ok.csv"\nlabel = "normal"\nskip_rows = 500', "skip_rows = 500 skips all of its 500 lines"),
+    ('path = "wide.npy"\nlabel = "normal"\nskip_rows = 2', "skip_rows is for csv files.*npy"),
     ('path = "stereo.wav"\nlabel = "normal"', "2 channels.*set column"),
     # a WAV header's rate is the file's: one unlike the manifest's put every line at a wrong frequency
     ('path = "fast.wav"\nlabel = "normal"', "WAV header's rate is 2000 Hz, the manifest's fs_hz 1000 Hz"),
@@ -155,6 +162,7 @@ def test_bad_input_is_refused_naming_file_and_field(tmp_path, body, message):
     np.save(tmp_path / "cube.npy", noise.reshape(100, 6, 3))
     np.save(tmp_path / "wide.npy", noise.T)
     _write(tmp_path, "timed.csv", "t,acc\n" + "\n".join(f"{i / 1000},{v}" for i, v in enumerate(noise[:, 0])))
+    _write(tmp_path, "pre.csv", "Data sheet\nrate\t1000 Hz\n\nt\tacc\n" + "\n".join(f"{i}\t{v}" for i, v in enumerate(noise[:, 0])))
     scipy.io.wavfile.write(tmp_path / "stereo.wav", 1000, noise[:, :2].astype(np.float32))
     scipy.io.wavfile.write(tmp_path / "fast.wav", 2000, noise[:, 0].astype(np.float32))
     scipy.io.savemat(tmp_path / "s.mat", {"rec": {"Y": np.array([{"Data": noise[:, 0]}, {"Data": noise[:, 1]}],
@@ -188,8 +196,8 @@ def test_a_rate_too_high_for_memory_is_refused_before_resampling(tmp_path):
 
 
 def test_the_channel_named_is_the_one_imported(tmp_path):
-    """A matrix's column, a struct array's element (MATLAB's 1-based index), a header name, and
-    space-aligned text, a WAV file's channel (float, and 16-bit PCM times its scale): each import holds
+    """A matrix's column, a struct array's element (MATLAB's 1-based index), a header name, a csv table
+    after its preamble (skip_rows), space-aligned text, a WAV file's channel (float, and 16-bit PCM times its scale): each import holds
     exactly the samples of the channel the manifest names."""
     import scipy.io
     import scipy.io.wavfile
@@ -200,6 +208,8 @@ def test_the_channel_named_is_the_one_imported(tmp_path):
     np.save(tmp_path / "rows.npy", x.T)  # channels along the rows: samples are the longer side
     (tmp_path / "h.csv").write_text("t,a,b\n" + "\n".join(f"{i / 1000},{float(a)!r},{float(b)!r}" for i, (a, b, _) in enumerate(x)))
     (tmp_path / "s.txt").write_text("\n".join(f"  {float(a)!r}    {float(b)!r}  " for a, b, _ in x))
+    (tmp_path / "p.csv").write_text("Logger 7; channels 3\n\nsensitivity; 100 mV/g\nt;a;b\n"  # a preamble, then the table
+                                    + "\n".join(f"{i};{float(a)!r};{float(b)!r}" for i, (a, b, _) in enumerate(x)))
     scipy.io.wavfile.write(tmp_path / "f.wav", 1000, x.astype(np.float32))
     pcm = np.round(x / 400 * 32767).astype(np.int16)  # counts of a +-400 m/s2 full scale
     scipy.io.wavfile.write(tmp_path / "p.wav", 1000, pcm)
@@ -208,7 +218,8 @@ def test_the_channel_named_is_the_one_imported(tmp_path):
     cases = [("f.wav", "column = 2", x[:, 2]), ("p.wav", f"column = 1\nscale = {400 / 32767!r}", pcm[:, 1] * (400 / 32767)),
              ("u.wav", "", u8.astype(float) - 128),
              ("m.mat", 'variable = "data"\ncolumn = 1', x[:, 1]), ("m.mat", 'variable = "rec.Y(2).Data"', x[:, 2]),
-             ("rows.npy", "column = 2", x[:, 2]), ("h.csv", 'column = "b"', x[:, 1]), ("s.txt", "column = 1", x[:, 1])]
+             ("rows.npy", "column = 2", x[:, 2]), ("h.csv", 'column = "b"', x[:, 1]), ("s.txt", "column = 1", x[:, 1]),
+             ("p.csv", 'skip_rows = 3\ncolumn = "b"', x[:, 1])]
     for i, (path, keys, want) in enumerate(cases):
         (tmp_path / f"{i}.toml").write_text('[defaults]\nfs_hz = 1000\nrpm = 600\nbearing = "cwru_6205"\n'
                                             'units = "m/s2"\n'
