@@ -27,7 +27,9 @@ and rates at 300, 600 and 900 rpm (the issue's low speeds; 10 s is 50 revolution
 windows of 16). ``6203_fast``: a bearing of no preset (a 6203: 8 balls of 6.747 mm on 28.5 mm), which
 the user gives as its geometry (``generate --bearing n_balls=8,...`` on the config's own rig), at
 nominal 1800, 2700 and 3600 rpm (induction motors: the shaft 0-4 % slow), recorded, generated and
-imported at 12.8 kHz. Impact amplitude
+imported at 12.8 kHz. ``6206_spindle``: a 6206 (no preset: 9 balls of 9.525 mm on 46 mm) at 3000, 4500 and
+6000 rpm, the shaft within 1 %, 25.6 kHz recorded and imported. ``6205_drift``: the 6205 rig's recordings with
+the shaft's rate ramping by up to +-5 % over each. Impact amplitude
 scales with the shaft speed (an impact's momentum, hence its ringing, goes with the rolling
 velocity), the background with its square root, the shaft harmonics with its square. The model's
 ranges were fixed before the first score was seen (commit order) and are not tuned to it.
@@ -39,7 +41,7 @@ balanced accuracy per window on all recordings and on those whose fault the enve
 (``signatures``) sees, per speed and per class, and the share of healthy windows called faulty per
 recording; writes ``benchmarks/results/<--results>.md``.
 
-Usage: python benchmarks/emulated_rig.py [--rig 6205|6205_low|uer204|pronostia|6203_fast] [--work out/emulated_rig_<rig>]
+Usage: python benchmarks/emulated_rig.py [--rig 6205|6205_low|uer204|pronostia|6203_fast|6205_drift|6206_spindle] [--work out/emulated_rig_<rig>]
        [--windows 10000] [--keep] [--seed 0] [--results emulated_rig_<rig>]
 """
 
@@ -132,6 +134,11 @@ RIGS = {
     # slow: motor slip), 12.8 kHz recorded, imported and generated at that rate
     "6203_fast": EmulatedRig("6203_fast", None, 8, 6.747e-3, 28.5e-3, 12800.0, None, (1800, 2700, 3600),
                              (-0.04, 0.0), generate_fs_hz=12800.0),
+    # a spindle at high speed (round 36, the ranges set before its first score): a 6206, a bearing of no
+    # preset (9 balls of 9.525 mm on a 46 mm pitch), at 3000, 4500 and 6000 rpm on a drive that holds its
+    # speed within 1 %, recorded and imported at 25.6 kHz: the top of the issue's 300-6000 rpm
+    "6206_spindle": EmulatedRig("6206_spindle", None, 9, 9.525e-3, 46.0e-3, 25600.0, None, (3000, 4500, 6000),
+                                (-0.01, 0.01)),
     # the 6205 rig's recordings (the same draws) with the shaft drifting: its rate ramping by up to
     # +-5 % of its mean from start to end of each 10 s recording (a motor following its load)
     "6205_drift": EmulatedRig("6205_drift", "cwru_6205", 9, 7.94e-3, 39.04e-3, 51200.0, 25600.0, (600, 900, 1200),
