@@ -359,7 +359,7 @@ def _write_runs(rig: EmulatedRig, folder: Path, base: int, lines: list) -> Path:
 def main(argv=None) -> None:
     import rotorfault as rf
     from rotorfault.generator.storage import manifest_path
-    from sim2real import PHASES, _phase_alarms, _reading, _thresholds, _window_tables
+    from sim2real import PHASES, _phase_alarms, _reading, _window_tables
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rig", choices=sorted(RIGS), default="6205")
@@ -394,8 +394,8 @@ def main(argv=None) -> None:
     cfg = json.loads((run / "config.json").read_text())
     report = rf.evaluate(run, real, work / "report.json")
     tables = _window_tables(report, reading, real)
-    # the healthy recordings cut again from other first samples, called as evaluate called them
-    phases = _phase_alarms(run, real, _thresholds(report))
+    # the healthy recordings cut again from other first samples, each cut called as evaluate calls it
+    phases = _phase_alarms(run, real, report)
     text = _markdown(rig, config, report, tables, reading, cfg, gen_s, _speeds(real, work / "rig" / "shaft_hz.json"),
                      phases, PHASES)
     out = HERE / "results"
@@ -473,11 +473,12 @@ def _markdown(rig, config, report, tables, reading, cfg, gen_s, speeds, phases=N
     if phases:
         shares = [(v, rec, j) for rec, per in phases.items() for j, v in enumerate(per) if not math.isnan(v)]
         worst = max(shares)
+        where = f" ({worst[1]} at {offsets[worst[2]]:g})" if worst[0] else ""
+        over = sum(any(v > 0.05 for v in per) for per in phases.values())
         alarms += (f"Cut again with the first window moved by {', '.join(f'{o:g}' for o in offsets)} of a window "
-                   f"(benchmarks/false_alarm_phases.py, called as evaluate called them): healthy windows called "
-                   f"faulty, mean {np.mean([v for v, _, _ in shares]):.1%} over recordings and phases, worst "
-                   f"{worst[0]:.1%} ({worst[1]} at {offsets[worst[2]]:g}); recordings over 5 % at some phase: "
-                   f"{sum(any(v > 0.05 for v in per) for per in phases.values())} of {len(phases)}\n")
+                   f"(benchmarks/false_alarm_phases.py, each cut called as evaluate calls it): healthy windows "
+                   f"called faulty, mean {np.mean([v for v, _, _ in shares]):.1%} over recordings and phases, "
+                   f"worst {worst[0]:.1%}{where}; recordings over 5 % at some phase: {over} of {len(phases)}\n")
     return head + "\n" + "\n".join(rows) + "\n" + alarms + "\n" + "\n".join(recs)
 
 

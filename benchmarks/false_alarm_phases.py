@@ -100,14 +100,16 @@ def as_ensemble(runs: list[Path]):
 
 
 def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | None,
-                       recording_alarm_rate: float | None = None, gate: bool = False):
+                       recording_alarm_rate: float | None = None, gate: bool = False, counts: dict | None = None):
     """(threshold, gate): the alarm threshold ``evaluate`` sets for ``model`` on the corpus ``real`` at
     ``false_alarm_rate`` (None, or a model without a normal class: none, the most probable class); with
     ``recording_alarm_rate``, a function of a recording's windows' class probabilities giving its
     threshold (``recording_window_rate`` at its window count), from NULL_WINDOWS_MAX featureless windows,
     and with ``gate`` another giving its recording gate (``gate_levels``) from the same windows, the
     threshold then the window-level one where the recording stands out (``gate_rows``); else the gate
-    None."""
+    None. With ``counts`` (the recordings' windows at evaluate's cut: its report's ``recording_thresholds``)
+    the featureless windows are as many as evaluate drew, so that at its cut the calls are evaluate's own;
+    else NULL_WINDOWS_MAX."""
     from functools import cache
 
     from rotorfault.models.evaluate import (
@@ -118,6 +120,8 @@ def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | N
         model_corpus,
         null_inputs,
         null_threshold,
+        null_window_count,
+        recording_rates,
         threshold_at_rate,
     )
     from rotorfault.models.metrics import recording_window_rate
@@ -128,7 +132,9 @@ def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | N
     shapes = _window_shapes(cfg, model_corpus(cfg, real))
     if recording_alarm_rate is None:
         return null_threshold(model, cfg, shapes, false_alarm_rate), None
-    pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=NULL_WINDOWS_MAX))
+    n_null = NULL_WINDOWS_MAX if counts is None else null_window_count(
+        recording_rates(counts, false_alarm_rate, recording_alarm_rate).values())
+    pn = predict_proba(model, null_inputs(cfg, shapes, n_windows=n_null))
     statistic = fault_statistic(pn, cfg["classes"])
 
     window_threshold = threshold_at_rate(pn, cfg["classes"], false_alarm_rate)

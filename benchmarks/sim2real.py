@@ -32,7 +32,7 @@ import shutil
 import time
 from pathlib import Path
 
-from false_alarm_phases import alarm_shares, phase_probabilities
+from false_alarm_phases import alarm_shares, evaluate_threshold, phase_probabilities
 from rotorfault.generator.storage import manifest_path
 from rotorfault.models.train import MEMBERS
 
@@ -286,7 +286,7 @@ def _train_and_score(name, config, corpus, real, d, inp, seed, labels, epochs, g
                        overwrite=True, **(train_kw or {}))  # without --keep a run is trained anew
     r = rf.evaluate(d / f"run_{tag}", real, d / f"report_{tag}.json")
     reading = _reading(real, labels, d, reading_name)
-    phases = _phase_alarms(d / f"run_{tag}", real, _thresholds(r))
+    phases = _phase_alarms(d / f"run_{tag}", real, r)
     # the same reading on each window the model was scored on (re-cut as evaluate cut them)
     revs = cfg.get("window_revolutions") if r.get("reframed_to_samples") is not None else None
     per_window = _reading(real, labels, d, reading_name, per_window=True, revolutions=revs)
@@ -318,7 +318,7 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
         one = run.parent / f"{run.name}_member{i}"
         seed = save_member(run, i, one)["seed"]
         r = rf.evaluate(one, real)
-        phases = _phase_alarms(one, real, _thresholds(r))
+        phases = _phase_alarms(one, real, r)
         alarms = _window_tables(r, reading, real)["false_alarms"]
         for h in alarms:
             h["called_faulty_phases"] = phases.get(h["recording"])
@@ -337,15 +337,27 @@ def _thresholds(report: dict):
     return {rec: row["threshold"] for rec, row in per.items()}, gates
 
 
-def _phase_alarms(run: Path, real: Path, calls=(None, None)) -> dict:
+def _phase_alarms(run: Path, real: Path, report: dict | None = None) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
-    the false alarms with the windows cut from other starting points, not only evaluate's, called as
-    evaluate called them (``calls``: (threshold, gate), ``_thresholds``; (None, None): the most probable
-    class)."""
+    the false alarms with the windows cut from other starting points, not only evaluate's, each cut
+    called as evaluate calls a recording of its windows (``report``, evaluate's: its rates, gate and
+    window counts; a recording's threshold and gate follow its window count and mean at that cut, and at
+    evaluate's own cut are its report's), its fixed threshold where it had one; None: the most probable
+    class."""
     from rotorfault.models.train import load_model
 
-    classes, probabilities = phase_probabilities(*load_model(run), real, list(PHASES))
-    return alarm_shares(classes, probabilities, *calls) if "normal" in classes else {}
+    model, cfg = load_model(run)
+    classes, probabilities = phase_probabilities(model, cfg, real, list(PHASES))
+    if "normal" not in classes:
+        return {}
+    if report is None:
+        return alarm_shares(classes, probabilities)
+    if not report.get("recording_thresholds"):
+        return alarm_shares(classes, probabilities, *_thresholds(report))
+    counts = {rec: row["windows"] for rec, row in report["recording_thresholds"].items()}
+    calls = evaluate_threshold(model, cfg, real, report["false_alarm_rate"], report["recording_alarm_rate"],
+                               gate=bool(report.get("recording_gate")), counts=counts)
+    return alarm_shares(classes, probabilities, *calls)
 
 
 def _reading(real: Path, labels: str, d: Path, name: str = "reading", per_window: bool = False,

@@ -278,10 +278,11 @@ def recording_gates(null_statistic: np.ndarray, counts: dict, recording_alarm_ra
     """{run id: the level a recording's mean ``fault_statistic`` must reach for any window of it to be
     called faulty}: just above the 1 - ``recording_alarm_rate`` quantile of the mean over as many
     featureless windows (``counts``: {run id: windows}), the featureless recordings drawn from the
-    windows' statistics ``null_statistic`` with replacement (a bootstrap; seeded, so a call repeats)."""
-    rng = np.random.default_rng(seed)
+    windows' statistics ``null_statistic`` with replacement (a bootstrap; seeded per window count, so a
+    recording's gate is the same whichever other recordings are called with it)."""
     per_count = {}
     for n in sorted(set(counts.values())):
+        rng = np.random.default_rng([seed, n])
         means, drawn = [], 0
         total = max(GATE_MEANS, GATE_DRAWS // n)
         chunk = max(1, GATE_DRAWS // n)  # at most GATE_DRAWS draws in memory at once

@@ -235,6 +235,7 @@ def test_a_recording_gate_holds_its_rate_on_fresh_featureless_recordings():
         passed = np.mean(draw(rng, (40000, n)).mean(axis=1) >= gates[name])
         assert abs(passed - 0.05) < 4 * np.sqrt(0.05 * 0.95 / 40000) + 0.01, (name, passed)
     assert recording_gates(null, counts, 0.05) == gates  # seeded: a call repeats
+    assert recording_gates(null, {"alone": 12}, 0.05)["alone"] == gates["short"]  # whatever else is called with it
     assert recording_gates(null, counts, 0.2)["short"] < gates["short"]
 
 
