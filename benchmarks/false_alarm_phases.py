@@ -35,7 +35,7 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     phase of ``phases``."""
     import torch
     from rotorfault.datasets.transforms import WINDOW_RATIO
-    from rotorfault.models.evaluate import model_corpus, model_window_samples
+    from rotorfault.models.evaluate import model_corpus, model_window_samples, window_ratio
     from rotorfault.models.train import transform_windows
 
     if "normal" not in cfg["classes"]:
@@ -45,10 +45,21 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
     out: dict = {}
     if len(healthy.indices) == 0:  # a rig without healthy recordings (CWRU at 48 kHz)
         return list(cfg["classes"]), out
+    revolutions = cfg.get("window_revolutions")
+    if cfg["input"] != "order_envelope" or 1 / WINDOW_RATIO <= window_ratio(cfg, ds) <= WINDOW_RATIO:
+        # evaluate reads the stored windows (model_inputs): cut each recording at its stored length
+        stored = {ds.meta["run_id"][k]: ds.window(k).shape[1] for k in healthy.indices}
+
+        def length_of(meta):
+            return stored[meta["run_id"]]
+        revolutions = None
+    else:
+        def length_of(meta):
+            return model_window_samples(cfg, meta)
     for j, phase in enumerate(phases):
         # as evaluate cuts them (a recording shorter than a window is one window, or its stored ones)
-        cut = healthy.recut(lambda meta: model_window_samples(cfg, meta), offset=phase,
-                            shortest=1 / WINDOW_RATIO, keep_short=True, revolutions=cfg.get("window_revolutions"))
+        cut = healthy.recut(length_of, offset=phase, shortest=1 / WINDOW_RATIO, keep_short=True,
+                            revolutions=revolutions)
         windows, _, runs, _ = cut
         X = transform_windows(windows, len(windows), cfg["input"], cfg["transform"])
         with torch.no_grad():

@@ -416,13 +416,11 @@ def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
     warnings, cut, reframed = [], None, None
     if cfg["input"] == "order_envelope":
         revs = cfg.get("window_revolutions")
-        if revs is not None:  # trained on windows of `revs` shaft revolutions: cut the data alike
-            ratio = window_revolutions(ds) / float(revs)
+        ratio = window_ratio(cfg, ds)
+        if revs is not None:
             hint = f"re-import with --window-revolutions {float(revs):g}"
         else:
-            train_s = float(cfg["window_length"]) / float(cfg["fs_hz"])
-            ratio = _window_s(ds) / train_s
-            hint = f"re-import with --window {round(train_s * fs)}"
+            hint = f"re-import with --window {round(float(cfg['window_length']) / float(cfg['fs_hz']) * fs)}"
         if not 1 / WINDOW_RATIO <= ratio <= WINDOW_RATIO:
             def length_of(meta):
                 return model_window_samples(cfg, meta)
@@ -448,6 +446,16 @@ def model_inputs(cfg: dict, ds: CorpusDataset, progress: bool = False):
     windows, stored, runs, _ = cut
     return transform_windows(windows, len(windows), cfg["input"], cfg["transform"], progress=progress), \
         stored, runs, reframed, warnings
+
+
+def window_ratio(cfg: dict, ds: CorpusDataset) -> float:
+    """How long the stored windows of ``ds`` are against the training windows of an order-envelope model
+    (``cfg``): in shaft revolutions where it was trained on revolutions, else in seconds. ``model_inputs``
+    re-cuts the data where it is beyond WINDOW_RATIO either way and keeps the stored windows otherwise."""
+    revs = cfg.get("window_revolutions")
+    if revs is not None:  # trained on windows of `revs` shaft revolutions: the data's windows alike
+        return window_revolutions(ds) / float(revs)
+    return _window_s(ds) / (float(cfg["window_length"]) / float(cfg["fs_hz"]))
 
 
 def model_window_samples(cfg: dict, meta: dict) -> int:
