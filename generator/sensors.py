@@ -155,9 +155,14 @@ def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
             amp = m.shaft_harmonics * (1.0 if k == 1 else rng.uniform(0.05, 0.8) / k ** rng.uniform(0.0, 1.0))
             harmonics.append((k * m.shaft_hz, amp, rng.uniform(0, 2 * np.pi)))
         out += _sines(n, m.fs, harmonics)
-    if m.rub_impacts > 0 and m.shaft_hz > 0:  # once per revolution, 1 % jitter, random strength
-        times = np.cumsum(rng.normal(1.0, 0.01, int(n / m.fs * m.shaft_hz) + 2)) / m.shaft_hz
-        times += rng.uniform(0, 1 / m.shaft_hz)
+    if m.rub_impacts > 0 and m.shaft_hz > 0:  # once per revolution at one shaft angle, random strength
+        # locked to the shaft's angle (a loose part or a rub point strikes where the shaft is, each
+        # impact off it by its own jitter of 0-2 % of a turn, drawn per record): a comb of sharp lines
+        # at every shaft order. A random walk of the intervals (session 35 and before: 1 %) smeared the
+        # comb at high orders, so a rig's coherent looseness comb near a fault order was never seen
+        # as healthy (docs/SIM2REAL.md, round 36)
+        turns = np.arange(int(n / m.fs * m.shaft_hz) + 2) + rng.uniform(0, 1)
+        times = (turns + rng.uniform(0.0, 0.02) * rng.standard_normal(len(turns))) / m.shaft_hz
         out += _impacts(n, m.fs, times, m.rub_impacts * rng.uniform(0.3, 1.0, len(times)),
                         rng.uniform(1000, min(8000, 0.4 * m.fs)), rng)
     if m.impulse_rate_hz > 0 and m.impulse_amplitude > 0:  # Poisson times: periodic at no order

@@ -87,6 +87,22 @@ def test_healthy_machine_background_puts_its_lines_where_physics_says():
     assert max(peak_prominence(fe, ae, f)[1] for f in (shaft, 2 * shaft, 0.74 * shaft, bpfo)) < 5  # chance lines: 3-4
 
 
+def test_rub_impacts_are_locked_to_the_shaft_angle():
+    """A loose part or a rub point strikes at one shaft angle every turn: each impact off it by its own
+    jitter, not by the sum of all before (a random walk of the intervals smears the comb's high orders within a
+    record). So the envelope comb stays sharp up the orders: the 5x line stands as clearly as a line does
+    (a 1 % random walk, the generator until session 35, left it at 4-8 x its neighbourhood)."""
+    import numpy as np
+    from rotorfault.generator.sensors import Measurement, measure
+    from rotorfault.generator.signal import envelope_spectrum, peak_prominence
+
+    fs, shaft, n = 25600.0, 23.0, 25600 * 10
+    m = Measurement(fs=fs, noise_rms=0.1, shaft_hz=shaft, rub_impacts=2.0)
+    for seed in range(4):
+        fe, ae = envelope_spectrum(measure(np.zeros(n), m, np.random.default_rng(seed))[0], fs, (500.0, 11000.0))
+        assert peak_prominence(fe, ae, shaft)[1] > 15 and peak_prominence(fe, ae, 5 * shaft)[1] > 15, seed
+
+
 def test_a_rotating_load_puts_shaft_rate_sidebands_around_a_stationary_defect():
     """Truth: amplitude modulation at the shaft rate makes lines at BPFO +- 1x. An outer-race defect
     in the load zone under a steady load has none; under a load that rotates (an unbalance force of
