@@ -227,11 +227,13 @@ PARTS = ("ball_pass", "sensor", "shaft", "electrical", "tone", "impulses", "rub"
 
 
 def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: float = SECONDS,
-              omit: tuple = (), floor_gain: float = 1.0) -> tuple[np.ndarray, float]:
+              omit: tuple = (), floor_gain: float = 1.0,
+              ball_pass_depth: tuple = BALL_PASS_DEPTH) -> tuple[np.ndarray, float]:
     """One recording (m/s^2, at ``rig.fs_hz``) of ``rig`` told to run at ``rpm``, with fault ``label``,
     and the shaft rate it ran at (Hz). ``omit``: background PARTS left out (drawn all the same, so
     that the rest of the recording is unchanged), to find which part a diagnoser answers to.
-    ``floor_gain``: the structural floor raised by this factor (wear), the other parts unchanged."""
+    ``floor_gain``: the structural floor raised by this factor (wear), the other parts unchanged.
+    ``ball_pass_depth``: the range a sound bearing's ball-pass modulation depth is drawn from."""
     bad = set(omit) - set(PARTS)
     if bad:
         raise ValueError(f"unknown parts {sorted(bad)} (known: {', '.join(PARTS)})")
@@ -252,7 +254,7 @@ def recording(rig: EmulatedRig, label: str, rpm: float, seed: int, seconds: floa
     floor = ring(rng.standard_normal(n), modes)
     floor *= floor_gain * sigma_b / floor.std()
     # a sound bearing's ball-pass line: the floor modulated at BPFO (varying compliance)
-    floor *= 1 + on("ball_pass") * rng.uniform(*BALL_PASS_DEPTH) * np.cos(shaft.phase(orders["bpfo"]) + rng.uniform(0, 2 * np.pi))
+    floor *= 1 + on("ball_pass") * rng.uniform(*ball_pass_depth) * np.cos(shaft.phase(orders["bpfo"]) + rng.uniform(0, 2 * np.pi))
     x = floor + on("sensor") * math.exp(rng.uniform(math.log(0.01), math.log(0.05))) * rng.standard_normal(n)
     a1 = math.exp(rng.uniform(math.log(0.01), math.log(0.2))) * s * s
     for k in range(1, 11):

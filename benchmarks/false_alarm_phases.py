@@ -72,26 +72,22 @@ def phase_probabilities(model, cfg: dict, real: Path, phases: list[float]) -> tu
 
 def alarm_shares(classes: list[str], probabilities: dict, fault_threshold=None, gate=None) -> dict:
     """{recording: [share of windows called faulty, per phase]}: their most probable class not normal,
-    or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more; a dict
-    gives each recording its own (evaluate's report's ``recording_thresholds``), a function of the
-    class probabilities of a recording's windows at a phase its threshold there (``evaluate_threshold``
-    with a recording alarm rate). ``gate`` (evaluate's recording gate, given alike: a dict by recording or
-    a function of the windows' probabilities): none of a phase's windows is called faulty where their mean
-    fault statistic is below it."""
+    or with ``fault_threshold`` (evaluate's alarm threshold) a fault at that probability or more; a
+    function of the class probabilities of a recording's windows at a phase gives its threshold there
+    (``evaluate_threshold`` with a recording alarm rate). ``gate`` (evaluate's recording gate, such a
+    function too): none of a phase's windows is called faulty where their mean fault statistic is below it."""
     from rotorfault.models.evaluate import alarm_calls, fault_statistic
 
-    def at(given, rec, p):
-        if callable(given):
-            return given(p)
-        return given.get(rec) if isinstance(given, dict) else given
+    def at(given, p):
+        return given(p) if callable(given) else given
 
     normal = classes.index("normal")
     out = {}
     for rec, per_phase in probabilities.items():
         pieces = [np.concatenate(p) if p else None for p in per_phase]
         out[rec] = [float("nan") if p is None else
-                    0.0 if gate is not None and fault_statistic(p, classes).mean() < at(gate, rec, p) else
-                    float(np.mean(alarm_calls(p, classes, at(fault_threshold, rec, p)) != normal)) for p in pieces]
+                    0.0 if gate is not None and fault_statistic(p, classes).mean() < at(gate, p) else
+                    float(np.mean(alarm_calls(p, classes, at(fault_threshold, p)) != normal)) for p in pieces]
     return out
 
 
@@ -128,6 +124,7 @@ def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | N
         _window_shapes,
         fault_statistic,
         gate_levels,
+        gate_rows,
         model_corpus,
         null_inputs,
         null_threshold,
@@ -151,17 +148,17 @@ def evaluate_threshold(model, cfg: dict, real: Path, false_alarm_rate: float | N
     window_threshold = threshold_at_rate(pn, cfg["classes"], false_alarm_rate)
 
     @cache
-    def own(n):
-        return threshold_at_rate(pn, cfg["classes"], recording_window_rate(n, recording_alarm_rate, false_alarm_rate))
-
-    @cache
     def levels(n):
         return gate_levels(statistic, {"n": n}, recording_alarm_rate)["n"]
 
-    def threshold(p):  # as evaluate's gate_rows: a recording that stands out is called at the window level
-        if gate and fault_statistic(p, cfg["classes"]).mean() >= levels(len(p))["strict_gate"]:
-            return min(own(len(p)), window_threshold)
-        return own(len(p))
+    def threshold(p):
+        n = len(p)
+        row = {"threshold": threshold_at_rate(
+            pn, cfg["classes"], recording_window_rate(n, recording_alarm_rate, false_alarm_rate))}
+        if gate:  # evaluate's gate_rows: a recording that stands out is called at the window-level threshold
+            row.update(levels(n))
+            gate_rows({0: row}, p, cfg["classes"], np.zeros(n, dtype=int), window_threshold)
+        return row["threshold"]
 
     return threshold, (lambda p: levels(len(p))["gate"]) if gate else None
 

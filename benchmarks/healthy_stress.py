@@ -36,14 +36,8 @@ def stressed(rig, part: str, level: float, jitter: float, rpm: float, seed: int)
     """One healthy recording of ``rig`` at ``rpm`` with ``part`` pushed to ``level`` (m/s^2 samples)."""
     import emulated_rig as er
 
-    if part == "ball_pass":
-        saved = er.BALL_PASS_DEPTH
-        er.BALL_PASS_DEPTH = (level, level)  # read by recording() at its draw: the rest of the draw unchanged
-        try:
-            x, _ = er.recording(rig, "normal", rpm, seed)
-        finally:
-            er.BALL_PASS_DEPTH = saved
-        return x
+    if part == "ball_pass":  # the rest of the draw unchanged
+        return er.recording(rig, "normal", rpm, seed, ball_pass_depth=(level, level))[0]
     x, fr = er.recording(rig, "normal", rpm, seed, omit=("rub",))
     rng = np.random.default_rng([seed, 7])
     n = len(x)

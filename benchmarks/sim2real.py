@@ -326,17 +326,6 @@ def members_alone(run: Path, real: Path, reading: dict) -> list[dict]:
     return out
 
 
-def _thresholds(report: dict):
-    """(thresholds, gates) an evaluate report called at: each recording's threshold where it held its rate
-    per recording (``recording_thresholds``), else its one ``fault_threshold``; each recording's gate where
-    it gated recordings (``recording_gate``), else None."""
-    per = report.get("recording_thresholds")
-    if not per:
-        return report.get("fault_threshold"), None
-    gates = {rec: row["gate"] for rec, row in per.items()} if report.get("recording_gate") else None
-    return {rec: row["threshold"] for rec, row in per.items()}, gates
-
-
 def _phase_alarms(run: Path, real: Path, report: dict | None = None) -> dict:
     """{healthy recording: share of windows called faulty at each of PHASES} (false_alarm_phases.py):
     the false alarms with the windows cut from other starting points, not only evaluate's, each cut
@@ -352,8 +341,8 @@ def _phase_alarms(run: Path, real: Path, report: dict | None = None) -> dict:
         return {}
     if report is None:
         return alarm_shares(classes, probabilities)
-    if not report.get("recording_thresholds"):
-        return alarm_shares(classes, probabilities, *_thresholds(report))
+    if not report.get("recording_thresholds"):  # one threshold for every window (or None)
+        return alarm_shares(classes, probabilities, report.get("fault_threshold"))
     counts = {rec: row["windows"] for rec, row in report["recording_thresholds"].items()}
     calls = evaluate_threshold(model, cfg, real, report["false_alarm_rate"], report["recording_alarm_rate"],
                                gate=bool(report.get("recording_gate")), counts=counts)
