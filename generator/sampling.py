@@ -57,10 +57,10 @@ MACHINE_BACKGROUND = (("shaft_harmonics_ms2", "shaft_harmonics"), ("rub_impacts_
                       ("ball_pass_modulation", "ball_pass_modulation"), ("impulse_rate_hz", "impulse_rate_hz"),
                       ("impulse_ms2", "impulse_amplitude"), ("background_resonances", "background_resonances"),
                       ("line_sidebands", "line_sidebands"), ("modulation_harmonics", "modulation_harmonics"),
-                      ("other_source_modulation", "other_source_modulation"))
+                      ("other_source_modulation", "other_source_modulation"), ("rub_relative", "rub_relative"))
 # what a quiet machine lacks (``measurement.quiet_share`` of the runs): every envelope line of its own,
 # the shaft-rate modulation of the floor included; its floor, resonances and random impacts stay
-QUIET = ("noise_modulation", "shaft_harmonics", "rub_impacts", "ball_pass_modulation", "modulation_harmonics",
+QUIET = ("noise_modulation", "shaft_harmonics", "rub_impacts", "rub_relative", "ball_pass_modulation", "modulation_harmonics",
          "other_source_modulation")
 # the shaft orders at which another rotating part's lone envelope line is drawn (a belt below 1x, a
 # second shaft or a fan at any ratio): ``measurement.other_source_order``

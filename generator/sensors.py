@@ -40,6 +40,10 @@ class Measurement:
     # what healthy real machines carry besides the bearing (all off by default):
     shaft_harmonics: float = 0.0  # m/s^2 of the 1x line; 2x..10x at random fractions, random phases
     rub_impacts: float = 0.0  # m/s^2 peak of once-per-revolution impacts (looseness, rub) ringing a resonance
+    # more of that peak as a multiple of the recording's RMS (vibration and floor, before the machine's
+    # background): an absolute rub is lost under a loud fault and rarely stands above a quiet machine's
+    # floor, so a strong comb at every shaft order had been seen only in fault windows (round 37)
+    rub_relative: float = 0.0
     ball_pass_modulation: float = 0.0  # noise modulation depth at BPFO: a sound bearing's ball-pass line
     bpfo_hz: float = 0.0  # for the ball-pass line
     impulse_rate_hz: float = 0.0  # mean rate of impacts at random times (no bearing order)
@@ -78,7 +82,7 @@ class Measurement:
                 self.floor_f_hz and (np.any(np.diff(self.floor_f_hz) <= 0) or min(self.floor_amplitude) < 0
                                      or max(self.floor_amplitude) <= 0)):
             raise ValueError("floor_f_hz must increase, with one amplitude >= 0 (not all 0) each, at least two")
-        if min(self.shaft_harmonics, self.rub_impacts, self.impulse_rate_hz, self.impulse_amplitude,
+        if min(self.shaft_harmonics, self.rub_impacts, self.rub_relative, self.impulse_rate_hz, self.impulse_amplitude,
                self.line_sidebands) < 0 or not 0 <= self.background_resonances <= 20:
             raise ValueError("machine background levels must be >= 0 and background_resonances 0-20")
 
@@ -109,7 +113,9 @@ def measure(x: np.ndarray, m: Measurement, rng: np.random.Generator) -> tuple[np
             for f in (m.line_hz - m.shaft_hz, m.line_hz + m.shaft_hz):
                 if 0 < f < 0.5 * m.fs:
                     lines.append((f, m.line_sidebands * m.line_amplitude, rng.uniform(0, 2 * np.pi)))
-    interference = _machine_background(t, m, rng)
+    # the relative rub's peak is a multiple of the recording's RMS (the machine's vibration and floor)
+    rub_ms2 = m.rub_impacts + (m.rub_relative * float(np.sqrt(np.mean((y + noise) ** 2))) if m.rub_relative else 0.0)
+    interference = _machine_background(t, m, rub_ms2, rng)
     for f, a in zip(m.tones_hz, m.tones_amplitude):
         if f < 0.5 * m.fs:
             lines.append((f, a, rng.uniform(0, 2 * np.pi)))
@@ -142,9 +148,10 @@ def _harmonic_modulation(x: np.ndarray, depth: float, shaft_hz: float, t: np.nda
     return x * np.maximum(gain, 0.0)
 
 
-def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
-    """Shaft harmonics, once-per-revolution rub impacts and random impacts (m/s^2) at the sample
-    times ``t``: what a healthy machine shows that is not its bearing. Draws nothing when all are off."""
+def _machine_background(t: np.ndarray, m: Measurement, rub_ms2: float, rng) -> np.ndarray:
+    """Shaft harmonics, once-per-revolution rub impacts (peak ``rub_ms2``, m/s^2) and random impacts
+    (m/s^2) at the sample times ``t``: what a healthy machine shows that is not its bearing. Draws
+    nothing when all are off."""
     n = len(t)
     out = np.zeros(n)
     if m.shaft_harmonics > 0 and m.shaft_hz > 0:
@@ -155,7 +162,7 @@ def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
             amp = m.shaft_harmonics * (1.0 if k == 1 else rng.uniform(0.05, 0.8) / k ** rng.uniform(0.0, 1.0))
             harmonics.append((k * m.shaft_hz, amp, rng.uniform(0, 2 * np.pi)))
         out += _sines(n, m.fs, harmonics)
-    if m.rub_impacts > 0 and m.shaft_hz > 0:  # once per revolution at one shaft angle, random strength
+    if rub_ms2 > 0 and m.shaft_hz > 0:  # once per revolution at one shaft angle, random strength
         # locked to the shaft's angle (a loose part or a rub point strikes where the shaft is, each
         # impact off it by its own jitter of 0-2 % of a turn, drawn per record): a comb of sharp lines
         # at every shaft order. A random walk of the intervals (session 35 and before: 1 %) smeared the
@@ -163,7 +170,7 @@ def _machine_background(t: np.ndarray, m: Measurement, rng) -> np.ndarray:
         # as healthy (docs/SIM2REAL.md, round 36)
         turns = np.arange(int(n / m.fs * m.shaft_hz) + 2) + rng.uniform(0, 1)
         times = (turns + rng.uniform(0.0, 0.02) * rng.standard_normal(len(turns))) / m.shaft_hz
-        out += _impacts(n, m.fs, times, m.rub_impacts * rng.uniform(0.3, 1.0, len(times)),
+        out += _impacts(n, m.fs, times, rub_ms2 * rng.uniform(0.3, 1.0, len(times)),
                         rng.uniform(1000, min(8000, 0.4 * m.fs)), rng)
     if m.impulse_rate_hz > 0 and m.impulse_amplitude > 0:  # Poisson times: periodic at no order
         k = rng.poisson(m.impulse_rate_hz * n / m.fs)

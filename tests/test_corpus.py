@@ -504,7 +504,7 @@ def test_another_parts_line_is_drawn_last_and_leaves_every_other_draw_as_it_was(
 
 def test_a_quiet_machine_has_no_envelope_line_of_its_own_and_every_other_draw_as_it_was():
     """measurement.quiet_share: that share of the runs (binomially) draws every envelope line of the
-    machine's own (shaft-rate modulation, shaft harmonics, rub, a sound bearing's ball-pass line,
+    machine's own (shaft-rate modulation, shaft harmonics, rub absolute and relative, a sound bearing's ball-pass line,
     2x-4x, another part's line) as 0 and keeps every other value the run draws without it; the
     others are the runs without it, and a config without it plans exactly as before."""
     import tomllib
@@ -513,7 +513,8 @@ def test_a_quiet_machine_has_no_envelope_line_of_its_own_and_every_other_draw_as
     cfg["windows"] = 2400
     cfg["measurement"].update(noise_modulation=[0.1, 0.6], shaft_harmonics_ms2=[0.01, 0.1],
                               rub_impacts_ms2=[0.01, 0.1], ball_pass_modulation=[0.05, 0.2],
-                              modulation_harmonics=[0.05, 0.2], other_source_modulation=[0.05, 0.2])
+                              modulation_harmonics=[0.05, 0.2], other_source_modulation=[0.05, 0.2],
+                              rub_relative=[0.1, 1.0])
     base = plan_corpus(cfg)
     cfg["measurement"]["quiet_share"] = 0.25
     on = plan_corpus(cfg)

@@ -103,6 +103,32 @@ def test_rub_impacts_are_locked_to_the_shaft_angle():
         assert peak_prominence(fe, ae, shaft)[1] > 15 and peak_prominence(fe, ae, 5 * shaft)[1] > 15, seed
 
 
+def test_a_relative_rub_keeps_its_share_of_a_loud_machine():
+    """``rub_relative`` sets the rub's peak as a multiple of the recording's RMS, so the chain is linear
+    in the signal: ten times the vibration gives exactly ten times the output (same draws), and the
+    comb stands as clearly above a loud fault-like signal as above a quiet one. An absolute rub of the
+    quiet machine's share is lost under the loud one."""
+    import numpy as np
+    from rotorfault.generator.sensors import Measurement, measure
+    from rotorfault.generator.signal import envelope_spectrum, peak_prominence
+
+    fs, shaft, n = 25600.0, 23.0, 25600 * 4
+    x = np.random.default_rng(0).standard_normal(n)  # broadband vibration, RMS 1 m/s^2
+    rel = Measurement(fs=fs, shaft_hz=shaft, rub_relative=10.0)
+    y1, _ = measure(x, rel, np.random.default_rng(1))
+    y10, _ = measure(10 * x, rel, np.random.default_rng(1))
+    np.testing.assert_allclose(y10, 10 * y1, rtol=1e-9, atol=1e-9)
+    fe, ae = envelope_spectrum(y10, fs, (500.0, 11000.0))
+    assert peak_prominence(fe, ae, shaft)[1] > 8 and peak_prominence(fe, ae, 5 * shaft)[1] > 8  # 12-23 at seeds 0-2
+    absolute = Measurement(fs=fs, shaft_hz=shaft, rub_impacts=10.0)  # 10 x the quiet signal's RMS
+    fe, ae = envelope_spectrum(measure(10 * x, absolute, np.random.default_rng(1))[0], fs, (500.0, 11000.0))
+    assert peak_prominence(fe, ae, shaft)[1] < 3
+    # a healthy machine whose floor is most of its recording: the rub scales with the floor too
+    floor = Measurement(fs=fs, shaft_hz=shaft, noise_rms=5.0, rub_relative=10.0)
+    fe, ae = envelope_spectrum(measure(0.01 * x, floor, np.random.default_rng(1))[0], fs, (500.0, 11000.0))
+    assert peak_prominence(fe, ae, shaft)[1] > 8
+
+
 def test_a_rotating_load_puts_shaft_rate_sidebands_around_a_stationary_defect():
     """Truth: amplitude modulation at the shaft rate makes lines at BPFO +- 1x. An outer-race defect
     in the load zone under a steady load has none; under a load that rotates (an unbalance force of
